@@ -1,0 +1,2 @@
+//! Chord-frame 3D Euler-Bernoulli beam between two rigid elements.
+#![deny(missing_docs)]

@@ -1,0 +1,2 @@
+//! Crack closure and prestress.
+#![deny(missing_docs)]

@@ -1,0 +1,2 @@
+//! Specimens of Voronoi discrete elements.
+#![deny(missing_docs)]

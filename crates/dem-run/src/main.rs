@@ -1,0 +1,2 @@
+//! `dem-run`: the command-line driver.
+fn main() {}

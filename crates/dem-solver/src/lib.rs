@@ -1,0 +1,2 @@
+//! Solver of the Damaging Beam Model.
+#![deny(missing_docs)]
