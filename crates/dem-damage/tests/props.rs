@@ -1,0 +1,125 @@
+//! Property tests: irreversibility and bounds of D over random loading
+//! histories, no NaN for any finite opening, and validity of every K_II <= max.
+
+mod common;
+
+use dem_damage::{MixedModeLaw, ModeParams};
+use proptest::prelude::*;
+
+/// Any finite f64 of any magnitude and sign (normal, subnormal, zero).
+fn finite() -> impl Strategy<Value = f64> {
+    use proptest::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
+    NORMAL | SUBNORMAL | ZERO | POSITIVE | NEGATIVE
+}
+
+/// Openings of a loading history: mostly around the onset scale (`scale`),
+/// with compression, exact zeros, tiny and huge values.
+fn opening(scale: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => (-3.0..300.0_f64).prop_map(move |x| x * scale),
+        1 => Just(0.0),
+        1 => prop_oneof![Just(1e300), Just(-1e300), Just(f64::MAX), Just(-f64::MAX), Just(1e-300), Just(5e-324)],
+        1 => finite(),
+    ]
+}
+
+fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    (lo.ln()..hi.ln()).prop_map(f64::exp)
+}
+
+/// Random valid laws, many of them close to the validity limit.
+fn law() -> impl Strategy<Value = MixedModeLaw> {
+    (
+        log_uniform(1e10, 1e16),
+        log_uniform(1e-3, 1e1),
+        log_uniform(1e-9, 1e-5),
+        log_uniform(1e-1, 1e2),
+        log_uniform(1.0 + 1e-6, 1e3),
+        log_uniform(1.0 + 1e-6, 1e3),
+    )
+        .prop_filter_map("mixture invalid", |(k, kappa, de, alpha, ri, rii)| {
+            let k2 = kappa * k;
+            let de2 = alpha * de;
+            MixedModeLaw::new(
+                ModeParams {
+                    stiffness: k,
+                    delta_e: de,
+                    fracture_energy: ri * 0.5 * k * de * de,
+                },
+                ModeParams {
+                    stiffness: k2,
+                    delta_e: de2,
+                    fracture_energy: rii * 0.5 * k2 * de2 * de2,
+                },
+            )
+            .ok()
+        })
+}
+
+fn law_and_history() -> impl Strategy<Value = (MixedModeLaw, Vec<(f64, f64)>)> {
+    prop_oneof![law(), Just(common::paper_law())].prop_flat_map(|law| {
+        let (ei, eii) = (law.mode_i().delta_e, law.mode_ii().delta_e);
+        (
+            Just(law),
+            prop::collection::vec((opening(ei), opening(eii)), 1..60),
+        )
+    })
+}
+
+fn check_state(law: &MixedModeLaw, s: &dem_damage::MixedMode) -> Result<(), TestCaseError> {
+    prop_assert!(!s.beta.is_nan() && s.beta >= 0.0);
+    prop_assert!(!s.delta_m.is_nan() && s.delta_m >= 0.0);
+    for x in [s.delta_em, s.k_m, s.g_m, s.softening_rate] {
+        prop_assert!(x.is_finite() && x > 0.0, "{s:?}");
+    }
+    // Validity of the mixture used (2 G_m > K_m delta_em^2).
+    prop_assert!(2.0 * s.g_m > s.k_m * s.delta_em * s.delta_em, "{s:?}");
+    let d = s.damage_trial();
+    prop_assert!((0.0..=1.0).contains(&d));
+    prop_assert!(!s.traction(d).is_nan());
+    let w = s.dissipated_energy();
+    prop_assert!(w >= 0.0 && w <= s.g_m * (1.0 + 1e-12), "{w} {s:?}");
+    prop_assert!(s.k_m <= law.mode_i().stiffness.max(law.mode_ii().stiffness) * (1.0 + 1e-15));
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn damage_is_irreversible_and_bounded((law, history) in law_and_history()) {
+        let mut d = 0.0;
+        for (di, dii) in history {
+            let next = law.damage(di, dii, d);
+            prop_assert!((0.0..=1.0).contains(&next), "{next}");
+            prop_assert!(next >= d, "{next} < {d} at ({di}, {dii})");
+            let s = law.mix(di, dii);
+            prop_assert_eq!(next, s.damage(d));
+            prop_assert!(next >= s.damage_trial());
+            d = next;
+        }
+    }
+
+    #[test]
+    fn no_nan_for_finite_openings(law in law(), di in finite(), dii in finite(), d0 in finite()) {
+        check_state(&law, &law.mix(di, dii))?;
+        let d = law.damage(di, dii, d0);
+        prop_assert!((0.0..=1.0).contains(&d));
+    }
+
+    #[test]
+    fn every_k_ii_up_to_max_stays_valid(
+        law in law(),
+        fraction in log_uniform(1e-12, 1.0),
+        phi in 0.0..std::f64::consts::FRAC_PI_2,
+        r in log_uniform(1e-3, 1e4),
+    ) {
+        let k_ii = fraction * law.mode_ii().stiffness;
+        prop_assert!(law.validity_margin(k_ii) > 0.0);
+        let (ei, eii) = (law.mode_i().delta_e, law.mode_ii().delta_e);
+        let s = law.mix_with_k_ii(r * ei * phi.cos(), r * eii * phi.sin(), k_ii);
+        check_state(&law, &s)?;
+        // Only K_m and the softening rate depend on K_II.
+        let full = law.mix(r * ei * phi.cos(), r * eii * phi.sin());
+        prop_assert_eq!((s.delta_m, s.delta_em, s.g_m), (full.delta_m, full.delta_em, full.g_m));
+        prop_assert!(s.k_m <= full.k_m);
+    }
+}
