@@ -1,2 +1,53 @@
-//! Specimens of Voronoi discrete elements.
+//! # dem-geometry: specimens of Voronoi discrete elements
+//!
+//! Turns a specimen description ([`SpecimenSpec`], the `specimen` object of a
+//! case) into the discrete elements and bonds of the Damaging Beam Model
+//! (MODEL.md section 1); the solver never recomputes geometry.
+//!
+//! [`prepare`] runs the stages:
+//!
+//! 1. **Packing** ([`packing`], MODEL.md 1.1): polydisperse spheres inserted
+//!    one by one in the specimen's bounding box, compacted until the mean
+//!    coordination counted as overlapping pairs reaches 6.2, then relaxed until
+//!    the mean relative interpenetration of those pairs reaches its target
+//!    (0, or 1.5e-4 for the paper's prestress).
+//! 2. **Cells** ([`voronoi`], MODEL.md 1.2): radical (power) Voronoi
+//!    tessellation of the sphere centres clipped to the box; per cell the
+//!    volume, centroid, inertia tensor (diagonalised: principal axes), facet
+//!    areas and neighbours.
+//! 3. **Notches** (MODEL.md 1.3): elements whose sphere centre lies in a notch
+//!    are deleted with their bonds; the rest are renumbered along a Morton
+//!    curve of their centroids.
+//! 4. **Bonds** (MODEL.md 1.4): one per contact pair of the packing, with
+//!    `L0`, the free length of the prestress (MODEL.md 4), the mean packing
+//!    radius (`R_beam = r_mu r_mean`) and `A_vorono`, the shared facet area.
+//!    A contact pair without a shared facet is an error.
+//! 5. **Sets** (MODEL.md 5, 6): bottom/top platen layers and the two gauge planes.
+//!
+//! The result, a [`Specimen`], is saved and loaded as a versioned, checksummed
+//! binary file ([`Specimen::save`], [`Specimen::load`], format in [`io`]) and
+//! written out for people and other tools by [`Specimen::write_files`]
+//! (`elements.csv`, `bonds.csv`, `specimen.json`, `cells.vtu`).
+//!
+//! Everything is deterministic for a seed and independent of the rayon thread
+//! count: per-sphere and per-cell work in parallel, reductions over fixed
+//! chunks in a fixed order.
 #![deny(missing_docs)]
+
+pub mod error;
+mod grid;
+pub mod io;
+pub mod packing;
+pub mod spec;
+pub mod specimen;
+pub mod voronoi;
+
+pub use error::{GeometryError, InputError};
+pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
+pub use packing::{Packing, pack};
+pub use spec::{DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, SetsSpec, SpecimenSpec};
+pub use specimen::{
+    Aabb, Bonds, CellMeshes, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, Specimen,
+    StageTimes, assemble, prepare, prepare_timed,
+};
+pub use voronoi::{Tessellation, principal_axes, radical_voronoi};

@@ -1,0 +1,381 @@
+//! The specimen description of a case (the `specimen` object of the case JSON)
+//! and its physical validation. All lengths in m; y is the loading axis.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{InputError, join_path};
+
+/// Smallest number of spheres accepted by [`SpecimenSpec::validate`]. With
+/// fewer, a coordination of 6.2 +- 0.1 is not reliably reachable in a walled
+/// box (one pair changes the coordination by 2/N; seen failing below 40).
+pub const MIN_ELEMENTS: usize = 50;
+/// Largest number of spheres accepted by [`SpecimenSpec::validate`] (element ids are `u32`).
+pub const MAX_ELEMENTS: usize = 100_000_000;
+
+/// The specimen description of a case (the `specimen` object of the case JSON).
+///
+/// Parsed with `deny_unknown_fields`; see MODEL.md section 1 (discretisation)
+/// and section 6 (the validation specimen).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenSpec {
+    /// The specimen's shape.
+    pub domain: DomainSpec,
+    /// How the spheres are packed (MODEL.md 1.1).
+    pub packing: PackingSpec,
+    /// The element sets a test needs (platens, gauge planes; MODEL.md 5).
+    #[serde(default)]
+    pub sets: SetsSpec,
+}
+
+/// The specimen's shape. The box is `[0, size_x] x [0, size_y] x [0, size_z]`;
+/// y is the loading axis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DomainSpec {
+    /// Box `[0, size_x] x [0, size_y] x [0, size_z]`; y is the loading axis.
+    Box {
+        /// Edge lengths (m) along x, y, z.
+        size: [f64; 3],
+    },
+    /// MODEL.md section 6: width (x) 0.060, height (y) 0.050, thickness (z)
+    /// 0.050, two notches of depth 0.005 (into x from each x face) and width
+    /// 0.003 (along y), at mid-height, through the thickness. Every field
+    /// defaults to these values.
+    DoubleNotchedPrism {
+        /// Extent along x (m), default 0.060.
+        #[serde(default = "default_prism_width")]
+        width: f64,
+        /// Extent along y, the loading axis (m), default 0.050.
+        #[serde(default = "default_prism_height")]
+        height: f64,
+        /// Extent along z (m), default 0.050.
+        #[serde(default = "default_prism_thickness")]
+        thickness: f64,
+        /// Depth of each notch, into x from each x face (m), default 0.005.
+        #[serde(default = "default_notch_depth")]
+        notch_depth: f64,
+        /// Width of each notch along y, centred on mid-height (m), default 0.003.
+        #[serde(default = "default_notch_width")]
+        notch_width: f64,
+    },
+}
+
+fn default_prism_width() -> f64 {
+    0.060
+}
+fn default_prism_height() -> f64 {
+    0.050
+}
+fn default_prism_thickness() -> f64 {
+    0.050
+}
+fn default_notch_depth() -> f64 {
+    0.005
+}
+fn default_notch_width() -> f64 {
+    0.003
+}
+
+impl DomainSpec {
+    /// The double-notched prism of MODEL.md section 6 (60 x 50 x 50 mm, notches 5 x 3 mm).
+    pub fn model_prism() -> Self {
+        Self::DoubleNotchedPrism {
+            width: default_prism_width(),
+            height: default_prism_height(),
+            thickness: default_prism_thickness(),
+            notch_depth: default_notch_depth(),
+            notch_width: default_notch_width(),
+        }
+    }
+
+    /// Edge lengths (x, y, z) of the bounding box.
+    pub fn size(&self) -> [f64; 3] {
+        match *self {
+            Self::Box { size } => size,
+            Self::DoubleNotchedPrism {
+                width,
+                height,
+                thickness,
+                ..
+            } => [width, height, thickness],
+        }
+    }
+
+    /// Extent along the loading axis y.
+    pub fn height(&self) -> f64 {
+        self.size()[1]
+    }
+}
+
+/// How the spheres are packed (MODEL.md 1.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSpec {
+    /// Number of spheres in the bounding box (before notch removal).
+    pub elements: usize,
+    /// Radii uniform in `[1 - s, 1 + s] x mean` (default 0.25: MODEL.md 1.1).
+    #[serde(default = "default_radius_spread")]
+    pub radius_spread: f64,
+    /// Target mean coordination, counted as overlapping sphere pairs over all
+    /// spheres (default 6.2: MODEL.md 1.1, paper section 3).
+    #[serde(default = "default_coordination")]
+    pub coordination: f64,
+    /// Relaxation target of `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the
+    /// bond pairs: 0 (no prestress, default) or 1.5e-4 (the paper's prestress).
+    #[serde(default)]
+    pub interpenetration: f64,
+    /// Seed of the ChaCha8 random stream (default 0).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_radius_spread() -> f64 {
+    0.25
+}
+fn default_coordination() -> f64 {
+    6.2
+}
+
+impl PackingSpec {
+    /// `elements` spheres with every other field at its default.
+    pub fn with_elements(elements: usize) -> Self {
+        Self {
+            elements,
+            radius_spread: default_radius_spread(),
+            coordination: default_coordination(),
+            interpenetration: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The element sets a test needs, selected by the position of the cell
+/// centroids (MODEL.md 5: platens, gauge planes).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SetsSpec {
+    /// Thickness of the bottom/top platen layers, in mean sphere diameters
+    /// (default 1.0): the elements whose cell centroid lies within this
+    /// distance of the y faces `y = 0` and `y = height`.
+    #[serde(default = "default_layer")]
+    pub platen_layer: f64,
+    /// Gauge length (m) centred on mid-height; default 0.7 x height
+    /// (MODEL.md 6: 35 mm for 50 mm).
+    #[serde(default)]
+    pub gauge_length: Option<f64>,
+    /// Thickness of each gauge-plane set, in mean sphere diameters (default
+    /// 1.0): the elements whose centroid lies within half of it of the plane
+    /// `y = height/2 -+ gauge_length/2`.
+    #[serde(default = "default_layer")]
+    pub gauge_layer: f64,
+}
+
+fn default_layer() -> f64 {
+    1.0
+}
+
+impl Default for SetsSpec {
+    fn default() -> Self {
+        Self {
+            platen_layer: default_layer(),
+            gauge_length: None,
+            gauge_layer: default_layer(),
+        }
+    }
+}
+
+impl SetsSpec {
+    /// The gauge length (m) for a specimen of the given height: the given one or 0.7 x height.
+    pub fn gauge_length_for(&self, height: f64) -> f64 {
+        self.gauge_length.unwrap_or(0.7 * height)
+    }
+}
+
+/// A rough estimate of the mean sphere radius for `n` spheres of spread `s`
+/// in a volume `v` at the packing fraction 0.65 (used by validation only).
+pub(crate) fn estimated_mean_radius(v: f64, n: usize, s: f64) -> f64 {
+    let per = 0.65 * v / (n.max(1) as f64);
+    (per / (4.0 / 3.0 * std::f64::consts::PI * (1.0 + s * s))).cbrt()
+}
+
+impl SpecimenSpec {
+    /// The specimen of MODEL.md section 6 with `elements` spheres and defaults elsewhere.
+    pub fn model_prism(elements: usize) -> Self {
+        Self {
+            domain: DomainSpec::model_prism(),
+            packing: PackingSpec::with_elements(elements),
+            sets: SetsSpec::default(),
+        }
+    }
+
+    /// Physical validation after parsing: every problem, each with its path
+    /// (prefixed by `path`, e.g. `"specimen"`) and the reason. Empty when valid.
+    pub fn validate(&self, path: &str) -> Vec<InputError> {
+        let mut errors = Vec::new();
+        let dpath = join_path(path, "domain");
+        let mut push = |field: &str, reason: String| {
+            errors.push(InputError::new(field.to_string(), reason));
+        };
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let mut domain_ok = true;
+        match *self {
+            SpecimenSpec {
+                domain: DomainSpec::Box { size },
+                ..
+            } => {
+                for (k, s) in size.iter().enumerate() {
+                    if !positive(*s) {
+                        domain_ok = false;
+                        push(
+                            &format!("{}[{k}]", join_path(&dpath, "size")),
+                            format!("must be finite and > 0 (got {s})"),
+                        );
+                    }
+                }
+            }
+            SpecimenSpec {
+                domain:
+                    DomainSpec::DoubleNotchedPrism {
+                        width,
+                        height,
+                        thickness,
+                        notch_depth,
+                        notch_width,
+                    },
+                ..
+            } => {
+                for (name, v) in [
+                    ("width", width),
+                    ("height", height),
+                    ("thickness", thickness),
+                ] {
+                    if !positive(v) {
+                        domain_ok = false;
+                        push(
+                            &join_path(&dpath, name),
+                            format!("must be finite and > 0 (got {v})"),
+                        );
+                    }
+                }
+                if !positive(notch_depth) || (width.is_finite() && notch_depth >= 0.5 * width) {
+                    domain_ok = false;
+                    push(
+                        &join_path(&dpath, "notch_depth"),
+                        format!(
+                            "must be > 0 and < width/2 = {} (got {notch_depth})",
+                            0.5 * width
+                        ),
+                    );
+                }
+                if !positive(notch_width) || (height.is_finite() && notch_width >= height) {
+                    domain_ok = false;
+                    push(
+                        &join_path(&dpath, "notch_width"),
+                        format!("must be > 0 and < height = {height} (got {notch_width})"),
+                    );
+                }
+            }
+        }
+
+        let ppath = join_path(path, "packing");
+        let p = &self.packing;
+        if p.elements < MIN_ELEMENTS || p.elements > MAX_ELEMENTS {
+            push(
+                &join_path(&ppath, "elements"),
+                format!(
+                    "must be in [{MIN_ELEMENTS}, {MAX_ELEMENTS}] (got {})",
+                    p.elements
+                ),
+            );
+        }
+        if !(p.radius_spread.is_finite() && (0.0..1.0).contains(&p.radius_spread)) {
+            push(
+                &join_path(&ppath, "radius_spread"),
+                format!("must be in [0, 1) (got {})", p.radius_spread),
+            );
+        }
+        if !(p.coordination.is_finite() && p.coordination > 4.0 && p.coordination <= 8.0) {
+            push(
+                &join_path(&ppath, "coordination"),
+                format!(
+                    "must be in (4, 8], the range the packer reaches (got {})",
+                    p.coordination
+                ),
+            );
+        }
+        if !(p.interpenetration.is_finite() && (0.0..0.05).contains(&p.interpenetration)) {
+            push(
+                &join_path(&ppath, "interpenetration"),
+                format!(
+                    "must be in [0, 0.05): 0 for no prestress, 1.5e-4 for the paper's (got {})",
+                    p.interpenetration
+                ),
+            );
+        }
+
+        let spath = join_path(path, "sets");
+        let s = &self.sets;
+        if !positive(s.platen_layer) {
+            push(
+                &join_path(&spath, "platen_layer"),
+                format!(
+                    "must be finite and > 0 mean diameters (got {})",
+                    s.platen_layer
+                ),
+            );
+        }
+        if !positive(s.gauge_layer) {
+            push(
+                &join_path(&spath, "gauge_layer"),
+                format!(
+                    "must be finite and > 0 mean diameters (got {})",
+                    s.gauge_layer
+                ),
+            );
+        }
+        if domain_ok {
+            let size = self.domain.size();
+            let height = size[1];
+            let min_gauge = match self.domain {
+                DomainSpec::DoubleNotchedPrism { notch_width, .. } => notch_width,
+                DomainSpec::Box { .. } => 0.0,
+            };
+            let g = s.gauge_length_for(height);
+            if !(g.is_finite() && g > min_gauge && g < height) {
+                push(
+                    &join_path(&spath, "gauge_length"),
+                    format!(
+                        "must be > {} ({}) and < height = {height} (got {g})",
+                        min_gauge,
+                        if min_gauge > 0.0 {
+                            "the notch width"
+                        } else {
+                            "0"
+                        },
+                    ),
+                );
+            }
+            if positive(s.platen_layer) && p.elements >= MIN_ELEMENTS {
+                let d = 2.0
+                    * estimated_mean_radius(
+                        size[0] * size[1] * size[2],
+                        p.elements,
+                        p.radius_spread.clamp(0.0, 0.99),
+                    );
+                let t = s.platen_layer * d;
+                if 2.0 * t >= height {
+                    push(
+                        &join_path(&spath, "platen_layer"),
+                        format!(
+                            "the two platen layers ({} x estimated mean diameter {d:.3e} m = {t:.3e} m each) cover the whole height {height}",
+                            s.platen_layer
+                        ),
+                    );
+                }
+            }
+        }
+        errors
+    }
+}

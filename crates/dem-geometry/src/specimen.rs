@@ -1,0 +1,586 @@
+//! The prepared specimen (MODEL.md 1): elements (cells), bonds (contact pairs),
+//! element sets, packing statistics and cell polyhedra, and [`prepare`], which
+//! makes one from a [`SpecimenSpec`]: packing -> tessellation -> notches ->
+//! bonds -> sets.
+
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::GeometryError;
+use crate::packing::{Packing, morton_order, pack};
+use crate::spec::{DomainSpec, SpecimenSpec};
+use crate::voronoi::{Tessellation, principal_axes, radical_voronoi};
+
+/// Face neighbour id, in [`CellMeshes::face_neighbour`], of a face shared with
+/// a cell removed in a notch (MODEL.md 1.3). Walls are `-1..=-6` (see
+/// [`crate::voronoi::WALL_X_MIN`]).
+pub const NOTCH_FACE: i64 = -7;
+
+/// An axis-aligned box `[min, max]` (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Aabb {
+    /// Lower corner.
+    pub min: DVec3,
+    /// Upper corner.
+    pub max: DVec3,
+}
+
+impl Aabb {
+    /// Whether `p` lies in the closed box.
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    /// Volume of the box.
+    pub fn volume(&self) -> f64 {
+        let e = self.max - self.min;
+        e.x * e.y * e.z
+    }
+}
+
+/// The specimen's geometry in m (MODEL.md 6): bounding box, notches, the
+/// narrowest y-section and the gauge length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Domain {
+    /// Lower corner of the box (always the origin for the shapes of [`DomainSpec`]).
+    pub box_min: DVec3,
+    /// Upper corner of the box.
+    pub box_max: DVec3,
+    /// The notches as boxes; an element whose sphere centre lies in one (closed
+    /// box) is removed with its bonds (MODEL.md 1.3).
+    pub notches: Vec<Aabb>,
+    /// Area (m^2) of the narrowest y-section: `thickness x (width - 2 notch_depth)`
+    /// for the prism, `size_x size_z` for a box. Stress = platen reaction / this.
+    pub net_section_area: f64,
+    /// Gauge length (m), centred on mid-height (MODEL.md 5, 6).
+    pub gauge_length: f64,
+}
+
+impl Domain {
+    /// The domain a specimen description asks for (validate the spec first).
+    pub fn from_spec(spec: &SpecimenSpec) -> Self {
+        let size = DVec3::from_array(spec.domain.size());
+        let gauge_length = spec.sets.gauge_length_for(size.y);
+        match spec.domain {
+            DomainSpec::Box { .. } => Self {
+                box_min: DVec3::ZERO,
+                box_max: size,
+                notches: Vec::new(),
+                net_section_area: size.x * size.z,
+                gauge_length,
+            },
+            DomainSpec::DoubleNotchedPrism {
+                width,
+                height,
+                thickness,
+                notch_depth,
+                notch_width,
+            } => {
+                let y0 = 0.5 * height - 0.5 * notch_width;
+                let y1 = 0.5 * height + 0.5 * notch_width;
+                Self {
+                    box_min: DVec3::ZERO,
+                    box_max: size,
+                    notches: vec![
+                        Aabb {
+                            min: DVec3::new(0.0, y0, 0.0),
+                            max: DVec3::new(notch_depth, y1, thickness),
+                        },
+                        Aabb {
+                            min: DVec3::new(width - notch_depth, y0, 0.0),
+                            max: DVec3::new(width, y1, thickness),
+                        },
+                    ],
+                    net_section_area: thickness * (width - 2.0 * notch_depth),
+                    gauge_length,
+                }
+            }
+        }
+    }
+
+    /// The bounding box.
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: self.box_min,
+            max: self.box_max,
+        }
+    }
+
+    /// Volume of the bounding box.
+    pub fn box_volume(&self) -> f64 {
+        self.bounds().volume()
+    }
+
+    /// Extent along the loading axis y.
+    pub fn height(&self) -> f64 {
+        self.box_max.y - self.box_min.y
+    }
+
+    /// Whether a sphere centred at `p` is removed in a notch.
+    pub fn in_notch(&self, p: DVec3) -> bool {
+        self.notches.iter().any(|n| n.contains(p))
+    }
+}
+
+/// The elements (cells), structure of arrays, one entry per kept element;
+/// element ids are indices (MODEL.md 1.2).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Elements {
+    /// Cell centroid = centre of mass; beams attach here (m).
+    pub centroid: Vec<DVec3>,
+    /// Centre of the packing sphere (m).
+    pub sphere_centre: Vec<DVec3>,
+    /// Radius of the packing sphere (m).
+    pub radius: Vec<f64>,
+    /// Cell volume (m^3); mass = density x volume.
+    pub volume: Vec<f64>,
+    /// Principal second moments of the cell about its centroid per unit
+    /// density (m^5), increasing: multiply by the density for kg m^2.
+    pub inertia: Vec<DVec3>,
+    /// Principal axes: body -> world rotation (unit quaternion, proper rotation).
+    pub orientation: Vec<DQuat>,
+    /// Area of the cell's free surface (m^2): faces on the box walls and faces
+    /// shared with cells removed in a notch.
+    pub boundary_area: Vec<f64>,
+}
+
+impl Elements {
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.centroid.len()
+    }
+
+    /// Whether there is no element.
+    pub fn is_empty(&self) -> bool {
+        self.centroid.is_empty()
+    }
+
+    /// Mass (kg) of element `k` for `density` (kg/m^3).
+    pub fn mass(&self, k: usize, density: f64) -> f64 {
+        density * self.volume[k]
+    }
+}
+
+/// The bonds (MODEL.md 1.4): one per contact pair of the packing, structure of
+/// arrays, `i < j`, sorted by `(i, j)`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Bonds {
+    /// First element.
+    pub i: Vec<u32>,
+    /// Second element (`> i`).
+    pub j: Vec<u32>,
+    /// Centroid distance at preparation (m): `L0` without prestress (MODEL.md 1.4).
+    pub l0: Vec<f64>,
+    /// `c_ij (R_i + R_j) / d_ij` (m): the non-interpenetrating length carried
+    /// over to the centroids, `L0` with prestress (MODEL.md 4).
+    pub l0_free: Vec<f64>,
+    /// `(R_i + R_j) / 2` of the packing radii (m); `R_beam = r_mu r_mean`.
+    pub r_mean: Vec<f64>,
+    /// Area of the facet shared by the two cells (m^2).
+    pub a_vorono: Vec<f64>,
+}
+
+impl Bonds {
+    /// Number of bonds.
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+
+    /// Whether there is no bond.
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+
+    /// `R_beam = r_mu (R_i + R_j) / 2` of bond `k` (MODEL.md 1.4).
+    pub fn r_beam(&self, k: usize, r_mu: f64) -> f64 {
+        r_mu * self.r_mean[k]
+    }
+
+    /// `A_beam = pi R_beam^2` of bond `k` (MODEL.md 1.4).
+    pub fn a_beam(&self, k: usize, r_mu: f64) -> f64 {
+        let r = self.r_beam(k, r_mu);
+        std::f64::consts::PI * r * r
+    }
+}
+
+/// The element sets a test needs (sorted element ids), selected by the
+/// position of the cell centroids (see [`crate::SetsSpec`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ElementSets {
+    /// Bottom platen layer (`y` near `box_min.y`).
+    pub bottom: Vec<u32>,
+    /// Top platen layer (`y` near `box_max.y`).
+    pub top: Vec<u32>,
+    /// Lower gauge plane (`y = mid - gauge_length / 2`).
+    pub gauge_low: Vec<u32>,
+    /// Upper gauge plane (`y = mid + gauge_length / 2`).
+    pub gauge_high: Vec<u32>,
+}
+
+/// Bit of [`ElementSets::codes`] for the bottom platen.
+pub const SET_BOTTOM: u8 = 1;
+/// Bit of [`ElementSets::codes`] for the top platen.
+pub const SET_TOP: u8 = 2;
+/// Bit of [`ElementSets::codes`] for the lower gauge plane.
+pub const SET_GAUGE_LOW: u8 = 4;
+/// Bit of [`ElementSets::codes`] for the upper gauge plane.
+pub const SET_GAUGE_HIGH: u8 = 8;
+
+impl ElementSets {
+    /// The sets by name, in the order of the bits `SET_*`.
+    pub fn named(&self) -> [(&'static str, &[u32]); 4] {
+        [
+            ("bottom", &self.bottom),
+            ("top", &self.top),
+            ("gauge_low", &self.gauge_low),
+            ("gauge_high", &self.gauge_high),
+        ]
+    }
+
+    /// Per element, the bit set of its sets (`SET_*`).
+    pub fn codes(&self, n: usize) -> Vec<u8> {
+        let mut c = vec![0u8; n];
+        for (bit, (_, ids)) in self.named().iter().enumerate() {
+            for &k in *ids {
+                c[k as usize] |= 1 << bit;
+            }
+        }
+        c
+    }
+
+    /// Per element, its set label for `elements.csv`: `bottom`, `top`,
+    /// `gauge_low`, `gauge_high`, several joined by `+`, or `none`.
+    pub fn labels(&self, n: usize) -> Vec<String> {
+        let names = self.named();
+        self.codes(n)
+            .into_iter()
+            .map(|c| {
+                if c == 0 {
+                    "none".to_string()
+                } else {
+                    (0..4)
+                        .filter(|b| c & (1 << b) != 0)
+                        .map(|b| names[b].0)
+                        .collect::<Vec<_>>()
+                        .join("+")
+                }
+            })
+            .collect()
+    }
+}
+
+/// Statistics of the packing and of the specimen made from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PackingStats {
+    /// Spheres packed in the box.
+    pub spheres: usize,
+    /// Spheres (and cells) removed in the notches.
+    pub removed_in_notches: usize,
+    /// Elements kept.
+    pub elements: usize,
+    /// Bonds kept.
+    pub bonds: usize,
+    /// Mean coordination of the packing at the end of compaction: 2 x
+    /// overlapping sphere pairs / spheres, over **all** spheres (rattlers
+    /// included, wall contacts not counted) (MODEL.md 1.1).
+    pub coordination: f64,
+    /// `2 bonds / elements` of the kept elements (lower than `coordination`
+    /// near the notches).
+    pub bond_coordination: f64,
+    /// `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the packing's contact
+    /// pairs at the end of relaxation (MODEL.md 1.1).
+    pub interpenetration_mean: f64,
+    /// Largest relative interpenetration over the contact pairs at the end of relaxation.
+    pub interpenetration_max: f64,
+    /// Porosity of the final sphere packing in the box: `1 - V_solid / V_box`,
+    /// sphere volumes inside the box with each overlap (lens) counted once
+    /// (triple overlaps neglected) (see [`crate::packing::porosity`]).
+    pub porosity: f64,
+    /// Mean packing sphere radius (m), over all spheres.
+    pub mean_radius: f64,
+    /// Damped-dynamics iterations of the compaction.
+    pub compaction_steps: usize,
+    /// Rounding steps of the relaxation (a uniform radius shrink, see
+    /// [`crate::packing`]; 0 or a few).
+    pub relaxation_steps: usize,
+}
+
+/// The polyhedra of the kept cells (world frame at preparation), for output
+/// (`cells.vtu`) and checks. Flat arrays, as in [`Tessellation`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellMeshes {
+    /// Vertices, cell by cell.
+    pub vertices: Vec<DVec3>,
+    /// `vertices[vertex_start[c]..vertex_start[c + 1]]` belong to element `c`.
+    pub vertex_start: Vec<u32>,
+    /// Faces of element `c`: `cell_face_start[c]..cell_face_start[c + 1]`.
+    pub cell_face_start: Vec<u32>,
+    /// Face `f` has vertices `face_vertices[face_start[f]..face_start[f + 1]]`.
+    pub face_start: Vec<u32>,
+    /// Vertex indices (into `vertices`), counter-clockwise seen from outside.
+    pub face_vertices: Vec<u32>,
+    /// Neighbour across each face: an element id (`>= 0`), a wall (`-1..=-6`,
+    /// voro++ numbering) or [`NOTCH_FACE`].
+    pub face_neighbour: Vec<i64>,
+    /// Area of each face (m^2).
+    pub face_area: Vec<f64>,
+}
+
+impl CellMeshes {
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.cell_face_start.len().saturating_sub(1)
+    }
+
+    /// Whether there is no cell.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The face indices of cell `c`.
+    pub fn faces(&self, c: usize) -> std::ops::Range<usize> {
+        self.cell_face_start[c] as usize..self.cell_face_start[c + 1] as usize
+    }
+
+    /// The vertex indices of face `f`.
+    pub fn face(&self, f: usize) -> &[u32] {
+        &self.face_vertices[self.face_start[f] as usize..self.face_start[f + 1] as usize]
+    }
+}
+
+/// A prepared specimen: everything the solver needs (MODEL.md 1). Element ids
+/// are indices into the arrays of [`Elements`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Specimen {
+    /// What it was made from (a case can check a loaded specimen matches).
+    pub spec: SpecimenSpec,
+    /// Box, notches, net section, gauge length.
+    pub domain: Domain,
+    /// The elements.
+    pub elements: Elements,
+    /// The bonds.
+    pub bonds: Bonds,
+    /// The element sets.
+    pub sets: ElementSets,
+    /// Packing statistics.
+    pub packing: PackingStats,
+    /// Polyhedra of the kept cells.
+    pub cells: CellMeshes,
+}
+
+/// Seconds spent in each stage of [`prepare_timed`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Packing (insertion, compaction, relaxation).
+    pub packing: f64,
+    /// Radical Voronoi tessellation and cell mass properties.
+    pub tessellation: f64,
+    /// Notch removal, renumbering, bonds, sets and cell meshes.
+    pub bonds: f64,
+    /// The whole of [`prepare_timed`].
+    pub total: f64,
+}
+
+/// Prepares a specimen (MODEL.md 1): packing -> tessellation -> notches ->
+/// bonds -> sets. Deterministic for `spec.packing.seed`, independent of the
+/// rayon thread count.
+pub fn prepare(spec: &SpecimenSpec) -> Result<Specimen, GeometryError> {
+    prepare_timed(spec).map(|(s, _)| s)
+}
+
+/// [`prepare`] with the seconds spent in packing, tessellation and bonds (for
+/// the benchmark).
+pub fn prepare_timed(spec: &SpecimenSpec) -> Result<(Specimen, StageTimes), GeometryError> {
+    let errors = spec.validate("specimen");
+    if !errors.is_empty() {
+        return Err(GeometryError::Invalid(errors));
+    }
+    let t0 = std::time::Instant::now();
+    let domain = Domain::from_spec(spec);
+    let packing = pack(&spec.packing, domain.box_min, domain.box_max)?;
+    let t1 = std::time::Instant::now();
+    let tess = radical_voronoi(
+        &packing.centre,
+        &packing.radius,
+        domain.box_min,
+        domain.box_max,
+    )?;
+    let t2 = std::time::Instant::now();
+    let specimen = assemble(spec, domain, &packing, &tess)?;
+    let t3 = std::time::Instant::now();
+    let times = StageTimes {
+        packing: (t1 - t0).as_secs_f64(),
+        tessellation: (t2 - t1).as_secs_f64(),
+        bonds: (t3 - t2).as_secs_f64(),
+        total: (t3 - t0).as_secs_f64(),
+    };
+    Ok((specimen, times))
+}
+
+/// Builds the specimen from a packing and its tessellation (notches, renumbering,
+/// bonds, sets, meshes).
+pub fn assemble(
+    spec: &SpecimenSpec,
+    domain: Domain,
+    packing: &Packing,
+    tess: &Tessellation,
+) -> Result<Specimen, GeometryError> {
+    let n = packing.centre.len();
+    // Notches (MODEL.md 1.3): remove by sphere centre.
+    let kept: Vec<usize> = (0..n)
+        .filter(|&k| !domain.in_notch(packing.centre[k]))
+        .collect();
+    // Renumber the kept cells along a Morton curve of the centroids.
+    let kept_centroids: Vec<DVec3> = kept.iter().map(|&k| tess.centroid[k]).collect();
+    let order = morton_order(&kept_centroids, domain.box_min, domain.box_max);
+    let old_of_new: Vec<usize> = order.iter().map(|&o| kept[o]).collect();
+    let mut new_of_old = vec![u32::MAX; n];
+    for (new, &old) in old_of_new.iter().enumerate() {
+        new_of_old[old] = new as u32;
+    }
+    let m = old_of_new.len();
+
+    // Elements.
+    let mut el = Elements {
+        centroid: Vec::with_capacity(m),
+        sphere_centre: Vec::with_capacity(m),
+        radius: Vec::with_capacity(m),
+        volume: Vec::with_capacity(m),
+        inertia: Vec::with_capacity(m),
+        orientation: Vec::with_capacity(m),
+        boundary_area: Vec::with_capacity(m),
+    };
+    let mut cells = CellMeshes {
+        vertex_start: vec![0],
+        cell_face_start: vec![0],
+        face_start: vec![0],
+        ..Default::default()
+    };
+    for &old in &old_of_new {
+        el.centroid.push(tess.centroid[old]);
+        el.sphere_centre.push(packing.centre[old]);
+        el.radius.push(packing.radius[old]);
+        el.volume.push(tess.volume[old]);
+        let (moments, axes) = principal_axes(tess.inertia[old]);
+        el.inertia.push(moments);
+        el.orientation.push(DQuat::from_mat3(&axes).normalize());
+        // Mesh and free surface.
+        let v0 = tess.vertex_start[old] as usize;
+        let v1 = tess.vertex_start[old + 1] as usize;
+        let base = cells.vertices.len() as i64 - v0 as i64;
+        cells.vertices.extend_from_slice(&tess.vertices[v0..v1]);
+        cells.vertex_start.push(cells.vertices.len() as u32);
+        let mut free = 0.0;
+        for f in tess.faces(old) {
+            for &k in tess.face(f) {
+                cells.face_vertices.push((k as i64 + base) as u32);
+            }
+            cells.face_start.push(cells.face_vertices.len() as u32);
+            let nb = tess.face_neighbour[f];
+            let nb_new = if nb < 0 {
+                free += tess.face_area[f];
+                nb
+            } else if new_of_old[nb as usize] == u32::MAX {
+                free += tess.face_area[f];
+                NOTCH_FACE
+            } else {
+                new_of_old[nb as usize] as i64
+            };
+            cells.face_neighbour.push(nb_new);
+            cells.face_area.push(tess.face_area[f]);
+        }
+        cells
+            .cell_face_start
+            .push(cells.face_neighbour.len() as u32);
+        el.boundary_area.push(free);
+    }
+
+    // Bonds (MODEL.md 1.4): the contact pairs with both ends kept.
+    let mut pairs: Vec<(u32, u32, usize, usize)> = Vec::with_capacity(packing.bonds.len());
+    for &[a, b] in &packing.bonds {
+        let (a, b) = (a as usize, b as usize);
+        let (na, nb) = (new_of_old[a], new_of_old[b]);
+        if na == u32::MAX || nb == u32::MAX {
+            continue;
+        }
+        if na < nb {
+            pairs.push((na, nb, a, b));
+        } else {
+            pairs.push((nb, na, b, a));
+        }
+    }
+    pairs.sort_unstable();
+    let mut bonds = Bonds::default();
+    for &(ni, nj, a, b) in &pairs {
+        let fa = tess.facet_area(a, b as i64);
+        let fb = tess.facet_area(b, a as i64);
+        let a_vorono = match (fa, fb) {
+            (Some(x), Some(y)) => 0.5 * (x + y),
+            (Some(x), None) | (None, Some(x)) => x,
+            (None, None) => return Err(GeometryError::MissingFacet { i: a, j: b }),
+        };
+        let ci = tess.centroid[a];
+        let cj = tess.centroid[b];
+        let l0 = (cj - ci).length();
+        let d = (packing.centre[b] - packing.centre[a]).length();
+        let rs = packing.radius[a] + packing.radius[b];
+        bonds.i.push(ni);
+        bonds.j.push(nj);
+        bonds.l0.push(l0);
+        bonds.l0_free.push(l0 * rs / d);
+        bonds.r_mean.push(0.5 * rs);
+        bonds.a_vorono.push(a_vorono);
+    }
+
+    // Sets, by centroid position.
+    let d_mean = 2.0 * packing.mean_radius;
+    let t_platen = spec.sets.platen_layer * d_mean;
+    let half_gauge_layer = 0.5 * spec.sets.gauge_layer * d_mean;
+    let y_mid = 0.5 * (domain.box_min.y + domain.box_max.y);
+    let y_low = y_mid - 0.5 * domain.gauge_length;
+    let y_high = y_mid + 0.5 * domain.gauge_length;
+    let mut sets = ElementSets::default();
+    for (k, c) in el.centroid.iter().enumerate() {
+        let k = k as u32;
+        if c.y - domain.box_min.y <= t_platen {
+            sets.bottom.push(k);
+        }
+        if domain.box_max.y - c.y <= t_platen {
+            sets.top.push(k);
+        }
+        if (c.y - y_low).abs() <= half_gauge_layer {
+            sets.gauge_low.push(k);
+        }
+        if (c.y - y_high).abs() <= half_gauge_layer {
+            sets.gauge_high.push(k);
+        }
+    }
+
+    let stats = PackingStats {
+        spheres: n,
+        removed_in_notches: n - m,
+        elements: m,
+        bonds: bonds.len(),
+        coordination: packing.coordination,
+        bond_coordination: if m > 0 {
+            2.0 * bonds.len() as f64 / m as f64
+        } else {
+            0.0
+        },
+        interpenetration_mean: packing.interpenetration_mean,
+        interpenetration_max: packing.interpenetration_max,
+        porosity: packing.porosity,
+        mean_radius: packing.mean_radius,
+        compaction_steps: packing.compaction_steps,
+        relaxation_steps: packing.relaxation_steps,
+    };
+    Ok(Specimen {
+        spec: spec.clone(),
+        domain,
+        elements: el,
+        bonds,
+        sets,
+        packing: stats,
+        cells,
+    })
+}

@@ -1,1 +1,0 @@
-//! Shared helpers of the integration tests under `tests/`.
