@@ -134,11 +134,11 @@ impl BeamLoads {
     ///
     /// Eq. 6's `|F_y| + |F_z|` depends on where `y` points about the chord
     /// (fixed by the arbitrary reference `y0`): the same shear reads between
-    /// `|V|` and `sqrt(2) |V|`. This reading does not; it is not the default.
+    /// `|V|` and `sqrt(2) |V|`. This reading does not (the solver's default).
     #[inline]
     #[must_use]
     pub fn shear_force_norm(&self) -> f64 {
-        self.vy.hypot(self.vz)
+        (self.vy * self.vy + self.vz * self.vz).sqrt()
     }
 
     /// Rotation-invariant alternative to [`BeamLoads::bending_force`]: the
@@ -147,7 +147,9 @@ impl BeamLoads {
     #[inline]
     #[must_use]
     pub fn bending_force_norm(&self, length: f64) -> f64 {
-        0.5 * (self.m1y.hypot(self.m1z) + self.m2y.hypot(self.m2z)) / length
+        0.5 * ((self.m1y * self.m1y + self.m1z * self.m1z).sqrt()
+            + (self.m2y * self.m2y + self.m2z * self.m2z).sqrt())
+            / length
     }
 }
 

@@ -73,6 +73,19 @@ impl ModeParams {
         0.5 * self.stiffness * self.delta_e * self.delta_e
     }
 
+    /// The mode with its onset opening lowered to `sqrt(G / K)` when it would
+    /// snap back (`2 G <= K delta_e^2` with the [`ENERGY_MARGIN`]); `None`
+    /// when the mode is valid as it is. See [`crate::SnapBack::CapStrength`].
+    pub fn strength_capped(&self) -> Option<ModeParams> {
+        if self.energy_ratio() > 1.0 + ENERGY_MARGIN {
+            return None;
+        }
+        Some(ModeParams {
+            delta_e: (self.fracture_energy / self.stiffness).sqrt(),
+            ..*self
+        })
+    }
+
     /// `2 G / (K delta_e^2)`, computed as successive divisions so that the
     /// result over- or underflows only where the true value is absurd.
     fn energy_ratio(&self) -> f64 {

@@ -64,7 +64,7 @@ mod material;
 pub use error::LawError;
 pub use law::{ENERGY_MARGIN, MAX_PARAMETER, MIN_PARAMETER, MixedMode, MixedModeLaw, ModeParams};
 pub use material::{
-    AreaRatio, BondGeometry, BondMaterial, ModeIIFactors, ModeIISplit, ModeIIStiffness,
+    AreaRatio, BondGeometry, BondMaterial, ModeIIFactors, ModeIISplit, ModeIIStiffness, SnapBack,
 };
 
 /// Damage at or above which a bond counts as broken: its beam carries nothing

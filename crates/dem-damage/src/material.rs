@@ -53,6 +53,20 @@ impl Default for ModeIIFactors {
     }
 }
 
+/// What to do with a bond whose pure mode would snap back, `2 G <= K delta_e^2`
+/// (its fracture energy does not exceed the elastic energy at onset).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum SnapBack {
+    /// An input error (default): the parameters are not valid for this bond.
+    #[default]
+    Refuse,
+    /// Lower that mode's onset opening to `delta_e = sqrt(G / K)`, keeping
+    /// its stiffness and fracture energy: the bond dissipates its `G` with
+    /// a lower strength (then `2 G = 2 K delta_e^2`, softening rate `2 / delta_e`).
+    CapStrength,
+}
+
 /// Material data of the paper (Table 2-3) for one bond.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -224,6 +238,18 @@ impl BondMaterial {
         &self,
         geometry: &BondGeometry,
     ) -> Result<(MixedModeLaw, ModeIIStiffness), LawError> {
+        self.bond_law_with(geometry, SnapBack::Refuse)
+            .map(|(law, stiffness, _)| (law, stiffness))
+    }
+
+    /// [`BondMaterial::bond_law`] with a choice for a bond whose pure mode
+    /// would snap back (`2 G <= K delta_e^2`, e.g. a long bond with a small
+    /// Voronoi facet in a coarse packing). Returns whether a cap was applied.
+    pub fn bond_law_with(
+        &self,
+        geometry: &BondGeometry,
+        snap_back: SnapBack,
+    ) -> Result<(MixedModeLaw, ModeIIStiffness, bool), LawError> {
         let e0 = finite_positive("E0", self.e0)?;
         let one_plus_nu = finite_positive("1 + nu", 1.0 + self.nu)?;
         let eps_ei = finite_positive("eps_eI", self.eps_ei)?;
@@ -246,19 +272,27 @@ impl BondMaterial {
             k_bending: f_bending * k_i,
             k_torsion: f_torsion * g0 / l0,
         };
-        let law = MixedModeLaw::new(
-            ModeParams {
-                stiffness: k_i,
-                delta_e: delta_ei,
-                fracture_energy: g_i,
-            },
-            ModeParams {
-                stiffness: stiffness.max(),
-                delta_e: alpha * delta_ei,
-                fracture_energy: alpha * g_i,
-            },
-        )?;
-        Ok((law, stiffness))
+        let mut mode_i = ModeParams {
+            stiffness: k_i,
+            delta_e: delta_ei,
+            fracture_energy: g_i,
+        };
+        let mut mode_ii = ModeParams {
+            stiffness: stiffness.max(),
+            delta_e: alpha * delta_ei,
+            fracture_energy: alpha * g_i,
+        };
+        let mut capped = false;
+        if snap_back == SnapBack::CapStrength {
+            for m in [&mut mode_i, &mut mode_ii] {
+                if let Some(c) = m.strength_capped() {
+                    *m = c;
+                    capped = true;
+                }
+            }
+        }
+        let law = MixedModeLaw::new(mode_i, mode_ii)?;
+        Ok((law, stiffness, capped))
     }
 }
 

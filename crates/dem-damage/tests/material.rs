@@ -4,7 +4,10 @@ mod common;
 
 use approx::assert_relative_eq;
 use common::paper_geometry;
-use dem_damage::{AreaRatio, BondMaterial, LawError, ModeIIFactors, ModeIISplit, ModeIIStiffness};
+use dem_damage::{
+    AreaRatio, BondGeometry, BondMaterial, LawError, ModeIIFactors, ModeIISplit, ModeIIStiffness,
+    SnapBack,
+};
 
 #[test]
 fn bond_law_with_both_area_ratios() {
@@ -211,4 +214,38 @@ fn weighted_degenerate_cases() {
             assert!(w >= k.k_torsion && w <= k.k_shear, "{split:?} -> {w}");
         }
     }
+}
+
+#[test]
+fn snap_back_is_refused_or_capped() {
+    // A long bond with a small facet: mode II* would snap back.
+    let material = BondMaterial::paper_table3(182.29e9, 0.3);
+    let a_beam = 1e-6;
+    let geometry = BondGeometry {
+        l0: 9.3e-3,
+        a_beam,
+        a_vorono: 0.13 * a_beam,
+    };
+    let err = material.bond_law(&geometry).unwrap_err().to_string();
+    assert!(err.contains("II*"), "{err}");
+    let (law, _, capped) = material
+        .bond_law_with(&geometry, SnapBack::CapStrength)
+        .unwrap();
+    assert!(capped);
+    let m = law.mode_ii();
+    // Energy kept, onset lowered to sqrt(G/K).
+    assert_eq!(m.fracture_energy, 8.0 * 0.13 * 101.0);
+    assert!((m.delta_e - (m.fracture_energy / m.stiffness).sqrt()).abs() <= 1e-15 * m.delta_e);
+    assert!(m.delta_e < 8.0 * 7.18e-5 * 9.3e-3);
+    // Mode I* was valid: untouched.
+    assert_eq!(law.mode_i().delta_e, 7.18e-5 * 9.3e-3);
+    // A valid bond is never capped.
+    let ok = BondGeometry {
+        l0: 2.5e-3,
+        a_beam,
+        a_vorono: 1.57 * a_beam,
+    };
+    let (a, _, capped) = material.bond_law_with(&ok, SnapBack::CapStrength).unwrap();
+    assert!(!capped);
+    assert_eq!(a, material.bond_law(&ok).unwrap().0);
 }
