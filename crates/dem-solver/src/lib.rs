@@ -1,2 +1,32 @@
-//! Solver of the Damaging Beam Model.
+//! Solver of the Damaging Beam Model: a scene of Voronoi elements linked by
+//! damaging beams, stepped by explicit dynamics along a loading path.
+//!
+//! The pipeline of one step (MODEL.md section 5):
+//!
+//! 1. [`pass::bond_pass`]: per bond, the beam kinematics (`dem-beam`), the
+//!    damage law (`dem-damage`, only in damage scenes) and the crack closure
+//!    (`dem-closure`, only in closure scenes); the loads are written to the
+//!    bond.
+//! 2. [`pass::element_pass`]: per element, the loads of its bonds gathered in
+//!    a fixed order, velocity Verlet for translations and rotations (world
+//!    angular momentum, principal inertia), damping, platen drive, sensors.
+//!
+//! Both passes are parallel (rayon) over fixed chunks with no racy
+//! accumulation: results are bit-identical for any thread count.
+//!
+//! [`Simulation`] assembles a [`scene::Scene`] from a prepared specimen
+//! (`dem-geometry`) and the case's [`config`] objects, equilibrates a
+//! prestressed specimen, follows the [`loading`] path, books the energies and
+//! stops with a [`Diagnostic`] when the state goes non-finite or energy grows.
 #![deny(missing_docs)]
+
+pub mod config;
+pub mod loading;
+pub mod pass;
+pub mod run;
+pub mod scene;
+
+pub use run::{
+    Diagnostic, ElementFields, Equilibrium, Observer, Outcome, Sample, SampleEvery, Simulation,
+    initial_slope,
+};

@@ -1,0 +1,587 @@
+//! What a case asks of the solver: material, models, numerics, loading path.
+//!
+//! These are the `material`, `model`, `solver` and `loading` objects of a case
+//! file (serde, unknown fields refused, JSON Schema by schemars). Each has a
+//! `validate` that returns every physical problem with its JSON path; a
+//! validated configuration never makes the solver panic.
+
+use dem_geometry::InputError;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Lattice (beam) material, paper Table 2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Density of the material (kg/m^3); element mass = density x cell volume.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// Young modulus of the beams, `E_mu` (Pa). Paper: 182.29e9.
+    pub e_mu: f64,
+    /// Poisson ratio of the beams, `nu_mu` (shear modulus `G = E / (2 (1 + nu))`). Paper: 0.3.
+    pub nu_mu: f64,
+    /// Beam radius ratio, `r_mu`: `R_beam = r_mu (R_i + R_j) / 2`. Paper: 0.6.
+    pub r_mu: f64,
+}
+
+fn default_density() -> f64 {
+    2400.0
+}
+
+/// Which area ratio turns `G_fI` into the bond's `G_I` (paper eq. 4, MODEL.md "Paper issues").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AreaRatioSpec {
+    /// `G_I = (A_vorono / A_beam) G_fI`: energy-consistent (default).
+    #[default]
+    VoronoiOverBeam,
+    /// `G_I = (A_beam / A_vorono) G_fI`: as printed in the paper.
+    BeamOverVoronoi,
+}
+
+/// Multipliers of the default mode II* stiffnesses (paper eq. 5-6):
+/// `K_shear = shear E0/L0`, `K_bending = bending E0/L0`, `K_torsion = torsion G0/L0`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModeIIStiffnessSpec {
+    /// Factor on `E0 / L0` for shear.
+    #[serde(default = "one")]
+    pub shear: f64,
+    /// Factor on `E0 / L0` for bending.
+    #[serde(default = "one")]
+    pub bending: f64,
+    /// Factor on `G0 / L0` for torsion.
+    #[serde(default = "one")]
+    pub torsion: f64,
+}
+
+impl Default for ModeIIStiffnessSpec {
+    fn default() -> Self {
+        Self {
+            shear: 1.0,
+            bending: 1.0,
+            torsion: 1.0,
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// How eq. 6 measures the shear and bending of a beam.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Eq6MagnitudesSpec {
+    /// `sqrt(F_y^2 + F_z^2)` and the end-moment magnitudes: independent of
+    /// the arbitrary orientation of the chord frame about the axis (default).
+    #[default]
+    Norm,
+    /// `|F_y| + |F_z|`, `|T_y| + |T_z|` as printed: depends on that orientation.
+    ComponentSum,
+}
+
+/// A bond whose pure mode would snap back (`2 G <= K delta_e^2`: fracture
+/// energy not above the elastic energy at onset), e.g. a long bond with a
+/// small Voronoi facet in a coarse packing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SnapBackSpec {
+    /// Refuse the case before the run, naming the bond (default).
+    #[default]
+    Refuse,
+    /// Lower that bond's onset opening to `sqrt(G/K)`, keeping its fracture
+    /// energy; the number of such bonds is reported.
+    CapStrength,
+}
+
+/// The damaging beam (paper eq. 1-8, Table 3). Absent: the beams stay elastic
+/// and no damage law is evaluated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DamageSpec {
+    /// Mode I fracture energy `G_fI` (J/m^2). Paper: 101.
+    pub g_fi: f64,
+    /// Elastic limit strain in mode I*, `eps_eI`. Paper: 7.18e-5.
+    pub eps_ei: f64,
+    /// Mode II* factor `alpha`: `delta_eII = alpha delta_eI`, `G_II = alpha G_I`. Paper: 8.
+    pub alpha: f64,
+    /// Area ratio of eq. 4.
+    #[serde(default)]
+    pub area_ratio: AreaRatioSpec,
+    /// Mode II* stiffness factors of eq. 5-6.
+    #[serde(default)]
+    pub mode_ii_stiffness: ModeIIStiffnessSpec,
+    /// Shear and bending magnitudes of eq. 6.
+    #[serde(default)]
+    pub eq6_magnitudes: Eq6MagnitudesSpec,
+    /// Bonds whose law would snap back.
+    #[serde(default)]
+    pub snap_back: SnapBackSpec,
+}
+
+/// How the closure bending/torsion/shear are measured (`dem_closure::closure`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ClosureMomentsSpec {
+    /// From the state the crack lips closed in (energy-safe default).
+    #[default]
+    LockedAtClosure,
+    /// `D` times the intact loads from the undeformed state (MODEL.md literal; not conservative).
+    Intact,
+}
+
+/// Crack closure, the unilateral effect (paper eq. 9-10). Absent: no closure.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ClosureSpec {
+    /// Measure of the closure moments.
+    #[serde(default)]
+    pub moments: ClosureMomentsSpec,
+}
+
+/// Initial internal prestress (paper section 3, MODEL.md section 4): beams get
+/// the non-interpenetrating rest length and the free specimen is equilibrated
+/// before loading. Absent: rest length = initial centroid distance, stress free.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PrestressSpec {
+    /// The rest lengths grow from the packing's centroid distances to their
+    /// prestressed values over this many wave transits of the specimen
+    /// height (smoothstep), so that the release of the prestrain is
+    /// quasi-static: a sudden release overshoots into tension and damages
+    /// the lattice.
+    #[serde(default = "default_ramp_transits")]
+    pub ramp_transits: f64,
+    /// Most steps of the damped equilibration (ramp included).
+    #[serde(default = "default_equilibration_steps")]
+    pub equilibration_steps: u64,
+    /// Equilibrium when kinetic energy < this fraction of elastic energy.
+    #[serde(default = "default_equilibrium_tolerance")]
+    pub kinetic_tolerance: f64,
+}
+
+impl Default for PrestressSpec {
+    fn default() -> Self {
+        Self {
+            ramp_transits: default_ramp_transits(),
+            equilibration_steps: default_equilibration_steps(),
+            kinetic_tolerance: default_equilibrium_tolerance(),
+        }
+    }
+}
+
+fn default_ramp_transits() -> f64 {
+    20.0
+}
+
+fn default_equilibration_steps() -> u64 {
+    200_000
+}
+
+fn default_equilibrium_tolerance() -> f64 {
+    1e-6
+}
+
+/// Which models a scene contains. Only those present are in the step loop.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// Damaging beams.
+    #[serde(default)]
+    pub damage: Option<DamageSpec>,
+    /// Crack closure (needs damage).
+    #[serde(default)]
+    pub closure: Option<ClosureSpec>,
+    /// Initial internal prestress.
+    #[serde(default)]
+    pub prestress: Option<PrestressSpec>,
+}
+
+/// Damping of the quasi-static explicit runs (MODEL.md section 5).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DampingSpec {
+    /// No damping: dynamics.
+    None,
+    /// Local (Cundall) non-viscous damping: each force component is reduced
+    /// by `coefficient |F|` against the velocity.
+    Local {
+        /// In [0, 1). Typical quasi-static value 0.7.
+        coefficient: f64,
+    },
+    /// Viscous damping `F = -c m v` (and `-c I omega`), `c = 2 ratio omega_ref`
+    /// with `omega_ref` the lowest axial mode estimate of the specimen.
+    Viscous {
+        /// Fraction of critical damping of that mode, > 0.
+        ratio: f64,
+    },
+}
+
+impl Default for DampingSpec {
+    fn default() -> Self {
+        DampingSpec::Local { coefficient: 0.7 }
+    }
+}
+
+/// Numerical settings of the solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Time step = safety / (largest sqrt(k/m) over bonds and elements), MODEL.md section 5.
+    #[serde(default = "default_safety")]
+    pub time_step_safety: f64,
+    /// Damping.
+    #[serde(default)]
+    pub damping: DampingSpec,
+    /// Hard limit on the number of steps of the loading (the run stops with a diagnostic).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
+    /// The run stops as unstable when `E_el + E_kin` exceeds the energy put in
+    /// (external work + initial elastic energy) by more than this fraction.
+    #[serde(default = "default_energy_growth")]
+    pub energy_growth_tolerance: f64,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        Self {
+            time_step_safety: default_safety(),
+            damping: DampingSpec::default(),
+            max_steps: default_max_steps(),
+            energy_growth_tolerance: default_energy_growth(),
+        }
+    }
+}
+
+fn default_safety() -> f64 {
+    0.3
+}
+
+fn default_max_steps() -> u64 {
+    20_000_000
+}
+
+fn default_energy_growth() -> f64 {
+    0.05
+}
+
+/// Lateral (x, z) and rotational freedom of the platen elements.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatenSpec {
+    /// Platen elements glued: lateral translation and rotation fixed (default).
+    #[default]
+    Glued,
+    /// Platen elements free to slide laterally and rotate; only y is imposed.
+    Sliding,
+}
+
+/// One segment of the loading path: the top platen moves along y (tension
+/// positive) until the target is reached.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SegmentSpec {
+    /// Until the gauge strain reaches `target`.
+    Strain {
+        /// Gauge strain.
+        target: f64,
+    },
+    /// Until the net-section stress reaches `target` (Pa).
+    Stress {
+        /// Pa, tension positive.
+        target: f64,
+    },
+    /// Until the stress reaches `target` x the highest tensile stress so far
+    /// (e.g. -1.0: compression down to about -f_t).
+    StressOverPeak {
+        /// Multiple of the running tensile peak.
+        target: f64,
+    },
+    /// Extension past the peak until the stress falls below `peak_fraction` x peak.
+    Softening {
+        /// In (0, 1).
+        peak_fraction: f64,
+    },
+}
+
+/// The loading: two platen layers, the bottom fixed, the top following a path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingSpec {
+    /// Nominal strain rate of the specimen (1/s): platen speed = rate x height.
+    pub strain_rate: f64,
+    /// Steps over which the platen speed ramps up (smoothstep) after each
+    /// reversal, to limit stress waves.
+    #[serde(default = "default_ramp_steps")]
+    pub ramp_steps: u64,
+    /// Platen freedom.
+    #[serde(default)]
+    pub platens: PlatenSpec,
+    /// The segments, in order.
+    pub path: Vec<SegmentSpec>,
+}
+
+fn default_ramp_steps() -> u64 {
+    200
+}
+
+fn finite_positive(errors: &mut Vec<InputError>, path: &str, name: &str, v: f64) {
+    if !(v.is_finite() && v > 0.0) {
+        errors.push(InputError {
+            path: format!("{path}.{name}"),
+            reason: format!("must be a finite number > 0, got {v}"),
+        });
+    }
+}
+
+impl MaterialSpec {
+    /// Physical validation: positive moduli and density, `0 < nu < 0.5`, `0 < r_mu <= 1`.
+    pub fn validate(&self, path: &str) -> Vec<InputError> {
+        let mut e = Vec::new();
+        finite_positive(&mut e, path, "density", self.density);
+        finite_positive(&mut e, path, "e_mu", self.e_mu);
+        if !(self.nu_mu > 0.0 && self.nu_mu < 0.5) {
+            e.push(InputError {
+                path: format!("{path}.nu_mu"),
+                reason: format!("Poisson ratio must be in (0, 0.5), got {}", self.nu_mu),
+            });
+        }
+        if !(self.r_mu > 0.0 && self.r_mu <= 1.0) {
+            e.push(InputError {
+                path: format!("{path}.r_mu"),
+                reason: format!(
+                    "beam radius ratio must be in (0, 1] (beam inside the element), got {}",
+                    self.r_mu
+                ),
+            });
+        }
+        e
+    }
+}
+
+impl ModelSpec {
+    /// Validation of the model parameters (the per-bond energy condition
+    /// `2 G > K delta_e^2` needs the bonds and is checked when the scene is
+    /// assembled, before the run).
+    pub fn validate(&self, path: &str) -> Vec<InputError> {
+        let mut e = Vec::new();
+        if let Some(d) = &self.damage {
+            let p = format!("{path}.damage");
+            finite_positive(&mut e, &p, "g_fi", d.g_fi);
+            finite_positive(&mut e, &p, "eps_ei", d.eps_ei);
+            finite_positive(&mut e, &p, "alpha", d.alpha);
+            if d.eps_ei.is_finite() && d.eps_ei >= 0.1 {
+                e.push(InputError {
+                    path: format!("{p}.eps_ei"),
+                    reason: format!(
+                        "elastic limit strain {} is outside the small-strain beam theory (< 0.1)",
+                        d.eps_ei
+                    ),
+                });
+            }
+            let m = &d.mode_ii_stiffness;
+            let pm = format!("{p}.mode_ii_stiffness");
+            finite_positive(&mut e, &pm, "shear", m.shear);
+            finite_positive(&mut e, &pm, "bending", m.bending);
+            finite_positive(&mut e, &pm, "torsion", m.torsion);
+        }
+        if self.closure.is_some() && self.damage.is_none() {
+            e.push(InputError {
+                path: format!("{path}.closure"),
+                reason: "closure acts on damaged bonds only: it needs model.damage".into(),
+            });
+        }
+        if let Some(p) = &self.prestress {
+            let pp = format!("{path}.prestress");
+            if p.equilibration_steps == 0 {
+                e.push(InputError {
+                    path: format!("{pp}.equilibration_steps"),
+                    reason: "must be > 0".into(),
+                });
+            }
+            finite_positive(&mut e, &pp, "kinetic_tolerance", p.kinetic_tolerance);
+            finite_positive(&mut e, &pp, "ramp_transits", p.ramp_transits);
+        }
+        e
+    }
+}
+
+impl SolverSpec {
+    /// Validation of the numerical settings.
+    pub fn validate(&self, path: &str) -> Vec<InputError> {
+        let mut e = Vec::new();
+        if !(self.time_step_safety > 0.0 && self.time_step_safety <= 1.0) {
+            e.push(InputError {
+                path: format!("{path}.time_step_safety"),
+                reason: format!(
+                    "must be in (0, 1] (fraction of the critical step estimate), got {}",
+                    self.time_step_safety
+                ),
+            });
+        }
+        match self.damping {
+            DampingSpec::None => {}
+            DampingSpec::Local { coefficient } => {
+                if !(0.0..1.0).contains(&coefficient) {
+                    e.push(InputError {
+                        path: format!("{path}.damping.coefficient"),
+                        reason: format!("local damping must be in [0, 1), got {coefficient}"),
+                    });
+                }
+            }
+            DampingSpec::Viscous { ratio } => {
+                finite_positive(&mut e, &format!("{path}.damping"), "ratio", ratio)
+            }
+        }
+        if self.max_steps == 0 {
+            e.push(InputError {
+                path: format!("{path}.max_steps"),
+                reason: "must be > 0".into(),
+            });
+        }
+        finite_positive(
+            &mut e,
+            path,
+            "energy_growth_tolerance",
+            self.energy_growth_tolerance,
+        );
+        e
+    }
+}
+
+impl LoadingSpec {
+    /// Validation of the loading path: a rate, at least one segment, each
+    /// target finite and reachable from where the previous segment ends.
+    pub fn validate(&self, path: &str) -> Vec<InputError> {
+        let mut e = Vec::new();
+        finite_positive(&mut e, path, "strain_rate", self.strain_rate);
+        if self.path.is_empty() {
+            e.push(InputError {
+                path: format!("{path}.path"),
+                reason: "the loading path has no segment".into(),
+            });
+        }
+        let mut last_strain: Option<f64> = Some(0.0);
+        let mut last_stress: Option<f64> = Some(0.0);
+        for (k, s) in self.path.iter().enumerate() {
+            let p = format!("{path}.path[{k}]");
+            match *s {
+                SegmentSpec::Strain { target } => {
+                    if !target.is_finite() || target.abs() >= 0.1 {
+                        e.push(InputError {
+                            path: format!("{p}.target"),
+                            reason: format!(
+                                "strain target must be finite and |eps| < 0.1, got {target}"
+                            ),
+                        });
+                    } else if last_strain == Some(target) {
+                        e.push(InputError {
+                            path: format!("{p}.target"),
+                            reason: format!(
+                                "the path is already at strain {target}: the segment would do nothing"
+                            ),
+                        });
+                    }
+                    last_strain = Some(target);
+                    last_stress = None;
+                }
+                SegmentSpec::Stress { target } => {
+                    if !target.is_finite() {
+                        e.push(InputError {
+                            path: format!("{p}.target"),
+                            reason: format!("stress target must be finite, got {target}"),
+                        });
+                    } else if last_stress == Some(target) {
+                        e.push(InputError {
+                            path: format!("{p}.target"),
+                            reason: format!(
+                                "the path is already at stress {target} Pa: the segment would do nothing"
+                            ),
+                        });
+                    }
+                    last_stress = Some(target);
+                    last_strain = None;
+                }
+                SegmentSpec::StressOverPeak { target } => {
+                    if !target.is_finite() || target >= 1.0 {
+                        e.push(InputError {
+                            path: format!("{p}.target"),
+                            reason: format!(
+                                "multiple of the tensile peak must be finite and < 1 (the peak cannot be exceeded), got {target}"
+                            ),
+                        });
+                    }
+                    last_strain = None;
+                    last_stress = None;
+                }
+                SegmentSpec::Softening { peak_fraction } => {
+                    if !(peak_fraction > 0.0 && peak_fraction < 1.0) {
+                        e.push(InputError {
+                            path: format!("{p}.peak_fraction"),
+                            reason: format!("must be in (0, 1), got {peak_fraction}"),
+                        });
+                    }
+                    last_strain = None;
+                    last_stress = None;
+                }
+            }
+        }
+        e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_fields_are_refused() {
+        let r: Result<MaterialSpec, _> =
+            serde_json::from_str(r#"{"e_mu": 1e9, "nu_mu": 0.3, "r_mu": 0.6, "young": 3}"#);
+        assert!(r.unwrap_err().to_string().contains("young"));
+    }
+
+    #[test]
+    fn material_errors_name_the_field() {
+        let m = MaterialSpec {
+            density: 2400.0,
+            e_mu: -1.0,
+            nu_mu: 0.5,
+            r_mu: 0.6,
+        };
+        let e = m.validate("material");
+        assert_eq!(e.len(), 2);
+        assert_eq!(e[0].path, "material.e_mu");
+        assert_eq!(e[1].path, "material.nu_mu");
+    }
+
+    #[test]
+    fn empty_and_unreachable_paths_are_refused() {
+        let mut l = LoadingSpec {
+            strain_rate: 1.0,
+            ramp_steps: 10,
+            platens: PlatenSpec::Glued,
+            path: vec![],
+        };
+        assert_eq!(l.validate("loading")[0].path, "loading.path");
+        l.path = vec![
+            SegmentSpec::Strain { target: 1e-4 },
+            SegmentSpec::Strain { target: 1e-4 },
+            SegmentSpec::StressOverPeak { target: 1.5 },
+        ];
+        let e = l.validate("loading");
+        assert_eq!(e.len(), 2);
+        assert_eq!(e[0].path, "loading.path[1].target");
+        assert_eq!(e[1].path, "loading.path[2].target");
+    }
+
+    #[test]
+    fn closure_needs_damage() {
+        let m = ModelSpec {
+            closure: Some(ClosureSpec::default()),
+            ..Default::default()
+        };
+        assert_eq!(m.validate("model")[0].path, "model.closure");
+    }
+}

@@ -1,0 +1,521 @@
+//! The two passes of a step, both parallel over fixed-size chunks.
+//!
+//! * [`bond_pass`]: per bond, kinematics, damage law, closure and the loads on
+//!   both ends, written to the bond (no shared accumulation).
+//! * [`element_pass`]: per element, gather of its bonds' loads in a fixed
+//!   order, then velocity Verlet (MODEL.md section 5) with damping.
+//!
+//! Per-chunk statistics are collected in chunk order and summed sequentially,
+//! so every result is bit-identical whatever the thread count.
+
+use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads};
+use dem_closure::closure::{ClosureModel, ClosureMoments};
+use dem_damage::{BROKEN_DAMAGE, ModeIISplit};
+use glam::{DMat3, DQuat, DVec3};
+use rayon::prelude::*;
+
+use crate::config::{DampingSpec, PlatenSpec};
+use crate::scene::{Adjacency, BondConst, BondLaw, BondState, Bonds, Elements, Scene, role};
+
+/// Bonds per parallel chunk.
+pub const BOND_CHUNK: usize = 512;
+/// Elements per parallel chunk.
+pub const ELEMENT_CHUNK: usize = 256;
+
+/// What a chunk of the bond pass reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondStats {
+    /// Energy dissipated by damage in this pass (J): `sum psi0 dD`.
+    pub w_damage: f64,
+    /// Closure energy released by reopening lips (J).
+    pub w_released: f64,
+    /// Evaluations of the damage law.
+    pub law_evaluations: u64,
+    /// Bonds that broke in this pass.
+    pub newly_broken: u64,
+}
+
+impl BondStats {
+    fn add(mut self, o: &BondStats) -> Self {
+        self.w_damage += o.w_damage;
+        self.w_released += o.w_released;
+        self.law_evaluations += o.law_evaluations;
+        self.newly_broken += o.newly_broken;
+        self
+    }
+}
+
+/// Sums chunk statistics in chunk order (deterministic).
+pub fn sum_bond_stats(chunks: &[BondStats]) -> BondStats {
+    chunks.iter().fold(BondStats::default(), |a, c| a.add(c))
+}
+
+/// Evaluates every bond at the current element state and writes its loads.
+/// Dispatches once to the pass monomorphised for the scene's components.
+pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
+    let c = scene.params.components;
+    let opts = BondOptions {
+        moments: scene.params.closure_moments,
+        eq6_norm: scene.params.eq6_norm,
+    };
+    let (el, bonds) = (&scene.elements, &mut scene.bonds);
+    match (c.damage, c.closure) {
+        (false, _) => run_bonds::<false, false>(el, bonds, opts, out),
+        (true, false) => run_bonds::<true, false>(el, bonds, opts, out),
+        (true, true) => run_bonds::<true, true>(el, bonds, opts, out),
+    }
+}
+
+/// Scene-wide switches of the bond pass.
+#[derive(Clone, Copy)]
+struct BondOptions {
+    moments: ClosureMoments,
+    eq6_norm: bool,
+}
+
+fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
+    el: &Elements,
+    bonds: &mut Bonds,
+    opts: BondOptions,
+    out: &mut Vec<BondStats>,
+) {
+    let (pos, rot) = (&el.position[..], &el.rotation[..]);
+    let constant = &bonds.constant[..];
+    let laws = &bonds.law[..];
+    bonds
+        .loads
+        .par_chunks_mut(BOND_CHUNK)
+        .zip(bonds.state.par_chunks_mut(BOND_CHUNK))
+        .enumerate()
+        .map(|(c, (loads, states))| {
+            let base = c * BOND_CHUNK;
+            let mut st = BondStats::default();
+            for (k, (load, state)) in loads.iter_mut().zip(states.iter_mut()).enumerate() {
+                let b = &constant[base + k];
+                let law = if DAMAGE { Some(&laws[base + k]) } else { None };
+                *load = bond_loads::<DAMAGE, CLOSURE>(b, law, state, pos, rot, opts, &mut st);
+            }
+            st
+        })
+        .collect_into_vec(out);
+}
+
+/// Loads of one bond (eq. 1, 2-8, 9-10), updating its history.
+#[inline(always)]
+fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
+    b: &BondConst,
+    law: Option<&BondLaw>,
+    state: &mut BondState,
+    pos: &[DVec3],
+    rot: &[DMat3],
+    opts: BondOptions,
+    st: &mut BondStats,
+) -> dem_beam::ElementLoads {
+    let (i, j) = (b.i as usize, b.j as usize);
+    let kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
+    let intact = BeamLoads::elastic(&b.section, &kin);
+    if !DAMAGE {
+        return intact.element_loads(&kin);
+    }
+    let law = law.expect("damage scenes carry one law per bond");
+    let d_prev = state.damage;
+    if d_prev < 1.0 {
+        let (shear_force, bending_force) = if opts.eq6_norm {
+            (
+                intact.shear_force_norm(),
+                intact.bending_force_norm(kin.length),
+            )
+        } else {
+            (intact.shear_force(), intact.bending_force(kin.length))
+        };
+        let split = ModeIISplit {
+            shear_force,
+            bending_force,
+            delta_shear_bending: kin.curve_excess(),
+            delta_torsion: kin.torsion_displacement(b.r_beam),
+        };
+        let k_ii = law.mode_ii.weighted(&split);
+        let mix = law.law.mix_with_k_ii(
+            kin.elongation(b.section.l0),
+            split.delta_shear_bending + split.delta_torsion,
+            k_ii,
+        );
+        st.law_evaluations += 1;
+        let mut d = mix.damage(d_prev);
+        if d >= BROKEN_DAMAGE {
+            d = 1.0;
+            st.newly_broken += 1;
+        }
+        if d > d_prev {
+            // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
+            // independent of the current D when locked at closure).
+            st.w_damage += BeamEnergy::elastic(&b.section, &kin).total() * (d - d_prev);
+            state.damage = d;
+        }
+    }
+    let d = state.damage;
+    let mut total = intact.scaled(1.0 - d);
+    if CLOSURE {
+        let model = ClosureModel {
+            a_vorono: b.a_vorono,
+            moments: opts.moments,
+        };
+        let c = model.loads(&b.section, &kin, d, &mut state.closure);
+        st.w_released += c.released;
+        total = total + c.loads;
+    }
+    total.element_loads(&kin)
+}
+
+/// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
+/// A separate pass, run at output steps only.
+pub fn elastic_energy(scene: &Scene) -> f64 {
+    let el = &scene.elements;
+    let bonds = &scene.bonds;
+    let moments = scene.params.closure_moments;
+    let closure = scene.params.components.closure;
+    let partial: Vec<f64> = bonds
+        .constant
+        .par_chunks(BOND_CHUNK)
+        .zip(bonds.state.par_chunks(BOND_CHUNK))
+        .map(|(cs, ss)| {
+            let mut e = 0.0;
+            for (b, s) in cs.iter().zip(ss) {
+                let (i, j) = (b.i as usize, b.j as usize);
+                let kin = BeamKinematics::new(
+                    &b.anchors,
+                    el.position[i],
+                    &el.rotation[i],
+                    el.position[j],
+                    &el.rotation[j],
+                );
+                e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section, &kin).total();
+                if closure {
+                    let model = ClosureModel {
+                        a_vorono: b.a_vorono,
+                        moments,
+                    };
+                    e += model.energy(&b.section, &kin, &s.closure);
+                }
+            }
+            e
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// What a chunk of the element pass reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ElementStats {
+    /// Kinetic energy of the free degrees of freedom at the full step (J).
+    pub kinetic: f64,
+    /// Work of the damping forces in the half kick that completes this step (J, >= 0).
+    pub w_damping_complete: f64,
+    /// Work of the damping forces in the half kick that starts the next step (J, >= 0).
+    pub w_damping_start: f64,
+    /// External work of the platens over the last drift (J).
+    pub w_ext: f64,
+    /// Sum of the bonds' y-forces on the top platen elements (N).
+    pub reaction_top: f64,
+    /// Sum of the bonds' y-forces on the bottom platen elements (N).
+    pub reaction_bottom: f64,
+    /// Sums over the gauge sets (m): y of the lower and upper gauge planes,
+    /// x of the two x-side layers, z of the two z-side layers
+    /// (order of [`role::GAUGES`]).
+    pub gauge: [f64; 6],
+    /// First element (index) with a non-finite state, or `u32::MAX`.
+    pub first_non_finite: u32,
+}
+
+impl ElementStats {
+    fn empty() -> Self {
+        ElementStats {
+            first_non_finite: u32::MAX,
+            ..Default::default()
+        }
+    }
+
+    fn add(mut self, o: &ElementStats) -> Self {
+        self.kinetic += o.kinetic;
+        self.w_damping_complete += o.w_damping_complete;
+        self.w_damping_start += o.w_damping_start;
+        self.w_ext += o.w_ext;
+        self.reaction_top += o.reaction_top;
+        self.reaction_bottom += o.reaction_bottom;
+        for (a, b) in self.gauge.iter_mut().zip(&o.gauge) {
+            *a += b;
+        }
+        self.first_non_finite = self.first_non_finite.min(o.first_non_finite);
+        self
+    }
+}
+
+/// Sums chunk statistics in chunk order (deterministic).
+pub fn sum_element_stats(chunks: &[ElementStats]) -> ElementStats {
+    chunks.iter().fold(ElementStats::empty(), |a, c| a.add(c))
+}
+
+/// How the element pass moves the elements this step.
+#[derive(Clone, Copy, Debug)]
+pub struct Drive {
+    /// Whether the platen layers are held (false: the whole specimen is free,
+    /// as in the prestress equilibration).
+    pub platens_active: bool,
+    /// y-velocity of the top platen over the coming drift (m/s).
+    pub top_velocity: f64,
+    /// Whether to complete the previous step's second half kick (false only
+    /// for the very first pass, whose velocities are the initial ones).
+    pub complete_kick: bool,
+}
+
+/// Gathers the loads, finishes the velocity Verlet step (half kick), measures,
+/// then starts the next one (half kick, drift). Positions and rotations are
+/// left at the next step; measurements refer to the current one.
+pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>) {
+    let p = &scene.params;
+    let (dt, damping, viscous_c, platens) = (p.dt, p.damping, p.viscous_c, p.platens);
+    let loads = &scene.bonds.loads[..];
+    let adj = &scene.adjacency;
+    let el = &mut scene.elements;
+    let n = el.position.len();
+    let chunks = n.div_ceil(ELEMENT_CHUNK);
+    let ctx = Ctx {
+        dt,
+        damping,
+        viscous_c,
+        platens,
+        drive,
+    };
+    (
+        el.position.par_chunks_mut(ELEMENT_CHUNK),
+        el.velocity.par_chunks_mut(ELEMENT_CHUNK),
+        el.orientation.par_chunks_mut(ELEMENT_CHUNK),
+        el.rotation.par_chunks_mut(ELEMENT_CHUNK),
+        el.angular_momentum.par_chunks_mut(ELEMENT_CHUNK),
+        el.force.par_chunks_mut(ELEMENT_CHUNK),
+        el.torque.par_chunks_mut(ELEMENT_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .map(|(c, (x, v, q, r, l, f, t))| {
+            let base = c * ELEMENT_CHUNK;
+            let mut st = ElementStats::empty();
+            for k in 0..x.len() {
+                let e = base + k;
+                let mut s = ElementSlot {
+                    x: &mut x[k],
+                    v: &mut v[k],
+                    q: &mut q[k],
+                    r: &mut r[k],
+                    l: &mut l[k],
+                    f: &mut f[k],
+                    t: &mut t[k],
+                };
+                let m = el.mass[e];
+                let inertia = el.inertia[e];
+                let role = el.role[e];
+                update_element(&ctx, e, m, inertia, role, adj, loads, &mut s, &mut st);
+            }
+            st
+        })
+        .collect_into_vec(out);
+    debug_assert_eq!(out.len(), chunks);
+}
+
+struct Ctx {
+    dt: f64,
+    damping: DampingSpec,
+    viscous_c: f64,
+    platens: PlatenSpec,
+    drive: Drive,
+}
+
+struct ElementSlot<'a> {
+    x: &'a mut DVec3,
+    v: &'a mut DVec3,
+    q: &'a mut DQuat,
+    r: &'a mut DMat3,
+    l: &'a mut DVec3,
+    f: &'a mut DVec3,
+    t: &'a mut DVec3,
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn update_element(
+    ctx: &Ctx,
+    e: usize,
+    m: f64,
+    inertia: DVec3,
+    role: u8,
+    adj: &Adjacency,
+    loads: &[dem_beam::ElementLoads],
+    s: &mut ElementSlot,
+    st: &mut ElementStats,
+) {
+    let h = 0.5 * ctx.dt;
+    // Gather in the adjacency's fixed order.
+    let mut f = DVec3::ZERO;
+    let mut t = DVec3::ZERO;
+    for &entry in adj.of(e) {
+        let b = &loads[(entry >> 1) as usize];
+        if entry & 1 == 0 {
+            f += b.f1;
+            t += b.t1;
+        } else {
+            f += b.f2;
+            t += b.t2;
+        }
+    }
+    let f_old = *s.f;
+    *s.f = f;
+    *s.t = t;
+
+    let held = ctx.drive.platens_active && role & role::PLATEN != 0;
+    let rotation_free = !held || ctx.platens == PlatenSpec::Sliding;
+    if held {
+        // External work over the last drift: the platen holds the element
+        // against the bonds' force (trapezoid in time).
+        st.w_ext -= 0.5 * (f_old.y + f.y) * s.v.y * ctx.dt;
+        if role & role::TOP != 0 {
+            st.reaction_top += f.y;
+        } else {
+            st.reaction_bottom += f.y;
+        }
+    }
+    if role & role::GAUGE_ANY != 0 {
+        for (k, (flag, axis)) in role::GAUGES.iter().enumerate() {
+            if role & flag != 0 {
+                st.gauge[k] += s.x[*axis];
+            }
+        }
+    }
+
+    // Translation: the free components get the two half kicks.
+    let free = if !held {
+        DVec3::ONE
+    } else if ctx.platens == PlatenSpec::Sliding {
+        DVec3::new(1.0, 0.0, 1.0)
+    } else {
+        DVec3::ZERO
+    };
+    let mut v = *s.v;
+    if ctx.drive.complete_kick {
+        let (v1, w) = kick(ctx, v, f, m, h, free);
+        v = v1;
+        st.w_damping_complete += w;
+    }
+    st.kinetic += 0.5 * m * (v * free).length_squared();
+    let (v1, w) = kick(ctx, v, f, m, h, free);
+    v = v1;
+    st.w_damping_start += w;
+    if held {
+        let vy = if role & role::TOP != 0 {
+            ctx.drive.top_velocity
+        } else {
+            0.0
+        };
+        v = v * free + DVec3::new(0.0, vy, 0.0);
+    }
+    *s.v = v;
+    *s.x += v * ctx.dt;
+
+    // Rotation: world angular momentum L, dL/dt = torque (equivalent to
+    // Euler's equations with the gyroscopic term in the principal frame).
+    if rotation_free {
+        let mut l = *s.l;
+        if ctx.drive.complete_kick {
+            let (l1, w) = kick_rot(ctx, l, t, *s.r, inertia, h);
+            l = l1;
+            st.w_damping_complete += w;
+        }
+        let omega = world_omega(*s.r, inertia, l);
+        st.kinetic += 0.5 * omega.dot(l);
+        let (l1, w) = kick_rot(ctx, l, t, *s.r, inertia, h);
+        l = l1;
+        st.w_damping_start += w;
+        *s.l = l;
+        // Implicit-midpoint orientation update (one predictor), body frame.
+        let q = *s.q;
+        let w_body = (s.r.transpose() * l) / inertia;
+        let q_mid = (q * DQuat::from_scaled_axis(w_body * h)).normalize();
+        let w_mid = (DMat3::from_quat(q_mid).transpose() * l) / inertia;
+        let q_new = (q * DQuat::from_scaled_axis(w_mid * ctx.dt)).normalize();
+        *s.q = q_new;
+        *s.r = DMat3::from_quat(q_new);
+    } else {
+        *s.l = DVec3::ZERO;
+    }
+    if !(s.x.is_finite() && f.is_finite() && t.is_finite() && s.l.is_finite()) {
+        st.first_non_finite = st.first_non_finite.min(e as u32);
+    }
+}
+
+#[inline(always)]
+fn world_omega(r: DMat3, inertia: DVec3, l: DVec3) -> DVec3 {
+    r * ((r.transpose() * l) / inertia)
+}
+
+/// Half kick of the free translational components with damping; returns the
+/// new velocity and the damping work.
+#[inline(always)]
+fn kick(ctx: &Ctx, v: DVec3, f: DVec3, m: f64, h: f64, free: DVec3) -> (DVec3, f64) {
+    let fd = match ctx.damping {
+        DampingSpec::None => DVec3::ZERO,
+        DampingSpec::Local { coefficient } => -coefficient * f.abs() * signum0(v),
+        DampingSpec::Viscous { .. } => -ctx.viscous_c * m * v,
+    };
+    let fd = fd * free;
+    (v + (f * free + fd) * (h / m), -fd.dot(v) * h)
+}
+
+/// Half kick of the angular momentum with damping; returns the new angular
+/// momentum and the damping work.
+#[inline(always)]
+fn kick_rot(ctx: &Ctx, l: DVec3, t: DVec3, r: DMat3, inertia: DVec3, h: f64) -> (DVec3, f64) {
+    let omega = world_omega(r, inertia, l);
+    let td = match ctx.damping {
+        DampingSpec::None => DVec3::ZERO,
+        DampingSpec::Local { coefficient } => -coefficient * t.abs() * signum0(omega),
+        // c I omega = c L.
+        DampingSpec::Viscous { .. } => -ctx.viscous_c * l,
+    };
+    (l + (t + td) * h, -td.dot(omega) * h)
+}
+
+/// Component-wise sign with sign(0) = 0 (no damping force on a resting component).
+#[inline(always)]
+fn signum0(v: DVec3) -> DVec3 {
+    DVec3::new(sgn(v.x), sgn(v.y), sgn(v.z))
+}
+
+#[inline(always)]
+fn sgn(a: f64) -> f64 {
+    if a > 0.0 {
+        1.0
+    } else if a < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Per-element virial stress (Pa) from the loads of the last bond pass.
+pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
+    let el = &scene.elements;
+    let bonds = &scene.bonds;
+    let adj = &scene.adjacency;
+    (0..el.len())
+        .into_par_iter()
+        .map(|e| {
+            let mut w = DMat3::ZERO;
+            for &entry in adj.of(e) {
+                let k = (entry >> 1) as usize;
+                let b = &bonds.constant[k];
+                let d = el.position[b.j as usize] - el.position[b.i as usize];
+                w += dem_closure::prestress::bond_virial(d, bonds.loads[k].f2) * 0.5;
+            }
+            dem_closure::prestress::symmetric(w) * (1.0 / volume[e])
+        })
+        .collect()
+}

@@ -1,0 +1,536 @@
+//! A scene: the element and bond arrays the step loop works on, assembled from
+//! a prepared specimen and what the case asks for.
+//!
+//! Which models are present is decided here, once: [`Components`] selects the
+//! monomorphised bond pass, so an elastic scene carries no damage or closure
+//! code in its loop.
+
+use dem_beam::{BeamSection, BondAnchors, ElementLoads};
+use dem_closure::closure::{ClosureMoments, ClosureState};
+use dem_closure::prestress::RestLength;
+use dem_damage::{
+    AreaRatio, BondGeometry, BondMaterial, MixedModeLaw, ModeIIFactors, ModeIIStiffness, SnapBack,
+};
+use dem_geometry::{InputError, Specimen};
+use glam::{DMat3, DQuat, DVec3};
+
+use crate::config::{
+    AreaRatioSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec, MaterialSpec, ModelSpec,
+    PlatenSpec, SnapBackSpec,
+};
+
+/// The models present in a scene (MODEL.md section 0: only what the case asks).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Components {
+    /// Damaging beams (eq. 1-8).
+    pub damage: bool,
+    /// Crack closure (eq. 9-10); implies damage.
+    pub closure: bool,
+    /// Initial prestress (rest lengths from the packing, equilibration).
+    pub prestress: bool,
+}
+
+/// Role of an element in the loading (bit flags).
+pub mod role {
+    /// Bottom platen layer (held fixed).
+    pub const BOTTOM: u8 = 1;
+    /// Top platen layer (driven along y).
+    pub const TOP: u8 = 2;
+    /// Lower gauge plane.
+    pub const GAUGE_LOW: u8 = 4;
+    /// Upper gauge plane.
+    pub const GAUGE_HIGH: u8 = 8;
+    /// Layer along the x = min face (lateral strain).
+    pub const SIDE_X_LOW: u8 = 16;
+    /// Layer along the x = max face.
+    pub const SIDE_X_HIGH: u8 = 32;
+    /// Layer along the z = min face.
+    pub const SIDE_Z_LOW: u8 = 64;
+    /// Layer along the z = max face.
+    pub const SIDE_Z_HIGH: u8 = 128;
+    /// Platen element (either layer).
+    pub const PLATEN: u8 = BOTTOM | TOP;
+    /// Any gauge set.
+    pub const GAUGE_ANY: u8 = !PLATEN;
+    /// The gauge sets and the coordinate each one measures, in the order of
+    /// the element pass's sums: (lower, upper) pairs along y, x, z.
+    pub const GAUGES: [(u8, usize); 6] = [
+        (GAUGE_LOW, 1),
+        (GAUGE_HIGH, 1),
+        (SIDE_X_LOW, 0),
+        (SIDE_X_HIGH, 0),
+        (SIDE_Z_LOW, 2),
+        (SIDE_Z_HIGH, 2),
+    ];
+}
+
+/// Element state, structure of arrays (index = element id).
+#[derive(Clone, Debug, Default)]
+pub struct Elements {
+    /// Centre of mass (m).
+    pub position: Vec<DVec3>,
+    /// Velocity (m/s), at full steps.
+    pub velocity: Vec<DVec3>,
+    /// Orientation, body (principal axes) to world.
+    pub orientation: Vec<DQuat>,
+    /// Rotation matrix of `orientation`, cached once per step for the bond pass.
+    pub rotation: Vec<DMat3>,
+    /// Angular momentum in the world frame (kg m^2/s).
+    pub angular_momentum: Vec<DVec3>,
+    /// Mass (kg).
+    pub mass: Vec<f64>,
+    /// Principal moments of inertia (kg m^2).
+    pub inertia: Vec<DVec3>,
+    /// Internal force of the bonds at the last evaluation (N).
+    pub force: Vec<DVec3>,
+    /// Internal torque of the bonds at the last evaluation (N m).
+    pub torque: Vec<DVec3>,
+    /// [`role`] flags.
+    pub role: Vec<u8>,
+    /// Position at the start of loading (m), for displacements.
+    pub reference_position: Vec<DVec3>,
+    /// Orientation at the start of loading, for rotations.
+    pub reference_orientation: Vec<DQuat>,
+}
+
+impl Elements {
+    /// Elements at rest at the given places, with no load.
+    pub fn at_rest(
+        position: Vec<DVec3>,
+        orientation: Vec<DQuat>,
+        mass: Vec<f64>,
+        inertia: Vec<DVec3>,
+        role: Vec<u8>,
+    ) -> Self {
+        let n = position.len();
+        assert!(
+            orientation.len() == n && mass.len() == n && inertia.len() == n && role.len() == n,
+            "one entry per element in every array"
+        );
+        Elements {
+            rotation: orientation.iter().map(|q| DMat3::from_quat(*q)).collect(),
+            velocity: vec![DVec3::ZERO; n],
+            angular_momentum: vec![DVec3::ZERO; n],
+            force: vec![DVec3::ZERO; n],
+            torque: vec![DVec3::ZERO; n],
+            reference_position: position.clone(),
+            reference_orientation: orientation.clone(),
+            position,
+            orientation,
+            mass,
+            inertia,
+            role,
+        }
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// True when there is no element.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+/// Constant data of one bond, read by the bond pass.
+#[derive(Clone, Copy, Debug)]
+pub struct BondConst {
+    /// First element.
+    pub i: u32,
+    /// Second element.
+    pub j: u32,
+    /// Each end's body-frame view of the initial axis.
+    pub anchors: BondAnchors,
+    /// Intact section and rest length `L0`.
+    pub section: BeamSection,
+    /// `R_beam` (m).
+    pub r_beam: f64,
+    /// Shared facet area (m^2).
+    pub a_vorono: f64,
+}
+
+/// Damage data of one bond (present only in damage scenes).
+#[derive(Clone, Copy, Debug)]
+pub struct BondLaw {
+    /// The bond's mixed-mode law.
+    pub law: MixedModeLaw,
+    /// Its mode II* stiffnesses (eq. 5-6).
+    pub mode_ii: ModeIIStiffness,
+}
+
+/// Mutable history of one bond.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BondState {
+    /// Damage `D` in [0, 1].
+    pub damage: f64,
+    /// Crack-closure history.
+    pub closure: ClosureState,
+}
+
+/// All bonds: constants, laws, histories and the loads of the last pass.
+#[derive(Clone, Debug, Default)]
+pub struct Bonds {
+    /// Constant data, one per bond.
+    pub constant: Vec<BondConst>,
+    /// Laws, one per bond in damage scenes, empty otherwise.
+    pub law: Vec<BondLaw>,
+    /// Histories, one per bond.
+    pub state: Vec<BondState>,
+    /// Loads on both elements written by the last bond pass.
+    pub loads: Vec<ElementLoads>,
+}
+
+impl Bonds {
+    /// Number of bonds.
+    pub fn len(&self) -> usize {
+        self.constant.len()
+    }
+
+    /// True when there is no bond.
+    pub fn is_empty(&self) -> bool {
+        self.constant.is_empty()
+    }
+}
+
+/// For each element, its bonds in a fixed order: `(bond << 1) | side`, side 0
+/// = the bond's `i` end. Compressed rows: element `e` owns
+/// `entries[start[e]..start[e + 1]]`. Gathering in this order makes the
+/// summed loads independent of the thread count.
+#[derive(Clone, Debug, Default)]
+pub struct Adjacency {
+    /// Row starts, `len = elements + 1`.
+    pub start: Vec<u32>,
+    /// Entries.
+    pub entries: Vec<u32>,
+}
+
+impl Adjacency {
+    fn build(n_elements: usize, constant: &[BondConst]) -> Self {
+        let mut count = vec![0u32; n_elements + 1];
+        for b in constant {
+            count[b.i as usize + 1] += 1;
+            count[b.j as usize + 1] += 1;
+        }
+        for e in 0..n_elements {
+            count[e + 1] += count[e];
+        }
+        let mut fill = count.clone();
+        let mut entries = vec![0u32; 2 * constant.len()];
+        for (k, b) in constant.iter().enumerate() {
+            for (side, e) in [(0u32, b.i), (1, b.j)] {
+                entries[fill[e as usize] as usize] = ((k as u32) << 1) | side;
+                fill[e as usize] += 1;
+            }
+        }
+        Adjacency {
+            start: count,
+            entries,
+        }
+    }
+
+    /// Bonds of element `e`.
+    #[inline]
+    pub fn of(&self, e: usize) -> &[u32] {
+        &self.entries[self.start[e] as usize..self.start[e + 1] as usize]
+    }
+}
+
+/// Global parameters of the scene.
+#[derive(Clone, Debug)]
+pub struct SceneParams {
+    /// Models present.
+    pub components: Components,
+    /// Closure measure.
+    pub closure_moments: ClosureMoments,
+    /// Eq. 6 with the rotation-invariant norms (true) or the printed component sums.
+    pub eq6_norm: bool,
+    /// Bonds whose onset opening was capped (`SnapBack::CapStrength`).
+    pub capped_bonds: usize,
+    /// Damping.
+    pub damping: DampingSpec,
+    /// Viscous damping constant `c` (1/s) when damping is viscous.
+    pub viscous_c: f64,
+    /// Platen freedom.
+    pub platens: PlatenSpec,
+    /// Net section area (m^2) for the stress.
+    pub net_section_area: f64,
+    /// Gauge length (m) for the strain.
+    pub gauge_length: f64,
+    /// Specimen height along y (m).
+    pub height: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Time for a wave to cross the specimen height (s), from the estimated
+    /// macroscopic modulus.
+    pub transit_time: f64,
+}
+
+/// A scene, ready to step.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Element state.
+    pub elements: Elements,
+    /// Bonds.
+    pub bonds: Bonds,
+    /// Element -> bonds.
+    pub adjacency: Adjacency,
+    /// Global parameters.
+    pub params: SceneParams,
+}
+
+/// Largest `sqrt(k/m)` over bonds, axial and rotational (MODEL.md section 5):
+/// axial and shear stiffness against the lighter element, bending and torsion
+/// against the smaller principal inertia. With closure, the compressive axial
+/// stiffness may reach `E A_vorono / L0`, so the larger area is used: the step
+/// stays valid however the damage evolves (damage only lowers stiffness).
+pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
+    let mut w2 = 0.0f64;
+    for b in constant {
+        let s = &b.section;
+        let (i, j) = (b.i as usize, b.j as usize);
+        let m = elements.mass[i].min(elements.mass[j]);
+        let ii = elements.inertia[i]
+            .min_element()
+            .min(elements.inertia[j].min_element());
+        let area = if closure {
+            s.area.max(b.a_vorono)
+        } else {
+            s.area
+        };
+        let k_axial = s.e * area / s.l0;
+        let k_shear = 12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0);
+        let k_rot = (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0);
+        w2 = w2.max(k_axial.max(k_shear) / m).max(k_rot / ii);
+    }
+    w2.sqrt()
+}
+
+impl Scene {
+    /// Assembles the scene. Every problem is returned with its JSON path:
+    /// a bond whose law is invalid (e.g. `2 G <= K delta_e^2` for a long bond)
+    /// is refused here, before any step.
+    pub fn assemble(
+        specimen: &Specimen,
+        material: &MaterialSpec,
+        model: &ModelSpec,
+        damping: DampingSpec,
+        safety: f64,
+        platens: PlatenSpec,
+    ) -> Result<Scene, Vec<InputError>> {
+        let components = Components {
+            damage: model.damage.is_some(),
+            closure: model.closure.is_some(),
+            prestress: model.prestress.is_some(),
+        };
+        let rest = if components.prestress {
+            RestLength::Prestressed
+        } else {
+            RestLength::Initial
+        };
+        let el = &specimen.elements;
+        let n = el.centroid.len();
+        let mut errors = Vec::new();
+        if n == 0 {
+            errors.push(InputError {
+                path: "specimen".into(),
+                reason: "the specimen has no element".into(),
+            });
+        }
+        if specimen.bonds.is_empty() {
+            errors.push(InputError {
+                path: "specimen".into(),
+                reason: "the specimen has no bond".into(),
+            });
+        }
+        let mut elements = Elements::at_rest(
+            el.centroid.clone(),
+            el.orientation.clone(),
+            el.volume.iter().map(|v| v * material.density).collect(),
+            el.inertia.iter().map(|i| *i * material.density).collect(),
+            vec![0; n],
+        );
+        let sets = &specimen.sets;
+        for (list, flag, name) in [
+            (&sets.bottom, role::BOTTOM, "bottom"),
+            (&sets.top, role::TOP, "top"),
+            (&sets.gauge_low, role::GAUGE_LOW, "gauge_low"),
+            (&sets.gauge_high, role::GAUGE_HIGH, "gauge_high"),
+        ] {
+            if list.is_empty() {
+                errors.push(InputError {
+                    path: "specimen.sets".into(),
+                    reason: format!("the element set `{name}` is empty"),
+                });
+            }
+            for &e in list {
+                elements.role[e as usize] |= flag;
+            }
+        }
+        // Lateral strain layers: the elements within one mean sphere
+        // diameter of the x and z faces of the box.
+        let layer = 2.0 * specimen.packing.mean_radius;
+        let (lo, hi) = (specimen.domain.box_min, specimen.domain.box_max);
+        for (e, x) in el.centroid.iter().enumerate() {
+            for (axis, low, high) in [
+                (0, role::SIDE_X_LOW, role::SIDE_X_HIGH),
+                (2, role::SIDE_Z_LOW, role::SIDE_Z_HIGH),
+            ] {
+                if x[axis] - lo[axis] < layer {
+                    elements.role[e] |= low;
+                }
+                if hi[axis] - x[axis] < layer {
+                    elements.role[e] |= high;
+                }
+            }
+        }
+
+        let material_law = model.damage.as_ref().map(|d| BondMaterial {
+            e0: material.e_mu,
+            nu: material.nu_mu,
+            eps_ei: d.eps_ei,
+            g_fi: d.g_fi,
+            alpha: d.alpha,
+            area_ratio: match d.area_ratio {
+                AreaRatioSpec::VoronoiOverBeam => AreaRatio::VoronoiOverBeam,
+                AreaRatioSpec::BeamOverVoronoi => AreaRatio::BeamOverVoronoi,
+            },
+            mode_ii_stiffness: ModeIIFactors {
+                shear: d.mode_ii_stiffness.shear,
+                bending: d.mode_ii_stiffness.bending,
+                torsion: d.mode_ii_stiffness.torsion,
+            },
+        });
+
+        let b = &specimen.bonds;
+        let nb = b.len();
+        let mut constant = Vec::with_capacity(nb);
+        let mut law = Vec::with_capacity(if components.damage { nb } else { 0 });
+        let mut law_errors = 0usize;
+        let mut capped_bonds = 0usize;
+        let snap_back = match model.damage.as_ref().map(|d| d.snap_back) {
+            Some(SnapBackSpec::CapStrength) => SnapBack::CapStrength,
+            _ => SnapBack::Refuse,
+        };
+        for k in 0..nb {
+            let (i, j) = (b.i[k] as usize, b.j[k] as usize);
+            let l0 = rest.of(b.l0[k], b.l0_free[k]);
+            let r_beam = b.r_beam(k, material.r_mu);
+            let section = BeamSection::circular(material.e_mu, material.nu_mu, r_beam, l0);
+            let anchors = BondAnchors::new(
+                el.centroid[i],
+                el.orientation[i],
+                el.centroid[j],
+                el.orientation[j],
+            );
+            constant.push(BondConst {
+                i: i as u32,
+                j: j as u32,
+                anchors,
+                section,
+                r_beam,
+                a_vorono: b.a_vorono[k],
+            });
+            if let Some(m) = &material_law {
+                let geometry = BondGeometry {
+                    l0,
+                    a_beam: section.area,
+                    a_vorono: b.a_vorono[k],
+                };
+                match m.bond_law_with(&geometry, snap_back) {
+                    Ok((l, mode_ii, capped)) => {
+                        capped_bonds += usize::from(capped);
+                        law.push(BondLaw { law: l, mode_ii })
+                    }
+                    Err(e) => {
+                        law_errors += 1;
+                        if law_errors <= 5 {
+                            errors.push(InputError {
+                                path: "model.damage".into(),
+                                reason: format!(
+                                    "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)",
+                                    b.a_vorono[k] / section.area
+                                ),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        if law_errors > 5 {
+            errors.push(InputError {
+                path: "model.damage".into(),
+                reason: format!("{law_errors} bonds in all have an invalid law"),
+            });
+        }
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        let w_max = max_frequency(&elements, &constant, components.closure);
+        let dt = safety / w_max;
+        let height = specimen.domain.box_max.y - specimen.domain.box_min.y;
+        // Viscous damping is tuned on the lowest axial mode of the specimen
+        // (fixed-free bar estimate, omega = pi c / (2 H)).
+        let total_mass: f64 = elements.mass.iter().sum();
+        let volume = (specimen.domain.box_max - specimen.domain.box_min).element_product();
+        let e_estimate = estimate_modulus(material);
+        let wave_speed = (e_estimate / (total_mass / volume)).sqrt();
+        let omega_ref = std::f64::consts::PI * wave_speed / (2.0 * height);
+        let viscous_c = match damping {
+            DampingSpec::Viscous { ratio } => 2.0 * ratio * omega_ref,
+            _ => 0.0,
+        };
+        let params = SceneParams {
+            components,
+            closure_moments: match model.closure.as_ref().map(|c| c.moments) {
+                Some(ClosureMomentsSpec::Intact) => ClosureMoments::Intact,
+                _ => ClosureMoments::LockedAtClosure,
+            },
+            eq6_norm: model.damage.as_ref().map(|d| d.eq6_magnitudes)
+                != Some(Eq6MagnitudesSpec::ComponentSum),
+            capped_bonds,
+            damping,
+            viscous_c,
+            platens,
+            net_section_area: specimen.domain.net_section_area,
+            gauge_length: specimen.domain.gauge_length,
+            height,
+            dt,
+            transit_time: height / wave_speed,
+        };
+        Ok(Scene::from_parts(elements, constant, law, params))
+    }
+
+    /// A scene from its parts (tests build small scenes this way): the
+    /// adjacency, fresh bond histories and zero loads are made here.
+    pub fn from_parts(
+        elements: Elements,
+        constant: Vec<BondConst>,
+        law: Vec<BondLaw>,
+        params: SceneParams,
+    ) -> Scene {
+        let nb = constant.len();
+        let laws = if params.components.damage { nb } else { 0 };
+        assert_eq!(law.len(), laws, "damage scenes carry one law per bond");
+        let adjacency = Adjacency::build(elements.len(), &constant);
+        Scene {
+            bonds: Bonds {
+                state: vec![BondState::default(); nb],
+                loads: vec![ElementLoads::default(); nb],
+                constant,
+                law,
+            },
+            elements,
+            adjacency,
+            params,
+        }
+    }
+}
+
+/// Macroscopic modulus estimate from the lattice values (MODEL.md section 2:
+/// `E_M / E_mu` about 0.21 at `r_mu = 0.6`, scaling about as `r_mu^2`);
+/// only used to size viscous damping and report expectations.
+pub fn estimate_modulus(material: &MaterialSpec) -> f64 {
+    material.e_mu * 0.208 * (material.r_mu / 0.6).powi(2)
+}

@@ -1,0 +1,323 @@
+//! Time integration on small hand-built scenes: the oscillation period of a
+//! bonded pair, energy conservation without damping (no drift, error ~ dt^2),
+//! angular momentum of non-spherical cells, and what an elastic scene skips.
+
+use dem_beam::{BeamSection, BondAnchors};
+use dem_damage::BondMaterial;
+use dem_solver::config::{DampingSpec, PlatenSpec};
+use dem_solver::pass::{self, Drive, bond_pass, element_pass, sum_bond_stats, sum_element_stats};
+use dem_solver::scene::{
+    BondConst, BondLaw, Components, Elements, Scene, SceneParams, max_frequency,
+};
+use glam::{DQuat, DVec3};
+
+const E: f64 = 182.29e9;
+const NU: f64 = 0.3;
+const L0: f64 = 2.5e-3;
+const R_BEAM: f64 = 0.75e-3;
+const RHO: f64 = 2400.0;
+
+/// Two cells of volume L0^3 (box inertia with the given aspect), bonded along `axis`.
+fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
+    let axis = axis.normalize();
+    let m = RHO * L0 * L0 * L0;
+    // Box of sides L0 * aspect (normalised to the same volume).
+    let sides = aspect / aspect.element_product().cbrt() * L0;
+    let inertia = DVec3::new(
+        sides.y * sides.y + sides.z * sides.z,
+        sides.x * sides.x + sides.z * sides.z,
+        sides.x * sides.x + sides.y * sides.y,
+    ) * (m / 12.0);
+    let q1 = DQuat::from_rotation_x(0.3) * DQuat::from_rotation_y(-0.2);
+    let q2 = DQuat::from_rotation_z(0.7);
+    let p = vec![
+        DVec3::new(0.01, 0.02, -0.01),
+        DVec3::new(0.01, 0.02, -0.01) + axis * L0,
+    ];
+    let elements = Elements::at_rest(
+        p.clone(),
+        vec![q1, q2],
+        vec![m; 2],
+        vec![inertia; 2],
+        vec![0; 2],
+    );
+    let section = BeamSection::circular(E, NU, R_BEAM, L0);
+    let constant = vec![BondConst {
+        i: 0,
+        j: 1,
+        anchors: BondAnchors::new(p[0], q1, p[1], q2),
+        section,
+        r_beam: R_BEAM,
+        a_vorono: 1.5 * section.area,
+    }];
+    let law = if damage {
+        let (law, mode_ii) = BondMaterial::paper_table3(E, NU)
+            .bond_law(&dem_damage::BondGeometry {
+                l0: L0,
+                a_beam: section.area,
+                a_vorono: 1.5 * section.area,
+            })
+            .unwrap();
+        vec![BondLaw { law, mode_ii }]
+    } else {
+        vec![]
+    };
+    let w = max_frequency(&elements, &constant, false);
+    Scene::from_parts(
+        elements,
+        constant,
+        law,
+        SceneParams {
+            components: Components {
+                damage,
+                closure: false,
+                prestress: false,
+            },
+            closure_moments: Default::default(),
+            eq6_norm: true,
+            capped_bonds: 0,
+            damping: DampingSpec::None,
+            viscous_c: 0.0,
+            platens: PlatenSpec::Glued,
+            net_section_area: 1.0,
+            gauge_length: 1.0,
+            height: 1.0,
+            dt: 0.3 / w,
+            transit_time: 1.0,
+        },
+    )
+}
+
+/// Free dynamics: returns, per step, (elastic + kinetic energy, x2 - x1).
+fn run_free(scene: &mut Scene, steps: usize, energy: bool) -> Vec<(f64, DVec3)> {
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let mut out = Vec::with_capacity(steps);
+    for k in 0..steps {
+        bond_pass(scene, &mut bs);
+        let e_el = if energy {
+            pass::elastic_energy(scene)
+        } else {
+            0.0
+        };
+        let x2 = scene.elements.position[1] - scene.elements.position[0];
+        let drive = Drive {
+            platens_active: false,
+            top_velocity: 0.0,
+            complete_kick: k > 0,
+        };
+        element_pass(scene, drive, &mut es);
+        out.push((e_el + sum_element_stats(&es).kinetic, x2));
+    }
+    out
+}
+
+#[test]
+fn axial_oscillation_period_matches_closed_form() {
+    let axis = DVec3::new(0.2, 1.0, -0.4).normalize();
+    let mut scene = pair(axis, DVec3::ONE, false);
+    let w = max_frequency(&scene.elements, &scene.bonds.constant, false);
+    scene.params.dt = 0.02 / w;
+    let u0 = 1e-7;
+    scene.elements.position[1] += axis * u0;
+    let steps = 20_000;
+    let hist = run_free(&mut scene, steps, false);
+    // Axial coordinate relative to rest; upward zero crossings (interpolated).
+    let rest = scene.elements.reference_position[1] - scene.elements.reference_position[0];
+    let s: Vec<f64> = hist.iter().map(|(_, d)| (*d - rest).dot(axis)).collect();
+    let mut crossings = Vec::new();
+    for k in 1..s.len() {
+        if s[k - 1] < 0.0 && s[k] >= 0.0 {
+            crossings.push((k - 1) as f64 + s[k - 1] / (s[k - 1] - s[k]));
+        }
+    }
+    assert!(crossings.len() > 10);
+    let period_steps =
+        (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let period = period_steps * scene.params.dt;
+    let k = E * std::f64::consts::PI * R_BEAM * R_BEAM / L0;
+    let m = RHO * L0 * L0 * L0;
+    let expected = 2.0 * std::f64::consts::PI * (m / (2.0 * k)).sqrt();
+    // Verlet's phase error at omega dt ~ 0.03 is ~ 4e-5.
+    let rel = (period - expected).abs() / expected;
+    assert!(rel < 5e-4, "period {period:e} vs {expected:e} ({rel:e})");
+}
+
+fn kick_pair(scene: &mut Scene) {
+    // A mixed deformation: stretch, shear, bending and twist; spin and velocity.
+    scene.elements.position[1] += DVec3::new(3e-8, -5e-8, 4e-8);
+    scene.elements.velocity[0] = DVec3::new(0.01, -0.02, 0.005);
+    scene.elements.angular_momentum[1] = DVec3::new(1.0, -2.0, 0.5) * 1e-9;
+}
+
+fn energy_error(safety: f64, steps: usize) -> (f64, f64) {
+    let mut scene = pair(DVec3::new(1.0, 0.3, 0.1), DVec3::new(1.0, 1.3, 0.8), false);
+    scene.params.dt *= safety / 0.3;
+    kick_pair(&mut scene);
+    let h = run_free(&mut scene, steps, true);
+    let e0 = h[0].0;
+    let max_err = h.iter().map(|(e, _)| (e - e0).abs()).fold(0.0, f64::max) / e0;
+    // Secular drift: mean energy over the last tenth against the first tenth.
+    let n = steps / 10;
+    let first: f64 = h[..n].iter().map(|p| p.0).sum::<f64>() / n as f64;
+    let last: f64 = h[steps - n..].iter().map(|p| p.0).sum::<f64>() / n as f64;
+    (max_err, (last - first).abs() / e0)
+}
+
+#[test]
+fn no_energy_drift_and_error_shrinks_as_dt_squared() {
+    let (err1, drift1) = energy_error(0.2, 10_000);
+    let (err2, drift2) = energy_error(0.1, 20_000);
+    assert!(err1 < 1e-2, "energy error {err1:e}");
+    assert!(
+        drift1 < 0.05 * err1.max(1e-12) + 1e-6,
+        "drift {drift1:e} vs error {err1:e}"
+    );
+    assert!(
+        drift2 < 0.05 * err2.max(1e-12) + 1e-6,
+        "drift {drift2:e} vs error {err2:e}"
+    );
+    let ratio = err1 / err2;
+    assert!(
+        (3.0..5.0).contains(&ratio),
+        "halving dt divided the error by {ratio}"
+    );
+}
+
+#[test]
+fn bonded_non_spherical_cells_conserve_angular_momentum() {
+    let mut scene = pair(DVec3::new(0.3, -1.0, 0.2), DVec3::new(1.0, 1.6, 0.7), false);
+    kick_pair(&mut scene);
+    scene.elements.angular_momentum[0] = DVec3::new(-3.0, 0.2, 1.0) * 1e-9;
+    let momentum = |s: &Scene| {
+        let el = &s.elements;
+        (0..2)
+            .map(|e| el.position[e].cross(el.velocity[e] * el.mass[e]) + el.angular_momentum[e])
+            .fold(DVec3::ZERO, |a, b| a + b)
+    };
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let mut j0 = None;
+    for k in 0..10_000 {
+        bond_pass(&mut scene, &mut bs);
+        element_pass(
+            &mut scene,
+            Drive {
+                platens_active: false,
+                top_velocity: 0.0,
+                complete_kick: k > 0,
+            },
+            &mut es,
+        );
+        // Full-step velocities are those between the two half kicks; after the
+        // pass they are half a step ahead, as the angular momenta: compare
+        // the same phase every step.
+        let j = momentum(&scene);
+        let j0 = *j0.get_or_insert(j);
+        assert!(
+            (j - j0).length() <= 1e-9 * j0.length(),
+            "step {k}: {j:?} vs {j0:?}"
+        );
+    }
+}
+
+/// Torque-free asymmetric top: body angular velocity against an RK4
+/// integration of Euler's equations with the gyroscopic term.
+#[test]
+fn free_asymmetric_top_follows_eulers_equations() {
+    let inertia = DVec3::new(1.0, 2.0, 3.5) * 1e-10;
+    let w0 = DVec3::new(40.0, 3.0, 25.0);
+    let q0 = DQuat::from_rotation_y(0.4);
+    let mut elements = Elements::at_rest(
+        vec![DVec3::ZERO],
+        vec![q0],
+        vec![1e-4],
+        vec![inertia],
+        vec![0],
+    );
+    elements.angular_momentum[0] = q0 * (inertia * w0);
+    let dt = 1e-4;
+    let mut scene = Scene::from_parts(
+        elements,
+        vec![],
+        vec![],
+        SceneParams {
+            components: Components {
+                damage: false,
+                closure: false,
+                prestress: false,
+            },
+            closure_moments: Default::default(),
+            eq6_norm: true,
+            capped_bonds: 0,
+            damping: DampingSpec::None,
+            viscous_c: 0.0,
+            platens: PlatenSpec::Glued,
+            net_section_area: 1.0,
+            gauge_length: 1.0,
+            height: 1.0,
+            dt,
+            transit_time: 1.0,
+        },
+    );
+    let euler = |w: DVec3| {
+        DVec3::new(
+            (inertia.y - inertia.z) * w.y * w.z / inertia.x,
+            (inertia.z - inertia.x) * w.z * w.x / inertia.y,
+            (inertia.x - inertia.y) * w.x * w.y / inertia.z,
+        )
+    };
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let mut w_ref = w0;
+    let steps = 2000;
+    for k in 0..steps {
+        bond_pass(&mut scene, &mut bs);
+        element_pass(
+            &mut scene,
+            Drive {
+                platens_active: false,
+                top_velocity: 0.0,
+                complete_kick: k > 0,
+            },
+            &mut es,
+        );
+        // RK4 reference with 10 substeps.
+        let h = dt / 10.0;
+        for _ in 0..10 {
+            let k1 = euler(w_ref);
+            let k2 = euler(w_ref + k1 * (h / 2.0));
+            let k3 = euler(w_ref + k2 * (h / 2.0));
+            let k4 = euler(w_ref + k3 * h);
+            w_ref += (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0);
+        }
+    }
+    let el = &scene.elements;
+    let w_body = (el.rotation[0].transpose() * el.angular_momentum[0]) / inertia;
+    let err = (w_body - w_ref).length() / w0.length();
+    // Total rotation ~ 10 rad; second-order scheme: error ~ (omega dt)^2 * omega t.
+    assert!(
+        err < 2e-2,
+        "body angular velocity {w_body:?} vs {w_ref:?} ({err:e})"
+    );
+    // Angular momentum magnitude in the body frame and energy are conserved.
+    let e0 = 0.5 * (inertia * w0).dot(w0);
+    let e = 0.5 * (inertia * w_body).dot(w_body);
+    assert!(((e - e0) / e0).abs() < 1e-3, "energy {e} vs {e0}");
+}
+
+#[test]
+fn an_elastic_scene_evaluates_no_damage_law() {
+    let mut bs = Vec::new();
+    for damage in [false, true] {
+        let mut scene = pair(DVec3::X, DVec3::ONE, damage);
+        scene.elements.position[1] += DVec3::new(1e-6, 0.0, 0.0);
+        bond_pass(&mut scene, &mut bs);
+        let stats = sum_bond_stats(&bs);
+        assert_eq!(stats.law_evaluations, u64::from(damage));
+        if damage {
+            // A strain of 4e-4 is past the onset 7.18e-5: the law damaged the bond.
+            assert!(scene.bonds.state[0].damage > 0.0);
+            assert!(stats.w_damage > 0.0);
+        } else {
+            assert_eq!(scene.bonds.state[0].damage, 0.0);
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Placeholder until the bad_cases tests land.
