@@ -190,7 +190,7 @@ print("ok")
 fn an_unstable_run_stops_with_a_diagnostic_and_keeps_its_rows() {
     let dir = tempfile::tempdir().unwrap();
     let mut c = case("small/elastic_tension.json");
-    c["solver"] = serde_json::json!({"time_step_safety": 1.0, "damping": {"kind": "none"}});
+    c["solver"] = serde_json::json!({"time_step_safety": 2.0, "damping": {"kind": "none"}});
     c["output"] = serde_json::json!({"max_steps_between_rows": 5});
     let p = write_case(dir.path(), "unstable.json", &c);
     let out = dir.path().join("out");

@@ -1,1 +1,710 @@
-//! Placeholder until the fuzz_case tests land.
+//! Fuzzing of the case parser and validator, in-process: `Case::parse`, then
+//! `Case::validate` on what parses, over
+//! 1. arbitrary JSON trees (keys mostly the case format's field names, so
+//!    that the trees reach into the sections);
+//! 2. structured mutations of valid cases (a field anywhere replaced by an
+//!    arbitrary value: null, bools, huge / tiny / negative numbers, numbers
+//!    JSON can write but f64 or u64 cannot hold such as `1e309`, strings,
+//!    arrays, objects; fields deleted, renamed, unknown fields added);
+//! 3. mutations of the text of valid cases (truncated, spliced, stray
+//!    tokens).
+//!
+//! Properties: no panic; a parse error has a non-empty path and reason; a
+//! validation error has a non-empty reason and a path inside one of the
+//! case's sections; a case that parses serialises back to JSON that parses
+//! to the same case with the same errors.
+//!
+//! Bounded: by default each property runs `DEFAULT_CASES` inputs (the
+//! target takes a few seconds in release). `PROPTEST_CASES=n` sets the
+//! count per round; `DEM_FUZZ_SECONDS=s` runs rounds (each with a fresh
+//! random seed) until each of the `PROPERTIES` properties has used its share
+//! `s / PROPERTIES` of the budget, so the target takes at most about `s`
+//! seconds (less with more than one test thread). The CI command (60 s):
+//!
+//! ```text
+//! DEM_FUZZ_SECONDS=60 cargo test --release -p dem-run --test fuzz_case
+//! ```
+//!
+//! Nothing is written: proptest's failure persistence is off. A failure
+//! prints the minimal failing input (the case text) and the reason; a panic
+//! also prints its location (`RUST_BACKTRACE=1` for the backtrace), and
+//! `PROPTEST_RNG_SEED=n` replays a run.
+
+mod common;
+
+use std::fmt;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use dem_run::case::{Case, CaseError};
+use proptest::prelude::*;
+use proptest::sample::{Index, select};
+use proptest::test_runner::{Config, TestCaseError, TestError, TestRunner};
+use serde_json::{Map, Value};
+
+/// Cases per property and round when `PROPTEST_CASES` is not set.
+const DEFAULT_CASES: u32 = 50_000;
+/// Number of fuzzing properties sharing the `DEM_FUZZ_SECONDS` budget.
+const PROPERTIES: u32 = 3;
+
+/// The top-level sections a validation error's path must start with.
+const SECTIONS: &[&str] = &[
+    "specimen", "material", "model", "solver", "loading", "output",
+];
+
+/// Every field name of the case format.
+const KEYS: &[&str] = &[
+    "title",
+    "specimen",
+    "specimen_file",
+    "material",
+    "model",
+    "solver",
+    "loading",
+    "output",
+    "domain",
+    "kind",
+    "size",
+    "width",
+    "height",
+    "thickness",
+    "notch_depth",
+    "notch_width",
+    "packing",
+    "elements",
+    "radius_spread",
+    "coordination",
+    "interpenetration",
+    "seed",
+    "sets",
+    "platen_layer",
+    "gauge_length",
+    "gauge_layer",
+    "density",
+    "e_mu",
+    "nu_mu",
+    "r_mu",
+    "damage",
+    "g_fi",
+    "eps_ei",
+    "alpha",
+    "area_ratio",
+    "mode_ii_stiffness",
+    "shear",
+    "bending",
+    "torsion",
+    "eq6_magnitudes",
+    "snap_back",
+    "closure",
+    "moments",
+    "prestress",
+    "ramp_transits",
+    "equilibration_steps",
+    "kinetic_tolerance",
+    "time_step_safety",
+    "damping",
+    "coefficient",
+    "ratio",
+    "max_steps",
+    "energy_growth_tolerance",
+    "strain_rate",
+    "ramp_steps",
+    "platens",
+    "path",
+    "target",
+    "peak_fraction",
+    "strain_increment",
+    "max_steps_between_rows",
+    "vtk",
+    "every_rows",
+    "plot",
+];
+
+/// Every enum variant name of the case format.
+const VARIANTS: &[&str] = &[
+    "box",
+    "double_notched_prism",
+    "none",
+    "local",
+    "viscous",
+    "glued",
+    "sliding",
+    "strain",
+    "stress",
+    "stress_over_peak",
+    "softening",
+    "voronoi_over_beam",
+    "beam_over_voronoi",
+    "norm",
+    "component_sum",
+    "refuse",
+    "cap_strength",
+    "locked_at_closure",
+    "intact",
+];
+
+/// Numbers a case can write but `f64`/`u64`/`i64` cannot hold (or only
+/// rounded), spliced into the text in place of a marker string.
+const RAW: &[&str] = &[
+    "1e309",
+    "-1e309",
+    "1e999999999",
+    "1e-400",
+    "-0",
+    "-0.0",
+    "4.9e-324",
+    "1.7976931348623157e308",
+    "18446744073709551616",
+    "-9223372036854775809",
+    "123456789012345678901234567890",
+    "0.1000000000000000055511151231257827",
+];
+
+/// Numbers at and around the limits of the validators.
+const SPECIAL: &[f64] = &[
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    0.5,
+    0.4999999999999999,
+    0.1,
+    -0.1,
+    0.09999999999999999,
+    0.05,
+    4.0,
+    8.0,
+    8.000000000000002,
+    0.99,
+    1.0000000000000002,
+    1e-300,
+    5e-324,
+    f64::MIN_POSITIVE,
+    1e300,
+    f64::MAX,
+    f64::MIN,
+    -1e-12,
+    49.0,
+    50.0,
+    1e8,
+    100000001.0,
+    4294967296.0,
+    9007199254740993.0,
+];
+
+fn raw_marker(k: usize) -> String {
+    format!("@@RAW{k}@@")
+}
+
+/// JSON text of a tree, with the raw-number markers replaced by their tokens.
+fn to_text(v: &Value) -> String {
+    let mut s = serde_json::to_string_pretty(v).expect("a JSON value serialises");
+    for (k, raw) in RAW.iter().enumerate() {
+        s = s.replace(&format!("\"{}\"", raw_marker(k)), raw);
+    }
+    s
+}
+
+/// A case text, shown as is when a property fails.
+#[derive(Clone)]
+struct Text(String);
+
+impl fmt::Debug for Text {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "\n----- case text -----\n{}\n---------------------",
+            self.0
+        )
+    }
+}
+
+fn key() -> impl Strategy<Value = String> {
+    prop_oneof![
+        6 => select(KEYS).prop_map(str::to_string),
+        1 => "[a-z_]{0,8}",
+        1 => ".{0,6}",
+    ]
+}
+
+fn number() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        3 => select(SPECIAL).prop_map(|f| serde_json::Number::from_f64(f).map_or(Value::Null, Value::Number)),
+        2 => (0..RAW.len()).prop_map(|k| Value::String(raw_marker(k))),
+        1 => any::<i64>().prop_map(Value::from),
+        1 => any::<u64>().prop_map(Value::from),
+        1 => (0u64..1000).prop_map(Value::from),
+        2 => any::<f64>().prop_map(|f| serde_json::Number::from_f64(f).map_or(Value::Null, Value::Number)),
+        1 => (-2.0f64..2.0).prop_map(Value::from),
+    ]
+}
+
+fn leaf() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        1 => Just(Value::Null),
+        1 => any::<bool>().prop_map(Value::Bool),
+        4 => number(),
+        2 => select(VARIANTS).prop_map(|s| Value::String(s.into())),
+        1 => select(KEYS).prop_map(|s| Value::String(s.into())),
+        1 => ".{0,12}".prop_map(Value::String),
+    ]
+}
+
+/// Arbitrary JSON trees, objects keyed mostly by the format's field names.
+fn json() -> impl Strategy<Value = Value> {
+    leaf().prop_recursive(6, 96, 8, |inner| {
+        prop_oneof![
+            1 => prop::collection::vec(inner.clone(), 0..6).prop_map(Value::Array),
+            3 => prop::collection::vec((key(), inner), 0..8)
+                .prop_map(|kv| Value::Object(kv.into_iter().collect::<Map<_, _>>())),
+        ]
+    })
+}
+
+/// Small values to put in place of a field.
+fn replacement() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        6 => leaf(),
+        1 => Just(Value::Array(vec![])),
+        1 => Just(Value::Object(Map::new())),
+        2 => json(),
+    ]
+}
+
+#[derive(Clone, Debug)]
+enum Seg {
+    Key(String),
+    At(usize),
+}
+
+/// Every node of the tree (root first), by its path.
+fn nodes(v: &Value, here: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
+    out.push(here.clone());
+    match v {
+        Value::Object(m) => {
+            for (k, c) in m {
+                here.push(Seg::Key(k.clone()));
+                nodes(c, here, out);
+                here.pop();
+            }
+        }
+        Value::Array(a) => {
+            for (i, c) in a.iter().enumerate() {
+                here.push(Seg::At(i));
+                nodes(c, here, out);
+                here.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+fn all_nodes(v: &Value) -> Vec<Vec<Seg>> {
+    let mut out = Vec::new();
+    nodes(v, &mut Vec::new(), &mut out);
+    out
+}
+
+fn node<'a>(v: &'a Value, path: &[Seg]) -> &'a Value {
+    path.iter().fold(v, |v, s| match s {
+        Seg::Key(k) => &v[k.as_str()],
+        Seg::At(i) => &v[*i],
+    })
+}
+
+fn node_mut<'a>(v: &'a mut Value, path: &[Seg]) -> &'a mut Value {
+    path.iter().fold(v, |v, s| match s {
+        Seg::Key(k) => &mut v[k.as_str()],
+        Seg::At(i) => &mut v[*i],
+    })
+}
+
+/// One mutation of a case tree; the nodes are picked when it is applied.
+#[derive(Clone, Debug)]
+enum Op {
+    /// Any node (the root included) becomes the value.
+    Replace(Index, Value),
+    /// A number becomes another number (most likely to reach validation).
+    Renumber(Index, Value),
+    /// A field or element is removed.
+    Delete(Index),
+    /// A field is added to an object (or replaces one of the same name).
+    Add(Index, String, Value),
+    /// A field is renamed.
+    Rename(Index, String),
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        3 => (any::<Index>(), replacement()).prop_map(|(i, v)| Op::Replace(i, v)),
+        8 => (any::<Index>(), number()).prop_map(|(i, v)| Op::Renumber(i, v)),
+        2 => any::<Index>().prop_map(Op::Delete),
+        2 => (any::<Index>(), key(), replacement()).prop_map(|(i, k, v)| Op::Add(i, k, v)),
+        1 => (any::<Index>(), key()).prop_map(|(i, k)| Op::Rename(i, k)),
+    ]
+}
+
+fn pick<'a>(i: &Index, paths: &'a [Vec<Seg>]) -> &'a [Seg] {
+    &paths[i.index(paths.len())]
+}
+
+fn apply(v: &mut Value, op: &Op) {
+    let all = all_nodes(v);
+    match op {
+        Op::Replace(i, x) => *node_mut(v, pick(i, &all)) = x.clone(),
+        Op::Renumber(i, x) => {
+            let numbers: Vec<_> = all.into_iter().filter(|p| node(v, p).is_number()).collect();
+            if !numbers.is_empty() {
+                *node_mut(v, pick(i, &numbers)) = x.clone();
+            }
+        }
+        Op::Delete(i) => {
+            let inner = &all[1..];
+            if inner.is_empty() {
+                return;
+            }
+            let p = i.get(inner);
+            let (last, parent) = p.split_last().expect("not the root");
+            match (node_mut(v, parent), last) {
+                (Value::Object(m), Seg::Key(k)) => {
+                    m.remove(k);
+                }
+                (Value::Array(a), Seg::At(k)) => {
+                    a.remove(*k);
+                }
+                _ => unreachable!("a path follows the tree"),
+            }
+        }
+        Op::Add(i, k, x) => {
+            let objects: Vec<_> = all.into_iter().filter(|p| node(v, p).is_object()).collect();
+            if objects.is_empty() {
+                return;
+            }
+            if let Value::Object(m) = node_mut(v, pick(i, &objects)) {
+                m.insert(k.clone(), x.clone());
+            }
+        }
+        Op::Rename(i, k) => {
+            let fields: Vec<_> = all
+                .into_iter()
+                .filter(|p| matches!(p.last(), Some(Seg::Key(_))))
+                .collect();
+            if fields.is_empty() {
+                return;
+            }
+            let p = i.get(&fields);
+            let (Seg::Key(old), parent) = p.split_last().expect("a field") else {
+                unreachable!("filtered on keys")
+            };
+            if let Value::Object(m) = node_mut(v, parent)
+                && let Some(x) = m.remove(old)
+            {
+                m.insert(k.clone(), x);
+            }
+        }
+    }
+}
+
+/// The valid cases mutations start from: the shipped ones, one with every
+/// optional field set, and a box.
+fn bases() -> Vec<Value> {
+    let mut v = Vec::new();
+    for dir in ["cases", "cases/small"] {
+        let mut files: Vec<_> = std::fs::read_dir(common::root().join(dir))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        files.sort();
+        for p in files {
+            v.push(serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap());
+        }
+    }
+    let mut full = common::case("small/elastic_tension.json");
+    full["specimen_file"] = "specimen.dem".into();
+    full["specimen"]["packing"] = serde_json::json!({
+        "elements": 500, "radius_spread": 0.25, "coordination": 6.2,
+        "interpenetration": 1.5e-4, "seed": 3
+    });
+    full["specimen"]["sets"] =
+        serde_json::json!({"platen_layer": 1.0, "gauge_length": 0.035, "gauge_layer": 1.0});
+    full["model"] = serde_json::json!({
+        "damage": {
+            "g_fi": 101.0, "eps_ei": 7.18e-5, "alpha": 8.0,
+            "area_ratio": "beam_over_voronoi",
+            "mode_ii_stiffness": {"shear": 1.0, "bending": 0.5, "torsion": 2.0},
+            "eq6_magnitudes": "component_sum", "snap_back": "cap_strength"
+        },
+        "closure": {"moments": "intact"},
+        "prestress": {"ramp_transits": 20.0, "equilibration_steps": 1000, "kinetic_tolerance": 1e-6}
+    });
+    full["solver"] = serde_json::json!({
+        "time_step_safety": 0.3, "damping": {"kind": "viscous", "ratio": 0.1},
+        "max_steps": 1000000, "energy_growth_tolerance": 0.05
+    });
+    full["loading"] = serde_json::json!({
+        "strain_rate": 0.5, "ramp_steps": 100, "platens": "sliding",
+        "path": [
+            {"kind": "strain", "target": 1e-4},
+            {"kind": "stress", "target": -1e6},
+            {"kind": "stress_over_peak", "target": -1.0},
+            {"kind": "softening", "peak_fraction": 0.15}
+        ]
+    });
+    full["output"] = serde_json::json!({
+        "strain_increment": 2e-6, "max_steps_between_rows": 100,
+        "vtk": {"every_rows": 5}, "plot": false
+    });
+    let mut boxed = full.clone();
+    boxed["specimen"]["domain"] = serde_json::json!({"kind": "box", "size": [0.05, 0.1, 0.05]});
+    boxed["solver"]["damping"] = serde_json::json!({"kind": "none"});
+    v.push(full);
+    v.push(boxed);
+    v
+}
+
+/// How the inputs of a property ended.
+#[derive(Default)]
+struct Stats {
+    parse_errors: AtomicUsize,
+    invalid: AtomicUsize,
+    valid: AtomicUsize,
+}
+
+impl Stats {
+    fn total(&self) -> usize {
+        self.parse_errors.load(Ordering::Relaxed)
+            + self.invalid.load(Ordering::Relaxed)
+            + self.valid.load(Ordering::Relaxed)
+    }
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} parse errors, {} invalid, {} valid",
+            self.parse_errors.load(Ordering::Relaxed),
+            self.invalid.load(Ordering::Relaxed),
+            self.valid.load(Ordering::Relaxed)
+        )
+    }
+}
+
+/// The properties, on one case text.
+fn check_text(text: &str, stats: &Stats) -> Result<(), TestCaseError> {
+    let case = match Case::parse(text) {
+        Ok(c) => c,
+        Err(CaseError::Parse(e)) => {
+            stats.parse_errors.fetch_add(1, Ordering::Relaxed);
+            prop_assert!(!e.path.is_empty(), "parse error without a path: {e:?}");
+            prop_assert!(
+                !e.reason.trim().is_empty(),
+                "parse error without a reason: {e:?}"
+            );
+            let shown = CaseError::Parse(e.clone()).to_string();
+            prop_assert!(
+                shown.contains(&e.path) && shown.contains(&e.reason),
+                "{shown}"
+            );
+            return Ok(());
+        }
+        Err(e) => return Err(TestCaseError::fail(format!("Case::parse gave {e:?}"))),
+    };
+    let errors = case.validate();
+    if errors.is_empty() {
+        stats.valid.fetch_add(1, Ordering::Relaxed);
+    } else {
+        stats.invalid.fetch_add(1, Ordering::Relaxed);
+    }
+    for e in &errors {
+        prop_assert!(
+            !e.reason.trim().is_empty(),
+            "validation error without a reason: {e:?}"
+        );
+        prop_assert!(
+            SECTIONS.iter().any(|s| e.path == *s
+                || e.path.starts_with(&format!("{s}."))
+                || e.path.starts_with(&format!("{s}["))),
+            "validation error with a path outside the sections: {e:?}"
+        );
+    }
+    if !errors.is_empty() {
+        let shown = CaseError::Invalid(errors.clone()).to_string();
+        prop_assert_eq!(shown.lines().count(), errors.len(), "{}", shown);
+    }
+    // What parses serialises back to the same case, with the same errors.
+    let back = serde_json::to_string(&case).expect("a parsed case serialises");
+    match Case::parse(&back) {
+        Ok(again) => {
+            prop_assert_eq!(&again, &case, "round trip through {}", back);
+            prop_assert_eq!(again.validate(), errors);
+        }
+        Err(e) => prop_assert!(false, "the serialised case {back} does not parse: {e}"),
+    }
+    Ok(())
+}
+
+/// Runs a property for `PROPTEST_CASES` (or `DEFAULT_CASES`) cases, in
+/// rounds until `DEM_FUZZ_SECONDS / PROPERTIES` when that is set.
+fn fuzz<S>(name: &str, strategy: S, stats: &Stats)
+where
+    S: Strategy<Value = Text>,
+{
+    let cases = if std::env::var_os("PROPTEST_CASES").is_some() {
+        Config::default().cases
+    } else {
+        DEFAULT_CASES
+    };
+    let budget = std::env::var("DEM_FUZZ_SECONDS")
+        .ok()
+        .map(|s| {
+            s.parse::<f64>()
+                .expect("DEM_FUZZ_SECONDS is a number of seconds")
+        })
+        .map(|s| Duration::from_secs_f64(s / f64::from(PROPERTIES)));
+    let start = Instant::now();
+    let mut rounds = 0;
+    loop {
+        let config = Config {
+            cases,
+            failure_persistence: None,
+            max_shrink_time: 30_000,
+            ..Config::default()
+        };
+        let mut runner = TestRunner::new(config);
+        match runner.run(&strategy, |t| check_text(&t.0, stats)) {
+            Ok(()) => {}
+            Err(TestError::Fail(reason, input)) => {
+                panic!("{name}: {reason}\nminimal failing input: {input:?}")
+            }
+            Err(TestError::Abort(reason)) => panic!("{name}: aborted: {reason}"),
+        }
+        rounds += 1;
+        if budget.is_none_or(|b| start.elapsed() >= b) {
+            break;
+        }
+    }
+    eprintln!(
+        "{name}: {} inputs in {rounds} round(s), {:.1} s: {stats}",
+        stats.total(),
+        start.elapsed().as_secs_f64()
+    );
+}
+
+#[test]
+fn the_bases_of_the_mutations_are_valid() {
+    let b = bases();
+    assert!(b.len() >= 4, "{} bases", b.len());
+    for v in &b {
+        let case = Case::parse(&to_text(v)).unwrap_or_else(|e| panic!("{e}: {v}"));
+        assert_eq!(case.validate(), vec![], "{v}");
+    }
+    // The markers become numbers JSON can write and f64 cannot hold.
+    let t = to_text(&serde_json::json!({"e_mu": raw_marker(0)}));
+    assert!(t.contains("\"e_mu\": 1e309"), "{t}");
+}
+
+#[test]
+fn arbitrary_json_trees_never_panic_the_parser_or_the_validator() {
+    let stats = Stats::default();
+    fuzz(
+        "arbitrary JSON trees",
+        json().prop_map(|v| Text(to_text(&v))),
+        &stats,
+    );
+}
+
+#[test]
+fn mutated_valid_cases_never_panic_the_parser_or_the_validator() {
+    let bases = bases();
+    let stats = Stats::default();
+    let strategy = (select(bases), prop::collection::vec(op(), 1..4)).prop_map(|(mut v, ops)| {
+        for o in &ops {
+            apply(&mut v, o);
+        }
+        Text(to_text(&v))
+    });
+    fuzz("mutated valid cases", strategy, &stats);
+    // The mutations must reach the validator, not only the parser.
+    let reached = stats.invalid.load(Ordering::Relaxed) + stats.valid.load(Ordering::Relaxed);
+    assert!(
+        reached * 10 >= stats.total(),
+        "only {reached} of {} mutated cases parsed: {stats}",
+        stats.total()
+    );
+    assert!(stats.invalid.load(Ordering::Relaxed) > 0, "{stats}");
+}
+
+/// A stray token spliced into a case text.
+fn token() -> impl Strategy<Value = String> {
+    prop_oneof![
+        4 => select(&[
+            "{", "}", "[", "]", ",", ":", "\"", "null", "true", "NaN", "Infinity", "-", "1e309",
+            "\\u0000", "\\ud800", "//", "/*", "\u{feff}", "\u{0}", "\"kind\": \"box\",",
+            "\"e_mu\": 1,", "}{", "\n",
+        ][..])
+        .prop_map(str::to_string),
+        1 => ".{1,4}",
+    ]
+}
+
+#[derive(Clone, Debug)]
+enum TextOp {
+    Insert(Index, String),
+    Delete(Index, usize),
+    Duplicate(Index, usize),
+    Truncate(Index),
+}
+
+fn text_op() -> impl Strategy<Value = TextOp> {
+    prop_oneof![
+        3 => (any::<Index>(), token()).prop_map(|(i, t)| TextOp::Insert(i, t)),
+        2 => (any::<Index>(), 1usize..20).prop_map(|(i, n)| TextOp::Delete(i, n)),
+        1 => (any::<Index>(), 1usize..200).prop_map(|(i, n)| TextOp::Duplicate(i, n)),
+        1 => any::<Index>().prop_map(TextOp::Truncate),
+    ]
+}
+
+fn apply_text(chars: &mut Vec<char>, op: &TextOp) {
+    let at = |i: &Index, len: usize| i.index(len + 1);
+    match op {
+        TextOp::Insert(i, t) => {
+            let k = at(i, chars.len());
+            chars.splice(k..k, t.chars());
+        }
+        TextOp::Delete(i, n) => {
+            let k = at(i, chars.len());
+            let end = (k + n).min(chars.len());
+            chars.drain(k..end);
+        }
+        TextOp::Duplicate(i, n) => {
+            let k = at(i, chars.len());
+            let end = (k + n).min(chars.len());
+            let copy: Vec<char> = chars[k..end].to_vec();
+            chars.splice(end..end, copy);
+        }
+        TextOp::Truncate(i) => {
+            let k = at(i, chars.len());
+            chars.truncate(k);
+        }
+    }
+}
+
+#[test]
+fn mutated_case_texts_never_panic_the_parser_or_the_validator() {
+    let texts: Vec<Vec<char>> = bases()
+        .iter()
+        .map(|v| to_text(v).chars().collect())
+        .collect();
+    let stats = Stats::default();
+    let strategy =
+        (select(texts), prop::collection::vec(text_op(), 1..4)).prop_map(|(mut t, ops)| {
+            for o in &ops {
+                apply_text(&mut t, o);
+            }
+            Text(t.into_iter().collect())
+        });
+    fuzz("mutated case texts", strategy, &stats);
+    assert!(stats.parse_errors.load(Ordering::Relaxed) > 0, "{stats}");
+}

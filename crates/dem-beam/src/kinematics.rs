@@ -95,6 +95,21 @@ pub struct BeamKinematics {
     pub theta_t: f64,
 }
 
+/// `atan2(s, c)`, with a series for the small twists of a bond in service:
+/// for `c > 0` and `|s| <= 1e-2 c`, `atan(r) = r - r^3/3 + r^5/5 - r^7/7`
+/// with `r = s/c` is exact to `r^9/9 < 1.2e-19` relative (below round-off),
+/// at a fraction of the libm call's cost.
+#[inline(always)]
+fn twist_angle(s: f64, c: f64) -> f64 {
+    if c > 0.0 && s.abs() <= 1e-2 * c {
+        let r = s / c;
+        let r2 = r * r;
+        r * (1.0 - r2 * (1.0 / 3.0 - r2 * (1.0 / 5.0 - r2 * (1.0 / 7.0))))
+    } else {
+        s.atan2(c)
+    }
+}
+
 impl BeamKinematics {
     /// Chord frame and end rotations for elements at `p1`, `p2` with rotation
     /// matrices `r1`, `r2` (body to world): the hot path, so the solver can
@@ -133,7 +148,7 @@ impl BeamKinematics {
             theta_1z: u1.dot(y),
             theta_2y: -u2.dot(z),
             theta_2z: u2.dot(y),
-            theta_t: sin_t.atan2(cos_t),
+            theta_t: twist_angle(sin_t, cos_t),
         }
     }
 
@@ -190,6 +205,21 @@ impl BeamKinematics {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn twist_series_matches_atan2() {
+        for k in -2000..=2000 {
+            let r = k as f64 * 1e-5; // up to the 1e-2 switch and past it
+            for c in [1.0, 0.3, 1e-3] {
+                let (s, c) = (r * c, c);
+                let a = twist_angle(s, c);
+                let b = s.atan2(c);
+                assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs(), "{s} {c}: {a} vs {b}");
+            }
+        }
+        assert_eq!(twist_angle(0.0, -1.0), 0.0f64.atan2(-1.0));
+        assert_eq!(twist_angle(1.0, 0.0), 1.0f64.atan2(0.0));
+    }
+
     use super::*;
     use approx::assert_abs_diff_eq;
 

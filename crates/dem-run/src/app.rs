@@ -43,15 +43,21 @@ fn case_errors(case: &Path, e: CaseError) -> u8 {
     EXIT_INVALID
 }
 
-/// `dem-run check`: parse and validate, run nothing.
+/// `dem-run check`: parse and validate, run nothing. An existing
+/// `specimen_file` is read and compared with `specimen` too (cheap); what
+/// needs the specimen prepared (per-bond laws, empty element sets) is only
+/// seen by `run`.
 pub fn check(case_path: &Path) -> u8 {
-    match Case::load(case_path) {
-        Ok(_) => {
-            println!("{}: ok", case_path.display());
-            0
-        }
-        Err(e) => case_errors(case_path, e),
+    let case = match Case::load(case_path) {
+        Ok(c) => c,
+        Err(e) => return case_errors(case_path, e),
+    };
+    if let Err(e) = saved_specimen(&case, case_path) {
+        report_errors(case_path, &[e]);
+        return EXIT_INVALID;
     }
+    println!("{}: ok", case_path.display());
+    0
 }
 
 /// `dem-run schema`: the JSON Schema of the case format.
@@ -88,29 +94,39 @@ fn check_output_dir(out: &Path) -> Result<(), InputError> {
         .map_err(|e| bad(format!("{} is not writable: {e}", probe.display())))
 }
 
+/// The case's `specimen_file` resolved against the case's directory.
+fn specimen_path(case: &Case, case_path: &Path) -> Option<PathBuf> {
+    let base = case_path.parent().unwrap_or(Path::new("."));
+    case.specimen_file.as_ref().map(|f| base.join(f))
+}
+
+/// The saved specimen of the case, if its `specimen_file` exists; refused
+/// when unreadable or prepared from another `specimen` description.
+fn saved_specimen(case: &Case, case_path: &Path) -> Result<Option<Specimen>, InputError> {
+    let Some(file) = specimen_path(case, case_path).filter(|f| f.exists()) else {
+        return Ok(None);
+    };
+    // The geometry error names the file already.
+    let s = Specimen::load(&file).map_err(|e| InputError {
+        path: "specimen_file".into(),
+        reason: e.to_string(),
+    })?;
+    if s.spec != case.specimen {
+        return Err(InputError {
+            path: "specimen_file".into(),
+            reason: format!(
+                "{} was prepared from another `specimen` description; delete it to prepare again",
+                file.display()
+            ),
+        });
+    }
+    Ok(Some(s))
+}
+
 /// Prepares the case's specimen, or loads it from `specimen_file`.
 fn specimen_for(case: &Case, case_path: &Path) -> Result<Specimen, Vec<InputError>> {
-    let base = case_path.parent().unwrap_or(Path::new("."));
-    if let Some(file) = &case.specimen_file {
-        let file = base.join(file);
-        if file.exists() {
-            let s = Specimen::load(&file).map_err(|e| {
-                vec![InputError {
-                    path: "specimen_file".into(),
-                    reason: format!("{}: {e}", file.display()),
-                }]
-            })?;
-            if s.spec != case.specimen {
-                return Err(vec![InputError {
-                    path: "specimen_file".into(),
-                    reason: format!(
-                        "{} was prepared from another `specimen` description; delete it to prepare again",
-                        file.display()
-                    ),
-                }]);
-            }
-            return Ok(s);
-        }
+    if let Some(s) = saved_specimen(case, case_path).map_err(|e| vec![e])? {
+        return Ok(s);
     }
     let s = dem_geometry::prepare(&case.specimen).map_err(|e| {
         vec![InputError {
@@ -118,8 +134,7 @@ fn specimen_for(case: &Case, case_path: &Path) -> Result<Specimen, Vec<InputErro
             reason: e.to_string(),
         }]
     })?;
-    if let Some(file) = &case.specimen_file {
-        let file = base.join(file);
+    if let Some(file) = specimen_path(case, case_path) {
         if let Err(e) = s.save(&file) {
             eprintln!(
                 "warning: cannot save the specimen to {}: {e}",
@@ -417,6 +432,11 @@ pub fn run(opts: &RunOptions) -> u8 {
         n_elements: specimen.packing.elements,
         n_bonds: specimen.packing.bonds,
         components,
+        solver_mode: match case.solver.mode {
+            dem_solver::config::SolverModeSpec::Explicit => "explicit".into(),
+            dem_solver::config::SolverModeSpec::QuasiStatic => "quasi_static".into(),
+        },
+        mass_scaling: sim.scene.params.mass_scaling,
         dt_s: sim.dt(),
         steps: sim.steps(),
         equilibration_steps: equilibrium.map_or(0, |e| e.steps),

@@ -91,6 +91,27 @@ fn yes() -> bool {
     true
 }
 
+/// A serde_path_to_error path as shown to the user: the root is `(case)`,
+/// and an empty key (`{"": ...}`) is shown as `""` rather than vanishing.
+fn display_path(path: &str) -> String {
+    if path.is_empty() || path == "." {
+        return "(case)".into();
+    }
+    let mut out = String::with_capacity(path.len() + 2);
+    let mut prev_dot = true;
+    for c in path.chars() {
+        if c == '.' && prev_dot {
+            out.push_str("\"\"");
+        }
+        prev_dot = c == '.';
+        out.push(c);
+    }
+    if prev_dot {
+        out.push_str("\"\"");
+    }
+    out
+}
+
 /// Why a case could not be used.
 #[derive(Debug)]
 pub enum CaseError {
@@ -124,14 +145,21 @@ impl Case {
     /// Parses a case from JSON text. Errors carry the JSON path.
     pub fn parse(text: &str) -> Result<Case, CaseError> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
+        let case: Case = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
+            let path = display_path(&e.path().to_string());
             CaseError::Parse(InputError {
-                path: if path == "." { "(case)".into() } else { path },
-                reason: inner.to_string(),
+                path,
+                reason: e.into_inner().to_string(),
             })
-        })
+        })?;
+        // Nothing but whitespace may follow the case object.
+        de.end().map_err(|e| {
+            CaseError::Parse(InputError {
+                path: "(case)".into(),
+                reason: e.to_string(),
+            })
+        })?;
+        Ok(case)
     }
 
     /// Reads, parses and validates a case file.
@@ -198,6 +226,31 @@ mod tests {
             panic!("expected a parse error")
         };
         assert!(e.path.starts_with("specimen.domain"), "{e}");
+    }
+
+    #[test]
+    fn trailing_content_and_empty_keys_are_reported_with_a_path() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../cases/small/elastic_tension.json"
+        ))
+        .unwrap();
+        assert!(Case::parse(&text).is_ok());
+        let Err(CaseError::Parse(e)) = Case::parse(&format!("{text} }}")) else {
+            panic!("trailing characters accepted")
+        };
+        assert_eq!(e.path, "(case)");
+        assert!(e.reason.contains("trailing"), "{e}");
+        for (json, path) in [
+            (r#"{"": null}"#, "(case)"),
+            (r#"{"material": {"": 1}}"#, r#"material."""#),
+        ] {
+            let Err(CaseError::Parse(e)) = Case::parse(json) else {
+                panic!("{json} accepted")
+            };
+            assert!(!e.path.is_empty() && !e.path.ends_with('.'), "{json}: {e}");
+            assert_eq!(e.path, path, "{json}: {e}");
+        }
     }
 
     #[test]

@@ -21,7 +21,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 }
 
 /// Columns of `series.csv`, in order.
-pub const SERIES_COLUMNS: [&str; 16] = [
+pub const SERIES_COLUMNS: [&str; 18] = [
     "step",
     "time_s",
     "strain",
@@ -38,6 +38,8 @@ pub const SERIES_COLUMNS: [&str; 16] = [
     "w_damping_j",
     "balance_error",
     "segment",
+    "criticality",
+    "speed_factor",
 ];
 
 /// `series.csv`, one row per sample. Each row is flushed as it is written,
@@ -67,7 +69,7 @@ impl SeriesWriter {
     pub fn write(&mut self, s: &Sample) -> io::Result<()> {
         writeln!(
             self.out,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
             s.step,
             s.time_s,
             s.strain,
@@ -83,7 +85,9 @@ impl SeriesWriter {
             s.w_closure_j,
             s.w_damping_j,
             s.balance_error,
-            s.segment
+            s.segment,
+            s.criticality,
+            s.speed_factor
         )?;
         self.out.flush()?;
         self.rows += 1;
@@ -133,6 +137,8 @@ pub fn read_series(path: &Path) -> io::Result<Vec<Sample>> {
             w_damping_j: num(13)?,
             balance_error: num(14)?,
             segment: int(15)? as usize,
+            criticality: num(16)?,
+            speed_factor: num(17)?,
         });
     }
     Ok(rows)
@@ -153,6 +159,10 @@ pub struct Summary {
     pub n_bonds: usize,
     /// Models in the scene.
     pub components: Vec<String>,
+    /// Solver mode: explicit or quasi_static.
+    pub solver_mode: String,
+    /// Total mass after mass scaling over the true mass (1: none).
+    pub mass_scaling: f64,
     /// Time step (s).
     pub dt_s: f64,
     /// Loading steps.

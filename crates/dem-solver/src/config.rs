@@ -224,11 +224,101 @@ impl Default for DampingSpec {
     }
 }
 
+/// How the loading path is followed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverModeSpec {
+    /// Explicit dynamics at the density of the material and the given
+    /// platen speed: the reference, and the mode for dynamic scenes.
+    #[default]
+    Explicit,
+    /// Quasi-static path (damped explicit dynamics used as a relaxation):
+    /// element masses scaled to a common frequency, the time step from a
+    /// bound on the highest lattice frequency, and a platen speed raised
+    /// while no bond is close to damage growth. See `quasi_static`.
+    QuasiStatic,
+}
+
+/// Settings of the quasi-static mode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct QuasiStaticSpec {
+    /// Raise the mass (and inertia) of the elements stiffer than the median
+    /// one, relative to their mass, to the median frequency: the few stiff
+    /// light elements no longer set the time step. Statics are unchanged.
+    #[serde(default = "yes")]
+    pub mass_scaling: bool,
+    /// Time step as a fraction of `2 / omega_bound`, `omega_bound` a
+    /// Gershgorin bound on the highest frequency of the lattice.
+    #[serde(default = "default_qs_fraction")]
+    pub time_step_fraction: f64,
+    /// Platen speed factor while no bond is close to damage growth (elastic
+    /// unloading, reloading below the previous maximum, closure).
+    #[serde(default = "default_speedup")]
+    pub elastic_speedup: f64,
+    /// Bond criticality (`kappa / max(1, kappa_max)`, `kappa = delta_m / delta_em`;
+    /// 1 = damage grows) at which a bond counts as critical.
+    #[serde(default = "default_critical")]
+    pub critical: f64,
+    /// The speed rises only while at most this fraction of the bonds is
+    /// critical: a few bonds of a crack damaging under any load must not hold
+    /// the whole path at the base rate.
+    #[serde(default = "default_critical_fraction")]
+    pub critical_fraction: f64,
+    /// Wave transits of the specimen height over which the speed factor
+    /// changes fully (speed changes send stress waves: keep them smooth).
+    #[serde(default = "default_speed_change")]
+    pub speed_change_transits: f64,
+}
+
+impl Default for QuasiStaticSpec {
+    fn default() -> Self {
+        Self {
+            mass_scaling: true,
+            time_step_fraction: default_qs_fraction(),
+            elastic_speedup: default_speedup(),
+            critical: default_critical(),
+            critical_fraction: default_critical_fraction(),
+            speed_change_transits: default_speed_change(),
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn default_qs_fraction() -> f64 {
+    0.8
+}
+
+fn default_speedup() -> f64 {
+    4.0
+}
+
+fn default_critical() -> f64 {
+    0.8
+}
+
+fn default_critical_fraction() -> f64 {
+    1e-3
+}
+
+fn default_speed_change() -> f64 {
+    3.0
+}
+
 /// Numerical settings of the solver.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
-    /// Time step = safety / (largest sqrt(k/m) over bonds and elements), MODEL.md section 5.
+    /// Explicit (reference) or quasi-static.
+    #[serde(default)]
+    pub mode: SolverModeSpec,
+    /// Settings of the quasi-static mode (ignored in explicit mode).
+    #[serde(default)]
+    pub quasi_static: QuasiStaticSpec,
+    /// Explicit mode: time step = safety / (largest sqrt(k/m) over bonds and elements), MODEL.md section 5.
     #[serde(default = "default_safety")]
     pub time_step_safety: f64,
     /// Damping.
@@ -246,6 +336,8 @@ pub struct SolverSpec {
 impl Default for SolverSpec {
     fn default() -> Self {
         Self {
+            mode: SolverModeSpec::default(),
+            quasi_static: QuasiStaticSpec::default(),
             time_step_safety: default_safety(),
             damping: DampingSpec::default(),
             max_steps: default_max_steps(),
@@ -411,11 +503,11 @@ impl SolverSpec {
     /// Validation of the numerical settings.
     pub fn validate(&self, path: &str) -> Vec<InputError> {
         let mut e = Vec::new();
-        if !(self.time_step_safety > 0.0 && self.time_step_safety <= 1.0) {
+        if !(self.time_step_safety > 0.0 && self.time_step_safety <= 2.0) {
             e.push(InputError {
                 path: format!("{path}.time_step_safety"),
                 reason: format!(
-                    "must be in (0, 1] (fraction of the critical step estimate), got {}",
+                    "must be in (0, 2] (of 1 / max sqrt(k/m); above about 1 the explicit scheme is unstable, allowed for stability studies), got {}",
                     self.time_step_safety
                 ),
             });
@@ -445,6 +537,35 @@ impl SolverSpec {
             path,
             "energy_growth_tolerance",
             self.energy_growth_tolerance,
+        );
+        let q = &self.quasi_static;
+        let pq = format!("{path}.quasi_static");
+        if !(q.time_step_fraction > 0.0 && q.time_step_fraction < 1.0) {
+            e.push(InputError {
+                path: format!("{pq}.time_step_fraction"),
+                reason: format!(
+                    "must be in (0, 1) (1 is the stability limit), got {}",
+                    q.time_step_fraction
+                ),
+            });
+        }
+        if !(q.elastic_speedup.is_finite() && q.elastic_speedup >= 1.0) {
+            e.push(InputError {
+                path: format!("{pq}.elastic_speedup"),
+                reason: format!("must be a finite number >= 1, got {}", q.elastic_speedup),
+            });
+        }
+        if !(q.critical > 0.0 && q.critical <= 1.0) {
+            e.push(InputError {
+                path: format!("{pq}.critical"),
+                reason: format!("must be in (0, 1], got {}", q.critical),
+            });
+        }
+        finite_positive(
+            &mut e,
+            &pq,
+            "speed_change_transits",
+            q.speed_change_transits,
         );
         e
     }

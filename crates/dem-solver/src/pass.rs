@@ -33,6 +33,12 @@ pub struct BondStats {
     pub law_evaluations: u64,
     /// Bonds that broke in this pass.
     pub newly_broken: u64,
+    /// Largest bond criticality `kappa / max(1, kappa_max)`, `kappa = delta_m / delta_em`
+    /// the normalised opening and `kappa_max` its largest value so far
+    /// (>= 1: damage grows, at a fixed mixity). 0 without damage.
+    pub criticality: f64,
+    /// Bonds whose criticality is at or above the scene's critical level.
+    pub critical_bonds: u64,
 }
 
 impl BondStats {
@@ -41,6 +47,8 @@ impl BondStats {
         self.w_released += o.w_released;
         self.law_evaluations += o.law_evaluations;
         self.newly_broken += o.newly_broken;
+        self.criticality = self.criticality.max(o.criticality);
+        self.critical_bonds += o.critical_bonds;
         self
     }
 }
@@ -57,6 +65,7 @@ pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
     let opts = BondOptions {
         moments: scene.params.closure_moments,
         eq6_norm: scene.params.eq6_norm,
+        critical: scene.params.critical,
     };
     let (el, bonds) = (&scene.elements, &mut scene.bonds);
     match (c.damage, c.closure) {
@@ -71,6 +80,7 @@ pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
 struct BondOptions {
     moments: ClosureMoments,
     eq6_norm: bool,
+    critical: f64,
 }
 
 fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
@@ -141,7 +151,12 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
             k_ii,
         );
         st.law_evaluations += 1;
-        let mut d = mix.damage(d_prev);
+        let kappa = mix.delta_m / mix.delta_em;
+        let criticality = kappa / state.kappa_max.max(1.0);
+        state.kappa_max = state.kappa_max.max(kappa);
+        st.criticality = st.criticality.max(criticality);
+        st.critical_bonds += u64::from(criticality >= opts.critical);
+        let mut d = d_prev.max(mix.damage_trial());
         if d >= BROKEN_DAMAGE {
             d = 1.0;
             st.newly_broken += 1;
@@ -424,23 +439,24 @@ fn update_element(
     // Euler's equations with the gyroscopic term in the principal frame).
     if rotation_free {
         let mut l = *s.l;
+        let mut omega = world_omega(*s.r, inertia, l);
         if ctx.drive.complete_kick {
-            let (l1, w) = kick_rot(ctx, l, t, *s.r, inertia, h);
+            let (l1, w) = kick_rot(ctx, l, t, omega, h);
             l = l1;
             st.w_damping_complete += w;
+            omega = world_omega(*s.r, inertia, l);
         }
-        let omega = world_omega(*s.r, inertia, l);
         st.kinetic += 0.5 * omega.dot(l);
-        let (l1, w) = kick_rot(ctx, l, t, *s.r, inertia, h);
+        let (l1, w) = kick_rot(ctx, l, t, omega, h);
         l = l1;
         st.w_damping_start += w;
         *s.l = l;
         // Implicit-midpoint orientation update (one predictor), body frame.
         let q = *s.q;
         let w_body = (s.r.transpose() * l) / inertia;
-        let q_mid = (q * DQuat::from_scaled_axis(w_body * h)).normalize();
-        let w_mid = (DMat3::from_quat(q_mid).transpose() * l) / inertia;
-        let q_new = (q * DQuat::from_scaled_axis(w_mid * ctx.dt)).normalize();
+        let q_mid = q * quat_exp(w_body * h);
+        let w_mid = (q_mid.inverse() * l) / inertia;
+        let q_new = (q * quat_exp(w_mid * ctx.dt)).normalize();
         *s.q = q_new;
         *s.r = DMat3::from_quat(q_new);
     } else {
@@ -448,6 +464,22 @@ fn update_element(
     }
     if !(s.x.is_finite() && f.is_finite() && t.is_finite() && s.l.is_finite()) {
         st.first_non_finite = st.first_non_finite.min(e as u32);
+    }
+}
+
+/// Unit quaternion of the rotation vector `phi` (the exponential map). Per
+/// step `|phi|` is tiny: below 1e-3 the series `cos(t/2) = 1 - t^2/8 + t^4/384`,
+/// `sin(t/2)/t = 1/2 - t^2/48 + t^4/3840` is exact to round-off (next terms
+/// ~ t^6/46080) without the libm sin/cos.
+#[inline(always)]
+fn quat_exp(phi: DVec3) -> DQuat {
+    let t2 = phi.length_squared();
+    if t2 < 1e-6 {
+        let w = 1.0 - t2 * (1.0 / 8.0 - t2 * (1.0 / 384.0));
+        let s = 0.5 - t2 * (1.0 / 48.0 - t2 * (1.0 / 3840.0));
+        DQuat::from_xyzw(phi.x * s, phi.y * s, phi.z * s, w)
+    } else {
+        DQuat::from_scaled_axis(phi)
     }
 }
 
@@ -469,11 +501,10 @@ fn kick(ctx: &Ctx, v: DVec3, f: DVec3, m: f64, h: f64, free: DVec3) -> (DVec3, f
     (v + (f * free + fd) * (h / m), -fd.dot(v) * h)
 }
 
-/// Half kick of the angular momentum with damping; returns the new angular
-/// momentum and the damping work.
+/// Half kick of the angular momentum with damping (`omega` the world angular
+/// velocity of `l`); returns the new angular momentum and the damping work.
 #[inline(always)]
-fn kick_rot(ctx: &Ctx, l: DVec3, t: DVec3, r: DMat3, inertia: DVec3, h: f64) -> (DVec3, f64) {
-    let omega = world_omega(r, inertia, l);
+fn kick_rot(ctx: &Ctx, l: DVec3, t: DVec3, omega: DVec3, h: f64) -> (DVec3, f64) {
     let td = match ctx.damping {
         DampingSpec::None => DVec3::ZERO,
         DampingSpec::Local { coefficient } => -coefficient * t.abs() * signum0(omega),
@@ -497,6 +528,22 @@ fn sgn(a: f64) -> f64 {
         -1.0
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quat_exp_series_matches_the_exponential() {
+        for k in 1..400 {
+            let t = k as f64 * 5e-6; // across the 1e-3 switch
+            let phi = DVec3::new(0.3, -0.8, 0.52).normalize() * t;
+            let a = quat_exp(phi);
+            let b = DQuat::from_scaled_axis(phi);
+            assert!((a - b).length() < 4e-16, "{t}: {a:?} vs {b:?}");
+        }
     }
 }
 

@@ -5,7 +5,9 @@
 use dem_geometry::{InputError, Specimen};
 use glam::{DMat3, DVec3};
 
-use crate::config::{DampingSpec, LoadingSpec, MaterialSpec, ModelSpec, PrestressSpec, SolverSpec};
+use crate::config::{
+    DampingSpec, LoadingSpec, MaterialSpec, ModelSpec, PrestressSpec, SolverModeSpec, SolverSpec,
+};
 use crate::loading::Controller;
 use crate::pass::{
     self, BondStats, Drive, ElementStats, bond_pass, element_pass, sum_bond_stats,
@@ -50,6 +52,10 @@ pub struct Sample {
     pub balance_error: f64,
     /// Index of the loading segment being followed.
     pub segment: usize,
+    /// Largest bond criticality of the step (1: damage grows; 0 without damage).
+    pub criticality: f64,
+    /// Platen speed over the nominal one (quasi-static mode; 1 in explicit mode).
+    pub speed_factor: f64,
 }
 
 /// Why a run stopped.
@@ -151,6 +157,11 @@ pub struct Simulation {
     mean_prestress: f64,
     /// Centroid distances of the packing, where a prestress ramp starts.
     l0_packing: Vec<f64>,
+    /// Quasi-static mode: current platen speed factor and the largest bond
+    /// criticality of the last pass.
+    speed_factor: f64,
+    criticality: f64,
+    critical_bonds: u64,
     bond_buf: Vec<BondStats>,
     elem_buf: Vec<ElementStats>,
 }
@@ -172,14 +183,7 @@ impl Simulation {
         if !errors.is_empty() {
             return Err(errors);
         }
-        let scene = Scene::assemble(
-            specimen,
-            material,
-            model,
-            solver.damping,
-            solver.time_step_safety,
-            loading.platens,
-        )?;
+        let scene = Scene::assemble(specimen, material, model, solver, loading.platens)?;
         let height = scene.params.height;
         let mut gauge_count = [0.0; 6];
         for r in &scene.elements.role {
@@ -206,6 +210,9 @@ impl Simulation {
             fresh: true,
             mean_prestress: 0.0,
             l0_packing: specimen.bonds.l0.clone(),
+            speed_factor: 1.0,
+            criticality: 0.0,
+            critical_bonds: 0,
             bond_buf: Vec::new(),
             elem_buf: Vec::new(),
         };
@@ -379,12 +386,46 @@ impl Simulation {
         })
     }
 
+    /// Quasi-static mode: the platen speed factor for the next step. It moves
+    /// towards `elastic_speedup` while every bond is below the critical
+    /// level, towards 1 otherwise, at a rate that takes
+    /// `speed_change_transits` wave transits for the full change.
+    fn update_speed_factor(&mut self) -> f64 {
+        if self.solver.mode != SolverModeSpec::QuasiStatic {
+            return 1.0;
+        }
+        let q = &self.solver.quasi_static;
+        if q.elastic_speedup <= 1.0 || !self.scene.params.components.damage {
+            self.speed_factor = q.elastic_speedup;
+            return self.speed_factor;
+        }
+        let allowed = q.critical_fraction * self.scene.bonds.len() as f64;
+        let target = if self.critical_bonds as f64 > allowed {
+            1.0
+        } else {
+            q.elastic_speedup
+        };
+        let change_steps =
+            (q.speed_change_transits * self.scene.params.transit_time / self.dt()).max(1.0);
+        let rate = (q.elastic_speedup - 1.0) / change_steps;
+        self.speed_factor += (target - self.speed_factor).clamp(-rate, rate);
+        self.speed_factor
+    }
+
+    /// Current platen speed factor (1 in explicit mode).
+    pub fn speed_factor(&self) -> f64 {
+        self.speed_factor
+    }
+
     /// One step of the loading. With `sample`, the elastic energy is computed
     /// too and a full [`Sample`] of this step is returned.
     pub fn step(&mut self, sample: bool) -> Result<Option<Sample>, Diagnostic> {
-        let top_velocity = self.controller.velocity(self.last.strain, self.last.stress);
+        let top_velocity = self.controller.velocity(self.last.strain, self.last.stress)
+            * self.update_speed_factor();
         bond_pass(&mut self.scene, &mut self.bond_buf);
         let b = sum_bond_stats(&self.bond_buf);
+        self.criticality = b.criticality;
+        self.critical_bonds = b.critical_bonds;
         self.law_evaluations += b.law_evaluations;
         self.broken += b.newly_broken;
         self.ledger.w_damage += b.w_damage;
@@ -473,6 +514,8 @@ impl Simulation {
             w_damping_j: l.w_damping,
             balance_error,
             segment: self.controller.segment(),
+            criticality: self.criticality,
+            speed_factor: self.speed_factor,
         };
         if scale > 0.0 && residual > self.solver.energy_growth_tolerance * scale {
             return Err(self.energy_diagnostic(&out, residual));

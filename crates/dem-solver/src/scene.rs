@@ -16,7 +16,7 @@ use glam::{DMat3, DQuat, DVec3};
 
 use crate::config::{
     AreaRatioSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec, MaterialSpec, ModelSpec,
-    PlatenSpec, SnapBackSpec,
+    PlatenSpec, SnapBackSpec, SolverModeSpec, SolverSpec,
 };
 
 /// The models present in a scene (MODEL.md section 0: only what the case asks).
@@ -165,6 +165,9 @@ pub struct BondLaw {
 pub struct BondState {
     /// Damage `D` in [0, 1].
     pub damage: f64,
+    /// Largest normalised opening `delta_m / delta_em` reached so far (the
+    /// history variable of the law; used to anticipate damage growth).
+    pub kappa_max: f64,
     /// Crack-closure history.
     pub closure: ClosureState,
 }
@@ -265,6 +268,10 @@ pub struct SceneParams {
     /// Time for a wave to cross the specimen height (s), from the estimated
     /// macroscopic modulus.
     pub transit_time: f64,
+    /// Total mass after mass scaling over the true mass (1: none).
+    pub mass_scaling: f64,
+    /// Criticality at which a bond counts as critical (`BondStats::critical_bonds`).
+    pub critical: f64,
 }
 
 /// A scene, ready to step.
@@ -307,6 +314,73 @@ pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool)
     w2.sqrt()
 }
 
+/// Per element, the squared frequencies `sum_b k_b / m` (translation: axial
+/// or shear stiffness over the mass) and `sum_b k_b / I_min` (rotation:
+/// bending or torsion stiffness over the smallest principal inertia).
+fn element_frequencies(
+    elements: &Elements,
+    constant: &[BondConst],
+    closure: bool,
+) -> Vec<(f64, f64)> {
+    let mut k = vec![(0.0f64, 0.0f64); elements.len()];
+    for b in constant {
+        let s = &b.section;
+        let area = if closure {
+            s.area.max(b.a_vorono)
+        } else {
+            s.area
+        };
+        let k_t = (s.e * area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0));
+        let k_r = (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0);
+        for e in [b.i as usize, b.j as usize] {
+            k[e].0 += k_t;
+            k[e].1 += k_r;
+        }
+    }
+    k.iter()
+        .enumerate()
+        .map(|(e, (kt, kr))| {
+            (
+                kt / elements.mass[e],
+                kr / elements.inertia[e].min_element(),
+            )
+        })
+        .collect()
+}
+
+/// Gershgorin-type bound on the highest angular frequency of the lattice:
+/// `omega^2 <= 2 max_e sum_b k_b / m_e` (each bond puts `k` on the diagonal
+/// and `-k` off it), over translation and rotation.
+pub fn frequency_bound(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
+    (element_frequencies(elements, constant, closure)
+        .iter()
+        .fold(0.0f64, |w, (t, r)| w.max(*t).max(*r))
+        * 2.0)
+        .sqrt()
+}
+
+/// Mass scaling of the quasi-static mode: the mass and inertia of every
+/// element whose frequency exceeds the median are raised to bring it to the
+/// median. Returns the total mass over the true one.
+fn scale_masses(elements: &mut Elements, constant: &[BondConst], closure: bool) -> f64 {
+    let w = element_frequencies(elements, constant, closure);
+    if w.is_empty() {
+        return 1.0;
+    }
+    let mut peak: Vec<f64> = w.iter().map(|(t, r)| t.max(*r)).collect();
+    peak.sort_by(f64::total_cmp);
+    let median = peak[peak.len() / 2];
+    let before: f64 = elements.mass.iter().sum();
+    for (e, (t, r)) in w.iter().enumerate() {
+        let f = t.max(*r) / median;
+        if f > 1.0 {
+            elements.mass[e] *= f;
+            elements.inertia[e] *= f;
+        }
+    }
+    elements.mass.iter().sum::<f64>() / before
+}
+
 impl Scene {
     /// Assembles the scene. Every problem is returned with its JSON path:
     /// a bond whose law is invalid (e.g. `2 G <= K delta_e^2` for a long bond)
@@ -315,10 +389,10 @@ impl Scene {
         specimen: &Specimen,
         material: &MaterialSpec,
         model: &ModelSpec,
-        damping: DampingSpec,
-        safety: f64,
+        solver: &SolverSpec,
         platens: PlatenSpec,
     ) -> Result<Scene, Vec<InputError>> {
+        let damping = solver.damping;
         let components = Components {
             damage: model.damage.is_some(),
             closure: model.closure.is_some(),
@@ -447,7 +521,7 @@ impl Scene {
                         law_errors += 1;
                         if law_errors <= 5 {
                             errors.push(InputError {
-                                path: "model.damage".into(),
+                                path: "model.damage.g_fi".into(),
                                 reason: format!(
                                     "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)",
                                     b.a_vorono[k] / section.area
@@ -460,15 +534,29 @@ impl Scene {
         }
         if law_errors > 5 {
             errors.push(InputError {
-                path: "model.damage".into(),
+                path: "model.damage.g_fi".into(),
                 reason: format!("{law_errors} bonds in all have an invalid law"),
             });
         }
         if !errors.is_empty() {
             return Err(errors);
         }
-        let w_max = max_frequency(&elements, &constant, components.closure);
-        let dt = safety / w_max;
+        let (dt, mass_scaling) = match solver.mode {
+            SolverModeSpec::Explicit => (
+                solver.time_step_safety / max_frequency(&elements, &constant, components.closure),
+                1.0,
+            ),
+            SolverModeSpec::QuasiStatic => {
+                let q = &solver.quasi_static;
+                let scaling = if q.mass_scaling {
+                    scale_masses(&mut elements, &constant, components.closure)
+                } else {
+                    1.0
+                };
+                let w = frequency_bound(&elements, &constant, components.closure);
+                (q.time_step_fraction * 2.0 / w, scaling)
+            }
+        };
         let height = specimen.domain.box_max.y - specimen.domain.box_min.y;
         // Viscous damping is tuned on the lowest axial mode of the specimen
         // (fixed-free bar estimate, omega = pi c / (2 H)).
@@ -498,6 +586,8 @@ impl Scene {
             height,
             dt,
             transit_time: height / wave_speed,
+            mass_scaling,
+            critical: solver.quasi_static.critical,
         };
         Ok(Scene::from_parts(elements, constant, law, params))
     }

@@ -84,6 +84,8 @@ fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
             height: 1.0,
             dt: 0.3 / w,
             transit_time: 1.0,
+            mass_scaling: 1.0,
+            critical: 0.8,
         },
     )
 }
@@ -256,6 +258,8 @@ fn free_asymmetric_top_follows_eulers_equations() {
             height: 1.0,
             dt,
             transit_time: 1.0,
+            mass_scaling: 1.0,
+            critical: 0.8,
         },
     );
     let euler = |w: DVec3| {
