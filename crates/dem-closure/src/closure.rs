@@ -53,6 +53,7 @@ pub struct ClosureModel {
 
 /// Closure history of one bond.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ClosureState {
     /// The crack lips are closed (the bond was in compression at the last evaluation).
     pub closed: bool,

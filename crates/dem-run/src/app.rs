@@ -15,6 +15,7 @@ use dem_geometry::{InputError, Specimen};
 use dem_solver::{Observer, Outcome, Sample, SampleEvery, Simulation};
 
 use crate::case::{Case, CaseError};
+use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, Every};
 use crate::output::{SeriesWriter, Summary, write_atomic};
 use crate::plot;
 use crate::vtk::VtkSeries;
@@ -134,13 +135,13 @@ fn specimen_for(case: &Case, case_path: &Path) -> Result<Specimen, Vec<InputErro
             reason: e.to_string(),
         }]
     })?;
-    if let Some(file) = specimen_path(case, case_path) {
-        if let Err(e) = s.save(&file) {
-            eprintln!(
-                "warning: cannot save the specimen to {}: {e}",
-                file.display()
-            );
-        }
+    if let Some(file) = specimen_path(case, case_path)
+        && let Err(e) = s.save(&file)
+    {
+        eprintln!(
+            "warning: cannot save the specimen to {}: {e}",
+            file.display()
+        );
     }
     Ok(s)
 }
@@ -196,6 +197,33 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// No progress output.
     pub quiet: bool,
+    /// Write `checkpoint.bin` this often.
+    pub checkpoint_every: Option<Every>,
+}
+
+/// Options of `dem-run resume`.
+pub struct ResumeOptions {
+    /// Output directory of the run to continue (holds `checkpoint.bin`).
+    pub dir: PathBuf,
+    /// No progress output.
+    pub quiet: bool,
+    /// Keep writing checkpoints this often.
+    pub checkpoint_every: Option<Every>,
+}
+
+/// What the checkpoints of a run need besides the simulation.
+struct CheckpointPlan {
+    every: Every,
+    path: PathBuf,
+    case_json: String,
+    specimen: Vec<u8>,
+    equilibration_steps: u64,
+    specimen_s: f64,
+    /// Step-loop seconds before this process took over (resumed runs).
+    loop_before: f64,
+    loop_start: Instant,
+    last_step: u64,
+    last_time: Instant,
 }
 
 struct RunObserver {
@@ -204,6 +232,7 @@ struct RunObserver {
     vtk: Option<(VtkSeries, u64)>,
     stop: Arc<AtomicBool>,
     progress: Progress,
+    checkpoint: Option<CheckpointPlan>,
 }
 
 enum Progress {
@@ -282,6 +311,63 @@ impl Observer for RunObserver {
     fn keep_going(&mut self, _sim: &Simulation) -> bool {
         !self.stop.load(Ordering::Relaxed)
     }
+
+    fn step_done(&mut self, sim: &Simulation) -> Result<(), String> {
+        let Some(plan) = &mut self.checkpoint else {
+            return Ok(());
+        };
+        let due = match plan.every {
+            Every::Steps(n) => sim.steps() >= plan.last_step + n,
+            Every::Seconds(t) => plan.last_time.elapsed().as_secs_f64() >= t,
+        };
+        if !due {
+            return Ok(());
+        }
+        Checkpoint {
+            dem_run_version: env!("CARGO_PKG_VERSION").into(),
+            case_json: plan.case_json.clone(),
+            specimen: plan.specimen.clone(),
+            state: sim.state(),
+            series_bytes: self.series.bytes,
+            series_rows: self.series.rows,
+            vtk_frames: self
+                .vtk
+                .as_ref()
+                .map_or_else(Vec::new, |(v, _)| v.frames().to_vec()),
+            equilibration_steps: plan.equilibration_steps,
+            specimen_s: plan.specimen_s,
+            step_loop_s: plan.loop_before + plan.loop_start.elapsed().as_secs_f64(),
+        }
+        .write(&plan.path)?;
+        plan.last_step = sim.steps();
+        plan.last_time = Instant::now();
+        Ok(())
+    }
+}
+
+/// A simulation ready to follow its path, with its outputs open.
+struct Ready {
+    case: Case,
+    specimen: Specimen,
+    sim: Simulation,
+    out: PathBuf,
+    label: String,
+    equilibration_steps: u64,
+    specimen_s: f64,
+    loop_before: f64,
+    /// Wall seconds of the run before this process (resumed runs).
+    runtime_before: f64,
+    series: SeriesWriter,
+    samples: Vec<Sample>,
+    vtk: Option<VtkSeries>,
+}
+
+fn install_interrupt() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // Only one handler per process; a second run in-process keeps the first.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    stop
 }
 
 /// `dem-run run`.
@@ -321,20 +407,14 @@ pub fn run(opts: &RunOptions) -> u8 {
         eprintln!("error: cannot create {}: {e}", opts.out.display());
         return 1;
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Only one handler per process; a second run in-process keeps the first.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let label = if case.title.is_empty() {
+        opts.case.display().to_string()
+    } else {
+        case.title.clone()
+    };
     if !opts.quiet {
         eprintln!(
-            "{}: {} elements, {} bonds, dt {:.3e} s, specimen in {specimen_s:.2} s",
-            if case.title.is_empty() {
-                opts.case.display().to_string()
-            } else {
-                case.title.clone()
-            },
+            "{label}: {} elements, {} bonds, dt {:.3e} s, specimen in {specimen_s:.2} s",
             specimen.packing.elements,
             specimen.packing.bonds,
             sim.dt()
@@ -358,23 +438,156 @@ pub fn run(opts: &RunOptions) -> u8 {
             return 1;
         }
     };
-    let mut obs = RunObserver {
+    let vtk = case.output.vtk.as_ref().map(|_| VtkSeries::new(&opts.out));
+    let ready = Ready {
+        label,
+        equilibration_steps: equilibrium.map_or(0, |e| e.steps),
+        specimen_s,
+        loop_before: loop_start.elapsed().as_secs_f64(),
+        runtime_before: 0.0,
+        out: opts.out.clone(),
+        case,
+        specimen,
+        sim,
         series,
         samples: Vec::new(),
-        vtk: case
-            .output
-            .vtk
-            .as_ref()
-            .map(|v| (VtkSeries::new(&opts.out), v.every_rows)),
-        stop,
-        progress: Progress::new(opts.quiet, case.loading.path.len()),
+        vtk,
+    };
+    follow(ready, t0, opts.quiet, opts.checkpoint_every)
+}
+
+/// `dem-run resume`: continues the run of `dir` from its checkpoint.
+pub fn resume(opts: &ResumeOptions) -> u8 {
+    let t0 = Instant::now();
+    let path = opts.dir.join(CHECKPOINT_FILE);
+    let refuse = |reason: String| {
+        eprintln!("error: cannot resume {}: {reason}", opts.dir.display());
+        EXIT_INVALID
+    };
+    let ck = match Checkpoint::read(&path) {
+        Ok(c) => c,
+        Err(e) => return refuse(e),
+    };
+    let case = match Case::parse(&ck.case_json) {
+        Ok(c) => c,
+        Err(e) => return refuse(format!("the checkpoint's case does not parse: {e}")),
+    };
+    let errors = case.validate();
+    if !errors.is_empty() {
+        return refuse(format!("the checkpoint's case is invalid: {}", errors[0]));
+    }
+    let specimen = match Specimen::from_bytes(&ck.specimen) {
+        Ok(s) if s.spec == case.specimen => s,
+        Ok(_) => return refuse("the checkpoint's specimen does not match its case".into()),
+        Err(e) => return refuse(format!("the checkpoint's specimen: {e}")),
+    };
+    let mut sim = match Simulation::new(
+        &specimen,
+        &case.material,
+        &case.model,
+        &case.solver,
+        &case.loading,
+    ) {
+        Ok(s) => s,
+        Err(e) => return refuse(format!("the checkpoint's case: {}", e[0])),
+    };
+    if let Err(e) = sim.restore(ck.state) {
+        return refuse(format!("the checkpoint does not match its specimen: {e}"));
+    }
+    let series_path = opts.dir.join("series.csv");
+    let series = match SeriesWriter::resume(&series_path, ck.series_rows, ck.series_bytes) {
+        Ok(s) => s,
+        Err(e) => return refuse(e.to_string()),
+    };
+    let samples = match crate::output::read_series(&series_path) {
+        Ok(rows) if rows.len() as u64 == ck.series_rows => rows,
+        Ok(rows) => {
+            return refuse(format!(
+                "series.csv has {} rows at the checkpoint's length, the checkpoint says {}",
+                rows.len(),
+                ck.series_rows
+            ));
+        }
+        Err(e) => return refuse(e.to_string()),
+    };
+    let vtk = case
+        .output
+        .vtk
+        .as_ref()
+        .map(|_| VtkSeries::resume(&opts.dir, ck.vtk_frames.clone()));
+    if !opts.quiet {
+        eprintln!(
+            "resuming {} at step {} ({} rows)",
+            opts.dir.display(),
+            sim.steps(),
+            ck.series_rows
+        );
+    }
+    let label = if case.title.is_empty() {
+        opts.dir.display().to_string()
+    } else {
+        case.title.clone()
+    };
+    let ready = Ready {
+        label,
+        equilibration_steps: ck.equilibration_steps,
+        specimen_s: ck.specimen_s,
+        loop_before: ck.step_loop_s,
+        runtime_before: ck.specimen_s + ck.step_loop_s,
+        out: opts.dir.clone(),
+        case,
+        specimen,
+        sim,
+        series,
+        samples,
+        vtk,
+    };
+    follow(ready, t0, opts.quiet, opts.checkpoint_every)
+}
+
+/// Follows the loading path of a ready simulation and writes the results.
+fn follow(ready: Ready, t0: Instant, quiet: bool, checkpoint_every: Option<Every>) -> u8 {
+    let Ready {
+        case,
+        specimen,
+        mut sim,
+        out,
+        label,
+        equilibration_steps,
+        specimen_s,
+        loop_before,
+        runtime_before,
+        series,
+        samples,
+        vtk,
+    } = ready;
+    let loop_start = Instant::now();
+    let checkpoint = checkpoint_every.map(|every| CheckpointPlan {
+        every,
+        path: out.join(CHECKPOINT_FILE),
+        case_json: serde_json::to_string(&case).expect("a case serialises"),
+        specimen: specimen.to_bytes(),
+        equilibration_steps,
+        specimen_s,
+        loop_before,
+        loop_start,
+        last_step: sim.steps(),
+        last_time: Instant::now(),
+    });
+    let mut obs = RunObserver {
+        series,
+        samples,
+        vtk: vtk.zip(case.output.vtk.as_ref().map(|v| v.every_rows)),
+        stop: install_interrupt(),
+        progress: Progress::new(quiet, case.loading.path.len()),
+        checkpoint,
     };
     let every = SampleEvery {
         strain_increment: case.output.strain_increment,
         max_steps: case.output.max_steps_between_rows,
     };
     let outcome = sim.run(every, &mut obs);
-    let step_loop_s = loop_start.elapsed().as_secs_f64();
+    let step_loop_s = loop_before + loop_start.elapsed().as_secs_f64();
     obs.progress.finish();
     // The last state as a VTK frame too.
     if let Some((vtk, _)) = &mut obs.vtk
@@ -399,7 +612,7 @@ pub fn run(opts: &RunOptions) -> u8 {
                 text.push_str(&format!("  {l}\n"));
             }
             eprint!("error: {text}");
-            if let Err(e) = write_atomic(&opts.out.join("diagnostic.txt"), text.as_bytes()) {
+            if let Err(e) = write_atomic(&out.join("diagnostic.txt"), text.as_bytes()) {
                 eprintln!("error: diagnostic.txt: {e}");
             }
         }
@@ -439,8 +652,8 @@ pub fn run(opts: &RunOptions) -> u8 {
         mass_scaling: sim.scene.params.mass_scaling,
         dt_s: sim.dt(),
         steps: sim.steps(),
-        equilibration_steps: equilibrium.map_or(0, |e| e.steps),
-        runtime_s: t0.elapsed().as_secs_f64(),
+        equilibration_steps,
+        runtime_s: runtime_before + t0.elapsed().as_secs_f64(),
         specimen_s,
         step_loop_s,
         threads: rayon::current_num_threads(),
@@ -464,7 +677,7 @@ pub fn run(opts: &RunOptions) -> u8 {
             case.title.clone()
         };
         if let Err(e) = plot::stress_strain(
-            &opts.out.join("stress_strain"),
+            &out.join("stress_strain"),
             &title,
             &[plot::Curve {
                 label: "DBM",
@@ -474,17 +687,17 @@ pub fn run(opts: &RunOptions) -> u8 {
             eprintln!("warning: plot: {e}");
         }
     }
-    if let Err(e) = summary.write(&opts.out.join("summary.json")) {
+    if let Err(e) = summary.write(&out.join("summary.json")) {
         eprintln!("error: summary.json: {e}");
         return 1;
     }
-    if !opts.quiet {
+    if !quiet {
         eprintln!(
-            "{outcome_name}: {} steps in {step_loop_s:.1} s, peak {:.3} MPa at strain {:.3e} -> {}",
+            "{label}: {outcome_name}: {} steps in {step_loop_s:.1} s, peak {:.3} MPa at strain {:.3e} -> {}",
             sim.steps(),
             peak * 1e-6,
             strain_at_peak,
-            opts.out.display()
+            out.display()
         );
     }
     code

@@ -7,6 +7,7 @@
 
 pub mod app;
 pub mod case;
+pub mod checkpoint;
 pub mod output;
 pub mod plot;
 pub mod vtk;

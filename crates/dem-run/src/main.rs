@@ -30,6 +30,21 @@ enum Command {
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+        /// Write checkpoint.bin into the output directory every N steps
+        /// (`10000`) or seconds (`60s`); `dem-run resume <dir>` continues.
+        #[arg(long, value_name = "STEPS|SECONDSs")]
+        checkpoint_every: Option<dem_run::checkpoint::Every>,
+    },
+    /// Continue a run from the checkpoint in its output directory.
+    Resume {
+        /// The output directory of the run.
+        dir: PathBuf,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+        /// Keep writing checkpoints every N steps or seconds.
+        #[arg(long, value_name = "STEPS|SECONDSs")]
+        checkpoint_every: Option<dem_run::checkpoint::Every>,
     },
     /// Validate a case without running it (exit 0, or 2 with every error).
     Check {
@@ -59,7 +74,26 @@ fn main() -> ExitCode {
         return ExitCode::from(app::EXIT_INVALID);
     }
     let code = match cli.command {
-        Command::Run { case, out, quiet } => app::run(&app::RunOptions { case, out, quiet }),
+        Command::Run {
+            case,
+            out,
+            quiet,
+            checkpoint_every,
+        } => app::run(&app::RunOptions {
+            case,
+            out,
+            quiet,
+            checkpoint_every,
+        }),
+        Command::Resume {
+            dir,
+            quiet,
+            checkpoint_every,
+        } => app::resume(&app::ResumeOptions {
+            dir,
+            quiet,
+            checkpoint_every,
+        }),
         Command::Check { case } => app::check(&case),
         Command::Prepare { case, out } => app::prepare(&case, &out),
         Command::Schema => app::schema(),

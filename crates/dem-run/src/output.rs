@@ -50,25 +50,57 @@ pub struct SeriesWriter {
     pub path: PathBuf,
     /// Rows written.
     pub rows: u64,
+    /// Bytes written (header included).
+    pub bytes: u64,
 }
 
 impl SeriesWriter {
     /// Creates the file and writes the header.
     pub fn create(path: &Path) -> io::Result<Self> {
         let mut out = BufWriter::new(File::create(path)?);
-        writeln!(out, "{}", SERIES_COLUMNS.join(","))?;
+        let header = format!("{}\n", SERIES_COLUMNS.join(","));
+        out.write_all(header.as_bytes())?;
         out.flush()?;
         Ok(SeriesWriter {
             out,
             path: path.to_path_buf(),
             rows: 0,
+            bytes: header.len() as u64,
+        })
+    }
+
+    /// Reopens a series at a checkpoint: cut to its first `bytes` (the rows
+    /// written after the checkpoint are dropped, to be written again), then
+    /// appended to.
+    pub fn resume(path: &Path, rows: u64, bytes: u64) -> io::Result<Self> {
+        let file = std::fs::OpenOptions::new().write(true).open(path)?;
+        let len = file.metadata()?.len();
+        if len < bytes {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!(
+                    "{} has {len} bytes, fewer than the {bytes} of the checkpoint",
+                    path.display()
+                ),
+            ));
+        }
+        file.set_len(bytes)?;
+        drop(file);
+        let file = std::fs::OpenOptions::new().append(true).open(path)?;
+        Ok(SeriesWriter {
+            out: BufWriter::new(file),
+            path: path.to_path_buf(),
+            rows,
+            bytes,
         })
     }
 
     /// Appends one row (full precision, shortest round-trip form) and flushes.
     pub fn write(&mut self, s: &Sample) -> io::Result<()> {
+        let mut line = String::with_capacity(320);
+        use std::fmt::Write as _;
         writeln!(
-            self.out,
+            line,
             "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
             s.step,
             s.time_s,
@@ -88,9 +120,12 @@ impl SeriesWriter {
             s.segment,
             s.criticality,
             s.speed_factor
-        )?;
+        )
+        .expect("formatting into a String");
+        self.out.write_all(line.as_bytes())?;
         self.out.flush()?;
         self.rows += 1;
+        self.bytes += line.len() as u64;
         Ok(())
     }
 }

@@ -103,6 +103,19 @@ impl VtkSeries {
         }
     }
 
+    /// A series whose first frames were written before a checkpoint.
+    pub fn resume(dir: &Path, frames: Vec<(f64, String, String)>) -> Self {
+        VtkSeries {
+            dir: dir.to_path_buf(),
+            frames,
+        }
+    }
+
+    /// The frames written: (time, elements file, bonds file).
+    pub fn frames(&self) -> &[(f64, String, String)] {
+        &self.frames
+    }
+
     /// Frames written.
     pub fn len(&self) -> usize {
         self.frames.len()

@@ -103,12 +103,41 @@ fn main() {
             }
             times.sort_by(f64::total_cmp);
             let median = times[reps / 2];
+            // The two passes alone, on the last state.
+            let mut sim = Simulation::new(
+                &specimen,
+                &material,
+                &model,
+                &SolverSpec::default(),
+                &loading,
+            )
+            .unwrap();
+            let (mut bs, mut es) = (Vec::new(), Vec::new());
+            let (t_bond, t_elem) = pool.install(|| {
+                let drive = dem_solver::pass::Drive {
+                    platens_active: true,
+                    top_velocity: 0.0,
+                    complete_kick: true,
+                };
+                let t = Instant::now();
+                for _ in 0..steps {
+                    dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
+                }
+                let tb = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                for _ in 0..steps {
+                    dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
+                }
+                (tb, t.elapsed().as_secs_f64())
+            });
             let ns = median / steps as f64 / specimen.bonds.len() as f64 * 1e9;
             println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}}}",
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}}}",
                 specimen.elements.len(),
                 specimen.bonds.len(),
-                steps as f64 / median
+                steps as f64 / median,
+                t_bond / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                t_elem / steps as f64 / specimen.elements.len() as f64 * 1e9,
             );
             states.push((name, threads, last.unwrap()));
         }

@@ -20,8 +20,11 @@ pub enum ControlEvent {
 }
 
 /// Follows a [`LoadingSpec`] path.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Controller {
+    // The path comes from the case, not from a checkpoint (and its tagged
+    // segments are not self-describing in the checkpoint's compact format).
+    #[serde(skip)]
     path: Vec<SegmentSpec>,
     speed: f64,
     ramp_steps: u64,
@@ -49,6 +52,13 @@ impl Controller {
             peak_stress: 0.0,
             strain_at_peak: 0.0,
         }
+    }
+
+    /// Takes over where `saved` stood (a controller restored from a
+    /// checkpoint, whose path is not saved), keeping this one's path.
+    pub fn resume_from(&mut self, saved: Controller) {
+        let path = std::mem::take(&mut self.path);
+        *self = Controller { path, ..saved };
     }
 
     /// Index of the current segment (== number of segments when finished).

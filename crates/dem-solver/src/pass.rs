@@ -531,22 +531,6 @@ fn sgn(a: f64) -> f64 {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn quat_exp_series_matches_the_exponential() {
-        for k in 1..400 {
-            let t = k as f64 * 5e-6; // across the 1e-3 switch
-            let phi = DVec3::new(0.3, -0.8, 0.52).normalize() * t;
-            let a = quat_exp(phi);
-            let b = DQuat::from_scaled_axis(phi);
-            assert!((a - b).length() < 4e-16, "{t}: {a:?} vs {b:?}");
-        }
-    }
-}
-
 /// Per-element virial stress (Pa) from the loads of the last bond pass.
 pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
     let el = &scene.elements;
@@ -565,4 +549,20 @@ pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
             dem_closure::prestress::symmetric(w) * (1.0 / volume[e])
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quat_exp_series_matches_the_exponential() {
+        for k in 1..400 {
+            let t = k as f64 * 5e-6; // across the 1e-3 switch
+            let phi = DVec3::new(0.3, -0.8, 0.52).normalize() * t;
+            let a = quat_exp(phi);
+            let b = DQuat::from_scaled_axis(phi);
+            assert!((a - b).length() < 4e-16, "{t}: {a:?} vs {b:?}");
+        }
+    }
 }

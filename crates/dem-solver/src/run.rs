@@ -103,6 +103,61 @@ pub trait Observer {
     fn keep_going(&mut self, _sim: &Simulation) -> bool {
         true
     }
+    /// After every step, between steps: the state is complete here (a
+    /// checkpoint taken now resumes exactly). An error stops the run.
+    fn step_done(&mut self, _sim: &Simulation) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Where [`Simulation::run`] stands between steps (part of the state, so a
+/// resumed run samples exactly as an uninterrupted one).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RunCursor {
+    last_strain: f64,
+    last_step: u64,
+    force_sample: bool,
+}
+
+impl Default for RunCursor {
+    fn default() -> Self {
+        RunCursor {
+            last_strain: f64::NEG_INFINITY,
+            last_step: 0,
+            force_sample: true,
+        }
+    }
+}
+
+/// The whole mutable state of a [`Simulation`]: what a checkpoint holds.
+/// Together with the case and the specimen it was built from, restoring it
+/// continues the run bit for bit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimState {
+    step: u64,
+    time: f64,
+    ledger: Ledger,
+    last: Measure,
+    gauge_gap0: [f64; 3],
+    law_evaluations: u64,
+    broken: u64,
+    fresh: bool,
+    mean_prestress: f64,
+    speed_factor: f64,
+    criticality: f64,
+    critical_bonds: u64,
+    cursor: RunCursor,
+    controller: Controller,
+    position: Vec<DVec3>,
+    velocity: Vec<DVec3>,
+    orientation: Vec<glam::DQuat>,
+    angular_momentum: Vec<DVec3>,
+    force: Vec<DVec3>,
+    torque: Vec<DVec3>,
+    reference_position: Vec<DVec3>,
+    reference_orientation: Vec<glam::DQuat>,
+    rest_length: Vec<f64>,
+    bonds: Vec<crate::scene::BondState>,
 }
 
 /// Result of the prestress equilibration.
@@ -118,7 +173,7 @@ pub struct Equilibrium {
     pub elastic_energy_j: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Ledger {
     w_ext: f64,
     w_damage: f64,
@@ -129,7 +184,7 @@ struct Ledger {
     scale: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Measure {
     strain: f64,
     stress: f64,
@@ -162,6 +217,7 @@ pub struct Simulation {
     speed_factor: f64,
     criticality: f64,
     critical_bonds: u64,
+    cursor: RunCursor,
     bond_buf: Vec<BondStats>,
     elem_buf: Vec<ElementStats>,
 }
@@ -213,6 +269,7 @@ impl Simulation {
             speed_factor: 1.0,
             criticality: 0.0,
             critical_bonds: 0,
+            cursor: RunCursor::default(),
             bond_buf: Vec::new(),
             elem_buf: Vec::new(),
         };
@@ -526,9 +583,6 @@ impl Simulation {
     /// Runs the loading path to its end (or until stopped), sampling as
     /// asked. Every sample taken reaches the observer before the run returns.
     pub fn run(&mut self, every: SampleEvery, observer: &mut dyn Observer) -> Outcome {
-        let mut last_strain = f64::NEG_INFINITY;
-        let mut last_step = 0u64;
-        let mut force_sample = true;
         loop {
             if !observer.keep_going(self) {
                 return Outcome::Interrupted;
@@ -537,15 +591,18 @@ impl Simulation {
                 return Outcome::StepLimit;
             }
             let segment = self.controller.segment();
-            let want = force_sample
-                || (self.last.strain - last_strain).abs() >= every.strain_increment
-                || self.step - last_step >= every.max_steps;
+            let c = self.cursor;
+            let want = c.force_sample
+                || (self.last.strain - c.last_strain).abs() >= every.strain_increment
+                || self.step - c.last_step >= every.max_steps;
             match self.step(want) {
                 Err(d) => return Outcome::Unstable(d),
                 Ok(Some(s)) => {
-                    last_strain = s.strain;
-                    last_step = s.step;
-                    force_sample = false;
+                    self.cursor = RunCursor {
+                        last_strain: s.strain,
+                        last_step: s.step,
+                        force_sample: false,
+                    };
                     if let Err(e) = observer.sample(self, &s) {
                         return Outcome::ObserverFailed(e);
                     }
@@ -564,9 +621,102 @@ impl Simulation {
                 };
             }
             if self.controller.segment() != segment {
-                force_sample = true;
+                self.cursor.force_sample = true;
+            }
+            if let Err(e) = observer.step_done(self) {
+                return Outcome::ObserverFailed(e);
             }
         }
+    }
+
+    /// The whole mutable state, for a checkpoint.
+    pub fn state(&self) -> SimState {
+        let el = &self.scene.elements;
+        SimState {
+            step: self.step,
+            time: self.time,
+            ledger: self.ledger,
+            last: self.last,
+            gauge_gap0: self.gauge_gap0,
+            law_evaluations: self.law_evaluations,
+            broken: self.broken,
+            fresh: self.fresh,
+            mean_prestress: self.mean_prestress,
+            speed_factor: self.speed_factor,
+            criticality: self.criticality,
+            critical_bonds: self.critical_bonds,
+            cursor: self.cursor,
+            controller: self.controller.clone(),
+            position: el.position.clone(),
+            velocity: el.velocity.clone(),
+            orientation: el.orientation.clone(),
+            angular_momentum: el.angular_momentum.clone(),
+            force: el.force.clone(),
+            torque: el.torque.clone(),
+            reference_position: el.reference_position.clone(),
+            reference_orientation: el.reference_orientation.clone(),
+            rest_length: self
+                .scene
+                .bonds
+                .constant
+                .iter()
+                .map(|b| b.section.l0)
+                .collect(),
+            bonds: self.scene.bonds.state.clone(),
+        }
+    }
+
+    /// Restores a state taken by [`Simulation::state`] on a simulation built
+    /// from the same case and specimen. Refuses a state of another size.
+    pub fn restore(&mut self, s: SimState) -> Result<(), String> {
+        let n = self.scene.elements.len();
+        let nb = self.scene.bonds.len();
+        let sizes = [
+            s.position.len(),
+            s.velocity.len(),
+            s.orientation.len(),
+            s.angular_momentum.len(),
+            s.force.len(),
+            s.torque.len(),
+            s.reference_position.len(),
+            s.reference_orientation.len(),
+        ];
+        if sizes.iter().any(|&k| k != n) || s.bonds.len() != nb || s.rest_length.len() != nb {
+            return Err(format!(
+                "the state has {} elements and {} bonds, the scene {n} and {nb}",
+                s.position.len(),
+                s.bonds.len()
+            ));
+        }
+        self.step = s.step;
+        self.time = s.time;
+        self.ledger = s.ledger;
+        self.last = s.last;
+        self.gauge_gap0 = s.gauge_gap0;
+        self.law_evaluations = s.law_evaluations;
+        self.broken = s.broken;
+        self.fresh = s.fresh;
+        self.mean_prestress = s.mean_prestress;
+        self.speed_factor = s.speed_factor;
+        self.criticality = s.criticality;
+        self.critical_bonds = s.critical_bonds;
+        self.cursor = s.cursor;
+        self.controller.resume_from(s.controller);
+        let el = &mut self.scene.elements;
+        el.rotation = s.orientation.iter().map(|q| DMat3::from_quat(*q)).collect();
+        el.position = s.position;
+        el.velocity = s.velocity;
+        el.orientation = s.orientation;
+        el.angular_momentum = s.angular_momentum;
+        el.force = s.force;
+        el.torque = s.torque;
+        el.reference_position = s.reference_position;
+        el.reference_orientation = s.reference_orientation;
+        for (b, l0) in self.scene.bonds.constant.iter_mut().zip(s.rest_length) {
+            b.section.l0 = l0;
+        }
+        self.scene.bonds.state = s.bonds;
+        Ok(())
     }
 
     fn non_finite_diagnostic(&self, step: u64, time: f64, e: usize) -> Diagnostic {

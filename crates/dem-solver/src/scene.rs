@@ -161,7 +161,7 @@ pub struct BondLaw {
 }
 
 /// Mutable history of one bond.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondState {
     /// Damage `D` in [0, 1].
     pub damage: f64,
