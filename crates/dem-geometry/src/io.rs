@@ -4,7 +4,12 @@
 //! `cells.vtu`, `specimen.dem`). Every file is written atomically (temporary
 //! file in the same directory, then renamed).
 //!
-//! # The specimen file (`.dem`), format version 1
+//! # The specimen file (`.dem`), format version 2
+//!
+//! Version 2 (this one) added the packing option `relaxation`, the
+//! interpenetration statistics over contacts in the packing statistics, and
+//! the gap rule of `bond.l0_free` (`c` for a bond pair with a gap); version 1
+//! files are refused (prepare the specimen again).
 //!
 //! All integers and floats little-endian.
 //!
@@ -45,7 +50,7 @@ use crate::specimen::{
 /// Magic bytes of the specimen file.
 pub const SPECIMEN_MAGIC: [u8; 8] = *b"DEMSPEC\0";
 /// Format version written by [`Specimen::save`]; [`Specimen::load`] reads only this one.
-pub const SPECIMEN_FORMAT_VERSION: u32 = 1;
+pub const SPECIMEN_FORMAT_VERSION: u32 = 2;
 /// Name of the reloadable specimen file written by [`Specimen::write_files`].
 pub const SPECIMEN_FILE: &str = "specimen.dem";
 const HEADER_LEN: usize = 32;
@@ -486,6 +491,12 @@ impl Specimen {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(format!("bond {k}: {name} = {v} (need finite > 0)"));
                 }
+            }
+            if b.l0_free[k] < b.l0[k] {
+                return Err(format!(
+                    "bond {k}: l0_free = {} < l0 = {} (a prestrain is a compression or zero)",
+                    b.l0_free[k], b.l0[k]
+                ));
             }
         }
         for (name, ids) in self.sets.named() {

@@ -8,9 +8,13 @@
 //!
 //! 1. **Packing** ([`packing`], MODEL.md 1.1): polydisperse spheres inserted
 //!    one by one in the specimen's bounding box, compacted until the mean
-//!    coordination counted as overlapping pairs reaches 6.2, then relaxed until
-//!    the mean relative interpenetration of those pairs reaches its target
-//!    (0, or 1.5e-4 for the paper's prestress).
+//!    coordination counted as overlapping pairs reaches 6.2 (those pairs are
+//!    the bonds), then relaxed until the mean relative interpenetration over
+//!    the contacts (the bond pairs that still overlap) reaches its target (0,
+//!    or 1.5e-4 for the paper's prestress): by default a quasi-static
+//!    decompression with re-equilibrated repulsive contacts
+//!    ([`Relaxation::Dynamic`]), or a uniform radius shrink
+//!    ([`Relaxation::UniformShrink`]).
 //! 2. **Cells** ([`voronoi`], MODEL.md 1.2): radical (power) Voronoi
 //!    tessellation of the sphere centres clipped to the box; per cell the
 //!    volume, centroid, inertia tensor (diagonalised: principal axes), facet
@@ -18,8 +22,10 @@
 //! 3. **Notches** (MODEL.md 1.3): elements whose sphere centre lies in a notch
 //!    are deleted with their bonds; the rest are renumbered along a Morton
 //!    curve of their centroids.
-//! 4. **Bonds** (MODEL.md 1.4): one per contact pair of the packing, with
-//!    `L0`, the free length of the prestress (MODEL.md 4), the mean packing
+//! 4. **Bonds** (MODEL.md 1.4): one per contact pair of the compacted
+//!    packing, with `L0`, the free length of the prestress (MODEL.md 4:
+//!    `c (R_i + R_j) / d` for a pair in contact after relaxation, `c` for a
+//!    pair with a gap), the mean packing
 //!    radius (`R_beam = r_mu r_mean`) and `A_vorono`, the shared facet area.
 //!    A contact pair without a shared facet is an error.
 //! 5. **Sets** (MODEL.md 5, 6): bottom/top platen layers and the two gauge planes.
@@ -45,7 +51,9 @@ pub mod voronoi;
 pub use error::{GeometryError, InputError};
 pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};
-pub use spec::{DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, SetsSpec, SpecimenSpec};
+pub use spec::{
+    DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation, SetsSpec, SpecimenSpec,
+};
 pub use specimen::{
     Aabb, Bonds, CellMeshes, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, Specimen,
     StageTimes, assemble, prepare, prepare_timed,

@@ -1,7 +1,8 @@
 //! Sphere packing (MODEL.md 1.1): polydisperse spheres inserted one by one,
 //! compacted by radius growth until the mean coordination counted as
 //! overlapping pairs reaches the target, then relaxed until the mean relative
-//! interpenetration of those pairs reaches its target.
+//! interpenetration over the contacts (the bond pairs that still overlap)
+//! reaches its target.
 //!
 //! # Method
 //!
@@ -28,26 +29,68 @@
 //!    overlapping pairs of that state are the bonds (MODEL.md 1.4). If the
 //!    search ends without it, the closest state is taken when within 0.1 of
 //!    the target; otherwise packing fails (too few spheres for the target).
-//! 3. **Relaxation.** With the bond set frozen, the radii shrink uniformly:
-//!    by similarity, the walls move outward and carry the centres along
-//!    (affinely), and the relaxation is interrupted as soon as
-//!    `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the bonds is `<= target`.
-//!    The scale is solved in closed form, `scale = mean(d_ij / (r0_i + r0_j)) /
-//!    (1 - target)`, and stepped down by rounding steps until the mean is at
-//!    or below the target, so it lands on the target to rounding. No
-//!    relaxation is needed when the compacted packing is already at or below
-//!    the target.
+//! 3. **Relaxation** ([`Relaxation`], the option `relaxation` of
+//!    [`PackingSpec`]). The bond set stays the one frozen at compaction.
+//!    The relative interpenetration of a bond pair is
+//!    `x = (R_i + R_j - d_ij) / (R_i + R_j)`; the **contacts** are the bond
+//!    pairs with `x > 0` (a pair with a gap is not interpenetrating).
 //!
-//!    Why not a damped-dynamics relaxation: tried (driven shrink with FIRE,
-//!    and quasi-static decompression with equilibria at 1e-3 force
-//!    tolerance), it reaches the target mostly by a few per cent of the
-//!    bonds opening wide (gaps of 10 to 70 % of `R_i + R_j`, up to losing
-//!    their shared facet) while the median overlap stays near its compacted
-//!    value: the mean over the frozen bond set is dominated by the pairs a
-//!    rearrangement separates. The uniform shrink keeps every bond within
-//!    `m0 - target` (about 5e-3) of contact and lets the solver's
-//!    equilibration of the free specimen (MODEL.md 4) do the mechanical
-//!    relaxation, with beams.
+//!    * `dynamic` (default): a quasi-static decompression. The confinement is
+//!      released in steps: the radii shrink by a factor `1 - dln` (by
+//!      similarity, the walls move outward and carry the centres along
+//!      affinely), then the repulsive contacts are re-equilibrated by FIRE
+//!      to [`RELAX_FTOL_REL`] (the compaction's own equilibrium tolerance), so
+//!      the contact force network unloads with the pressure, contacts open
+//!      and the packing rearranges where it must. The step is
+//!      `dln = min((m - 0.9 target) / slope, `[`RELAX_STEP`]` m)`, with `m`
+//!      the mean of `x` over the contacts and `slope = -dm / dln` measured
+//!      on the previous step (about 0.55; 1 for the first step): at most half
+//!      of the current mean interpenetration is released per step, and the
+//!      last steps aim 10 % below the target. **Stopping rule:** the
+//!      relaxation is interrupted as soon as `m <= target` (it ends between
+//!      about 0.85 and 1 times the target). A target of 0 stops when
+//!      `m <=` [`ZERO_INTERPENETRATION`] (1e-7: a prestrain 1/700 of the
+//!      elastic limit strain). `m` only vanishes below the jamming point,
+//!      and the network unloads self-similarly at low pressure (`slope`
+//!      stays at 0.52-0.58 from 1e-3 down to 1e-7), so for a target below
+//!      1e-7 the step taken once `m <=` [`ZERO_FINAL_STEP`] (1e-4) shrinks
+//!      the radii by 1.5 times the largest relative overlap of any sphere
+//!      pair: just past jamming, where no pair overlaps any more. More than
+//!      [`MAX_RELAX_STEPS`] steps is an error. On 5,000
+//!      spheres: about 12 steps to 1.5e-4, 14 steps to 0, with 74-78 % of
+//!      the bond pairs still in contact (60-70 % on 600-2,000 spheres) and
+//!      the standard deviation of `x` over the contacts about 0.85 times its
+//!      mean (the force network of a jammed packing).
+//!
+//!      A bond pair may open, but not beyond [`TETHER_GAP`] (0.1) of
+//!      `R_i + R_j`: there a tension-only linear spring of the contacts'
+//!      stiffness (a tether, relaxation only) holds it, so that every bond
+//!      pair stays a neighbour pair with a shared radical facet (MODEL.md
+//!      1.4). Without tethers, the frictionless packing rearranges while it
+//!      unloads and a few bond pairs separate by up to 75 % of `R_i + R_j`;
+//!      on 600 and 1,500 spheres one pair then lost its facet (for radii in
+//!      [0.75, 1.25] x mean, a neighbour can cut the facet out beyond a gap
+//!      of about 0.25). With tethers, the bond pairs that end at the tether
+//!      length are 3.5 % on 600 spheres, 1.3-1.8 % on 1,500-2,000 and 0.2 %
+//!      on 5,000.
+//!
+//!      Why the compaction's tolerance and not a tighter one: the compacted
+//!      state is an equilibrium only to [`FTOL_REL`]; minimising it further
+//!      at the same radii lets unfinished rearrangements run (with 1e-2,
+//!      about 10 % of the bond pairs open at once, some by 40 % of
+//!      `R_i + R_j`), and each step costs ten times more iterations.
+//!    * `uniform_shrink`: the radii shrink uniformly without re-equilibration
+//!      until `mean(x)` over **all** bond pairs (gaps counted negative) is
+//!      `<= target`. The scale is solved in closed form, `scale =
+//!      mean(d_ij / (r0_i + r0_j)) / (1 - target)`, and stepped down by
+//!      rounding steps until the mean is at or below the target, so it lands
+//!      on the target to rounding. It keeps the spread of the compacted
+//!      overlaps: at target 1.5e-4 on 5,000 spheres only 44 % of the bond
+//!      pairs overlap, their mean `x` is 3.5e-3 and its standard deviation
+//!      3.1e-3.
+//!
+//!    No relaxation is needed when the compacted packing is already at or
+//!    below the target.
 //! 4. **Scaling.** A similarity transform maps the packing onto the specimen
 //!    box: the bounding box of the sphere surfaces is centred in the box and
 //!    scaled to fit it along its tightest axis (coordination and relative
@@ -64,7 +107,7 @@ use rayon::prelude::*;
 
 use crate::error::GeometryError;
 use crate::grid::Grid;
-use crate::spec::PackingSpec;
+use crate::spec::{PackingSpec, Relaxation};
 
 /// Packing fraction of the nominal spheres in the packing box (sets the box size).
 pub const PHI_REF: f64 = 0.66;
@@ -112,21 +155,121 @@ pub struct Packing {
     pub box_max: DVec3,
     /// Mean coordination `2 bonds / N` over all spheres at the end of compaction.
     pub coordination: f64,
-    /// `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the bonds at the end of relaxation.
-    pub interpenetration_mean: f64,
-    /// Largest relative interpenetration over the bonds at the end of relaxation.
-    pub interpenetration_max: f64,
+    /// The relative interpenetrations `(R_i + R_j - d_ij) / (R_i + R_j)` of
+    /// the bonds at the end of relaxation.
+    pub interpenetration: InterpenetrationStats,
     /// Porosity of the final sphere packing in the box (see [`porosity`]).
     pub porosity: f64,
     /// Mean sphere radius (m).
     pub mean_radius: f64,
     /// Damped-dynamics iterations spent in compaction.
     pub compaction_steps: usize,
-    /// Rounding steps of the relaxation (0 or a few; see the module documentation).
+    /// Relaxation steps: decompression steps (`dynamic`) or rounding steps
+    /// (`uniform_shrink`, 0 or a few); see the module documentation.
     pub relaxation_steps: usize,
-    /// The equilibria evaluated by the compaction search and the end of the
-    /// relaxation (diagnostics).
+    /// Damped-dynamics iterations spent in the relaxation (0 for `uniform_shrink`).
+    pub relaxation_iterations: usize,
+    /// The equilibria evaluated by the compaction search, then the
+    /// relaxation: one entry per decompression step (`dynamic`) or one for
+    /// its end (`uniform_shrink`) (diagnostics).
     pub log: Vec<PackingStep>,
+}
+
+/// Statistics of the relative interpenetrations `x = (R_i + R_j - d_ij) /
+/// (R_i + R_j)` of the bond pairs. The **contacts** are the bond pairs with
+/// `x > 0`; a pair with a gap (`x <= 0`) is not interpenetrating.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InterpenetrationStats {
+    /// Bond pairs.
+    pub bonds: usize,
+    /// Bond pairs in contact (`x > 0`).
+    pub contacts: usize,
+    /// Mean of `x` over the contacts (0 when there is none): the relaxation
+    /// metric of MODEL.md 1.1 ("over contacts").
+    pub mean: f64,
+    /// Standard deviation of `x` over the contacts (population, 0 when none).
+    pub std: f64,
+    /// 1 % quantile of `x` over the contacts (0 when none).
+    pub p01: f64,
+    /// Median of `x` over the contacts (0 when none).
+    pub p50: f64,
+    /// 99 % quantile of `x` over the contacts (0 when none).
+    pub p99: f64,
+    /// Largest `x` over the bonds (0 when there is no bond).
+    pub max: f64,
+    /// Mean of `x` over **all** bond pairs, gaps counted negative (the
+    /// metric of the `uniform_shrink` relaxation).
+    pub mean_bonds: f64,
+    /// Smallest `x` over the bonds: minus the widest gap (0 when there is no bond).
+    pub min_bonds: f64,
+}
+
+impl InterpenetrationStats {
+    /// The statistics of the relative interpenetrations `x` (one per bond
+    /// pair). Sums in slice order (deterministic); quantiles interpolate
+    /// linearly between order statistics.
+    pub fn of(x: &[f64]) -> Self {
+        let mut c: Vec<f64> = x.iter().copied().filter(|&v| v > 0.0).collect();
+        c.sort_unstable_by(f64::total_cmp);
+        let mean = if c.is_empty() {
+            0.0
+        } else {
+            c.iter().sum::<f64>() / c.len() as f64
+        };
+        let std = if c.is_empty() {
+            0.0
+        } else {
+            (c.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / c.len() as f64).sqrt()
+        };
+        let q = |p: f64| quantile_sorted(&c, p);
+        let fold = |init: f64, f: fn(f64, f64) -> f64| {
+            if x.is_empty() {
+                0.0
+            } else {
+                x.iter().copied().fold(init, f)
+            }
+        };
+        Self {
+            bonds: x.len(),
+            contacts: c.len(),
+            mean,
+            std,
+            p01: q(0.01),
+            p50: q(0.5),
+            p99: q(0.99),
+            max: fold(f64::NEG_INFINITY, f64::max),
+            mean_bonds: if x.is_empty() {
+                0.0
+            } else {
+                x.iter().sum::<f64>() / x.len() as f64
+            },
+            min_bonds: fold(f64::INFINITY, f64::min),
+        }
+    }
+
+    /// Fraction of the bond pairs in contact (1 when there is no bond).
+    pub fn contact_fraction(&self) -> f64 {
+        if self.bonds == 0 {
+            1.0
+        } else {
+            self.contacts as f64 / self.bonds as f64
+        }
+    }
+}
+
+/// The `p` quantile (`0 <= p <= 1`) of sorted values, interpolated linearly
+/// between order statistics (0 for an empty slice).
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    match sorted.len() {
+        0 => 0.0,
+        1 => sorted[0],
+        n => {
+            let t = p.clamp(0.0, 1.0) * (n - 1) as f64;
+            let k = (t.floor() as usize).min(n - 2);
+            let f = t - k as f64;
+            sorted[k] + f * (sorted[k + 1] - sorted[k])
+        }
+    }
 }
 
 /// Stage of a [`PackingStep`].
@@ -134,8 +277,10 @@ pub struct Packing {
 pub enum Stage {
     /// An equilibrium of the compaction search (`value`: mean coordination).
     Compaction,
-    /// The end of the relaxation (`value`: mean relative interpenetration;
-    /// `iterations`: rounding steps).
+    /// A relaxation step. `dynamic`: the equilibrium after one decompression
+    /// step (`value`: mean relative interpenetration over the contacts;
+    /// `iterations`: FIRE iterations). `uniform_shrink`: its end (`value`:
+    /// the mean over all bond pairs; `iterations`: rounding steps).
     Relaxation,
 }
 
@@ -146,7 +291,8 @@ pub struct PackingStep {
     pub stage: Stage,
     /// Radius scale (packing units: nominal radii have mean 1).
     pub scale: f64,
-    /// Coordination (compaction) or mean relative interpenetration (relaxation).
+    /// Coordination (compaction) or mean relative interpenetration
+    /// (relaxation, see [`Stage::Relaxation`]).
     pub value: f64,
     /// Damped-dynamics iterations spent.
     pub iterations: usize,
@@ -205,6 +351,10 @@ struct Sim {
     nl: Vec<u32>,
     pos_build: Vec<DVec3>,
     scale_build: f64,
+    /// Bond partners of each sphere (CSR, sorted), the tethers of the
+    /// relaxation; empty (no tethers) in the compaction.
+    tether_start: Vec<u32>,
+    tether: Vec<u32>,
 }
 
 impl Sim {
@@ -275,6 +425,7 @@ impl Sim {
             &self.pos_build,
         );
         let (scale, l) = (self.scale, self.l);
+        let (tether_start, tether) = (&self.tether_start, &self.tether);
         let partials: Vec<Partial> = self
             .force
             .par_chunks_mut(CHUNK)
@@ -305,6 +456,20 @@ impl Sim {
                         f += d * (delta / dist);
                         fsum += delta;
                         contacts += (delta > 0.0) as u64;
+                    }
+                    // Tethers (relaxation only): a bond pair opened wider
+                    // than TETHER_GAP (R_i + R_j) is pulled back, linearly.
+                    if !tether_start.is_empty() {
+                        for &j in &tether[tether_start[i] as usize..tether_start[i + 1] as usize] {
+                            let j = j as usize;
+                            let d = pi - pos[j];
+                            let reach = scale * (r0i + r0[j]) * (1.0 + TETHER_GAP);
+                            let dist2 = d.length_squared();
+                            if dist2 > reach * reach {
+                                let dist = dist2.sqrt();
+                                f -= d * ((dist - reach) / dist);
+                            }
+                        }
                     }
                     p.fsum += fsum;
                     p.contacts += contacts;
@@ -338,8 +503,16 @@ impl Sim {
         2.0 * disp2.sqrt() + 2.0 * (self.scale - self.scale_build).max(0.0) * self.r0_max >= SKIN
     }
 
-    /// Minimises the contact energy at the current scale (FIRE), from the current positions.
+    /// Minimises the contact energy at the current scale (FIRE), from the
+    /// current positions, to the compaction tolerance [`FTOL_REL`].
     fn minimise(&mut self) -> MinResult {
+        self.minimise_to(FTOL_REL)
+    }
+
+    /// Minimises the contact energy at the current scale (FIRE), from the
+    /// current positions, until the largest residual force is below
+    /// `ftol_rel` x the mean contact force.
+    fn minimise_to(&mut self, ftol_rel: f64) -> MinResult {
         self.vel.iter_mut().for_each(|v| *v = DVec3::ZERO);
         let mut p = self.forces();
         if self.list_stale(p.disp2) {
@@ -356,7 +529,7 @@ impl Sim {
             } else {
                 0.0
             };
-            let tol = (FTOL_REL * fbar).max(FTOL_ABS);
+            let tol = (ftol_rel * fbar).max(FTOL_ABS);
             if p.fmax2 <= tol * tol || it >= MAX_ITER {
                 break;
             }
@@ -451,6 +624,21 @@ impl Sim {
         (s / bonds.len() as f64, m)
     }
 
+    /// `(R_i + R_j - d_ij) / (R_i + R_j)` of each bond, in bond order.
+    fn bond_overlaps(&self, bonds: &[[u32; 2]]) -> Vec<f64> {
+        let mut out = vec![0.0; bonds.len()];
+        out.par_chunks_mut(CHUNK)
+            .zip(bonds.par_chunks(CHUNK))
+            .for_each(|(o, b)| {
+                for (x, &[i, j]) in o.iter_mut().zip(b) {
+                    let (i, j) = (i as usize, j as usize);
+                    let sr = self.scale * (self.r0[i] + self.r0[j]);
+                    *x = (sr - (self.pos[i] - self.pos[j]).length()) / sr;
+                }
+            });
+        out
+    }
+
     /// `mean(d_ij / (r0_i + r0_j))` over `bonds` (fixed-chunk sums).
     fn mean_distance_ratio(&self, bonds: &[[u32; 2]]) -> f64 {
         let parts: Vec<f64> = bonds
@@ -465,6 +653,52 @@ impl Sim {
             })
             .collect();
         parts.iter().sum::<f64>() / bonds.len().max(1) as f64
+    }
+
+    /// Largest relative overlap `(R_i + R_j - d) / (R_i + R_j)` over all
+    /// sphere pairs (0 when none overlaps), from the neighbour list.
+    fn max_overlap(&self) -> f64 {
+        (0..self.n().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut m = 0.0f64;
+                for i in c * CHUNK..((c + 1) * CHUNK).min(self.n()) {
+                    for &j in &self.nl[self.nl_start[i] as usize..self.nl_start[i + 1] as usize] {
+                        let j = j as usize;
+                        let sr = self.scale * (self.r0[i] + self.r0[j]);
+                        m = m.max((sr - (self.pos[i] - self.pos[j]).length()) / sr);
+                    }
+                }
+                m
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// Makes the bond pairs tethers (see [`TETHER_GAP`]).
+    fn set_tethers(&mut self, bonds: &[[u32; 2]]) {
+        let n = self.n();
+        let mut count = vec![0u32; n + 1];
+        for &[i, j] in bonds {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let mut fill = count.clone();
+        let mut tether = vec![0u32; 2 * bonds.len()];
+        // Bonds are sorted by (i, j), i < j: rows come out sorted when the
+        // lower partners are written first.
+        for &[i, j] in bonds {
+            tether[fill[j as usize] as usize] = i;
+            fill[j as usize] += 1;
+        }
+        for &[i, j] in bonds {
+            tether[fill[i as usize] as usize] = j;
+            fill[i as usize] += 1;
+        }
+        self.tether_start = count;
+        self.tether = tether;
     }
 
     fn set_scale(&mut self, s: f64) {
@@ -531,6 +765,84 @@ impl ScaleSearch {
             s * (1.0 - step)
         }
     }
+}
+
+/// Relaxation stop of a zero target (`dynamic`): the mean relative
+/// interpenetration over the contacts at or below this (1/700 of the paper's
+/// elastic limit strain 7.18e-5: a negligible prestrain).
+pub const ZERO_INTERPENETRATION: f64 = 1e-7;
+/// Widest gap a bond pair may open to in the `dynamic` relaxation, relative
+/// to `R_i + R_j`: beyond it a tension-only linear spring (the contacts'
+/// stiffness) pulls the pair back, so that every bond pair stays a
+/// neighbour pair and keeps its radical facet (for spheres of radii in
+/// [0.75, 1.25] x mean a facet can be cut out beyond a gap of about 0.25).
+pub const TETHER_GAP: f64 = 0.1;
+/// A zero target (`dynamic`): once the mean relative interpenetration over
+/// the contacts is at or below this, the last step shrinks the radii by 1.5
+/// times the largest relative overlap of any sphere pair, just past the
+/// jamming point (the force network has unloaded self-similarly by then).
+pub const ZERO_FINAL_STEP: f64 = 1e-4;
+/// Equilibrium of each relaxation step: largest residual force below this
+/// fraction of the mean contact force.
+pub const RELAX_FTOL_REL: f64 = FTOL_REL;
+/// A decompression step aims at this fraction of a non-zero target.
+const RELAX_AIM: f64 = 0.9;
+/// Largest decompression step: the radii shrink by at most this fraction of
+/// the current mean interpenetration over the contacts.
+pub const RELAX_STEP: f64 = 0.5;
+/// Cap on the decompression steps of the `dynamic` relaxation.
+pub const MAX_RELAX_STEPS: usize = 200;
+
+/// The `dynamic` relaxation (module documentation, step 3): returns
+/// (decompression steps, FIRE iterations).
+fn relax_dynamic(
+    sim: &mut Sim,
+    bonds: &[[u32; 2]],
+    target: f64,
+    log: &mut Vec<PackingStep>,
+) -> Result<(usize, usize), GeometryError> {
+    let stop_at = if target > 0.0 {
+        target
+    } else {
+        ZERO_INTERPENETRATION
+    };
+    let aim = RELAX_AIM * target;
+    sim.set_tethers(bonds);
+    let mut m = InterpenetrationStats::of(&sim.bond_overlaps(bonds)).mean;
+    // d m / d(-ln scale), from the last step (about 0.55 in practice).
+    let mut slope = 1.0;
+    let mut steps = 0usize;
+    let mut iterations = 0usize;
+    while m > stop_at {
+        if steps == MAX_RELAX_STEPS {
+            return Err(GeometryError::Packing(format!(
+                "relaxation did not reach the interpenetration target {target:e} in {MAX_RELAX_STEPS} steps (mean over contacts {m:.3e})"
+            )));
+        }
+        let dln = if target < ZERO_INTERPENETRATION && m <= ZERO_FINAL_STEP {
+            // Last step of a zero target: just past the jamming point.
+            1.5 * sim.max_overlap()
+        } else {
+            ((m - aim) / slope).min(RELAX_STEP * m)
+        }
+        .clamp(1e-12, 0.02);
+        sim.set_scale(sim.scale * (1.0 - dln));
+        let r = sim.minimise_to(RELAX_FTOL_REL);
+        iterations += r.iterations;
+        steps += 1;
+        let next = InterpenetrationStats::of(&sim.bond_overlaps(bonds)).mean;
+        slope = ((m - next) / dln).clamp(0.25, 4.0);
+        m = next;
+        log.push(PackingStep {
+            stage: Stage::Relaxation,
+            scale: sim.scale,
+            value: m,
+            iterations: r.iterations,
+        });
+    }
+    sim.tether_start.clear();
+    sim.tether.clear();
+    Ok((steps, iterations))
 }
 
 /// Random sequential insertion of spheres of radii `scale * r0` in `[0, l]`.
@@ -708,6 +1020,8 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
         nl: Vec::new(),
         pos_build: Vec::new(),
         scale_build: 0.0,
+        tether_start: Vec::new(),
+        tether: Vec::new(),
     };
     sim.rebuild();
 
@@ -760,31 +1074,42 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
     let bonds = sim.contact_pairs();
     let coordination = 2.0 * bonds.len() as f64 / n as f64;
 
-    // --- Relaxation: the radii shrink uniformly (by similarity, the walls
-    // move outward and carry the centres along) until the mean relative
-    // interpenetration of the bonds is <= target. ---
+    // --- Relaxation (see the module documentation). ---
     let target_m = spec.interpenetration;
-    let (m0, _) = sim.interpenetration(&bonds);
     let mut relaxation_steps = 0usize;
-    if m0 > target_m {
-        // mean(1 - d / (s S0)) = target  <=>  s = mean(d / S0) / (1 - target).
-        let mean_ratio = sim.mean_distance_ratio(&bonds);
-        let mut s_new = mean_ratio / (1.0 - target_m);
-        sim.set_scale(s_new);
-        // Rounding: step down until the mean is at or below the target.
-        while sim.interpenetration(&bonds).0 > target_m {
-            s_new *= 1.0 - 1e-15;
-            sim.set_scale(s_new);
-            relaxation_steps += 1;
+    let mut relaxation_iterations = 0usize;
+    match spec.relaxation {
+        Relaxation::UniformShrink => {
+            // The radii shrink uniformly (by similarity, the walls move
+            // outward and carry the centres along) until the mean relative
+            // interpenetration of the bonds is <= target.
+            let (m0, _) = sim.interpenetration(&bonds);
+            if m0 > target_m {
+                // mean(1 - d / (s S0)) = target  <=>  s = mean(d / S0) / (1 - target).
+                let mean_ratio = sim.mean_distance_ratio(&bonds);
+                let mut s_new = mean_ratio / (1.0 - target_m);
+                sim.set_scale(s_new);
+                // Rounding: step down until the mean is at or below the target.
+                while sim.interpenetration(&bonds).0 > target_m {
+                    s_new *= 1.0 - 1e-15;
+                    sim.set_scale(s_new);
+                    relaxation_steps += 1;
+                }
+                log.push(PackingStep {
+                    stage: Stage::Relaxation,
+                    scale: sim.scale,
+                    value: sim.interpenetration(&bonds).0,
+                    iterations: relaxation_steps,
+                });
+            }
         }
-        log.push(PackingStep {
-            stage: Stage::Relaxation,
-            scale: sim.scale,
-            value: sim.interpenetration(&bonds).0,
-            iterations: relaxation_steps,
-        });
+        Relaxation::Dynamic => {
+            let (steps, iterations) = relax_dynamic(&mut sim, &bonds, target_m, &mut log)?;
+            relaxation_steps = steps;
+            relaxation_iterations = iterations;
+        }
     }
-    let (m_final, m_max) = sim.interpenetration(&bonds);
+    let stats = InterpenetrationStats::of(&sim.bond_overlaps(&bonds));
 
     // --- Similarity transform onto the specimen box: the bounding box of the
     // sphere surfaces is centred in the box and scaled to fit it exactly
@@ -819,12 +1144,12 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
         box_min,
         box_max,
         coordination,
-        interpenetration_mean: m_final,
-        interpenetration_max: m_max,
+        interpenetration: stats,
         porosity,
         mean_radius,
         compaction_steps,
         relaxation_steps,
+        relaxation_iterations,
         log,
     })
 }

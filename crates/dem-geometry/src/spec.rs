@@ -122,13 +122,44 @@ pub struct PackingSpec {
     /// spheres (default 6.2: MODEL.md 1.1, paper section 3).
     #[serde(default = "default_coordination")]
     pub coordination: f64,
-    /// Relaxation target of `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the
-    /// bond pairs: 0 (no prestress, default) or 1.5e-4 (the paper's prestress).
+    /// Relaxation target of the mean relative interpenetration
+    /// `mean((R_i + R_j - d_ij) / (R_i + R_j))`: 0 (no prestress, default) or
+    /// 1.5e-4 (the paper's prestress). Over the contacts (the bond pairs that
+    /// still overlap) with the `dynamic` relaxation, over all bond pairs with
+    /// `uniform_shrink` (see [`Relaxation`]). Either way, a bond pair with a
+    /// gap at the end gets no prestrain ([`crate::Bonds::l0_free`]).
     #[serde(default)]
     pub interpenetration: f64,
+    /// How the compacted packing is relaxed to the `interpenetration` target
+    /// (default `dynamic`; see [`Relaxation`] and [`crate::packing`]).
+    #[serde(default)]
+    pub relaxation: Relaxation,
     /// Seed of the ChaCha8 random stream (default 0).
     #[serde(default)]
     pub seed: u64,
+}
+
+/// How the compacted packing is relaxed (MODEL.md 1.1; method in [`crate::packing`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Relaxation {
+    /// Default. Quasi-static decompression: the confinement is released in
+    /// small steps (radii shrink, equivalently the walls move outward), with
+    /// the repulsive contacts re-equilibrated after each step, so the contact
+    /// force network unloads with the pressure. Stops as soon as the mean
+    /// relative interpenetration over the contacts (the bond pairs that still
+    /// overlap) is `<=` the target; a target of 0 stops when that mean is
+    /// `<=` [`crate::packing::ZERO_INTERPENETRATION`]. Bond pairs may open,
+    /// up to a gap of [`crate::packing::TETHER_GAP`] `(R_i + R_j)`.
+    #[default]
+    Dynamic,
+    /// The radii shrink uniformly (closed form, no re-equilibration) until the
+    /// mean relative interpenetration over **all** bond pairs (gaps counted
+    /// negative) is `<=` the target. Keeps the spread of the compacted
+    /// overlaps: at 1.5e-4 on 5,000 spheres, 56 % of the bond pairs have a
+    /// gap and the others overlap by 3.5e-3 on average (standard deviation
+    /// 3.1e-3).
+    UniformShrink,
 }
 
 fn default_radius_spread() -> f64 {
@@ -146,6 +177,7 @@ impl PackingSpec {
             radius_spread: default_radius_spread(),
             coordination: default_coordination(),
             interpenetration: 0.0,
+            relaxation: Relaxation::default(),
             seed: 0,
         }
     }

@@ -171,8 +171,11 @@ pub struct Bonds {
     pub j: Vec<u32>,
     /// Centroid distance at preparation (m): `L0` without prestress (MODEL.md 1.4).
     pub l0: Vec<f64>,
-    /// `c_ij (R_i + R_j) / d_ij` (m): the non-interpenetrating length carried
-    /// over to the centroids, `L0` with prestress (MODEL.md 4).
+    /// `L0` with prestress (m, MODEL.md 4): the non-interpenetrating length
+    /// carried over to the centroids, `c_ij (R_i + R_j) / d_ij` for a pair in
+    /// contact (`d_ij < R_i + R_j`), and `c_ij` (no prestrain) for a pair with
+    /// a gap, which is not interpenetrating. Hence `l0_free >= l0`: the
+    /// prestrain `(l0_free - l0) / l0` is a compression or zero.
     pub l0_free: Vec<f64>,
     /// `(R_i + R_j) / 2` of the packing radii (m); `R_beam = r_mu r_mean`.
     pub r_mean: Vec<f64>,
@@ -287,11 +290,30 @@ pub struct PackingStats {
     /// `2 bonds / elements` of the kept elements (lower than `coordination`
     /// near the notches).
     pub bond_coordination: f64,
-    /// `mean((R_i + R_j - d_ij) / (R_i + R_j))` over the packing's contact
-    /// pairs at the end of relaxation (MODEL.md 1.1).
+    /// `mean((R_i + R_j - d_ij) / (R_i + R_j))` at the end of relaxation
+    /// over the **contacts**: the packing's bond pairs that still overlap
+    /// (MODEL.md 1.1; the `dynamic` relaxation's stopping metric).
     pub interpenetration_mean: f64,
-    /// Largest relative interpenetration over the contact pairs at the end of relaxation.
+    /// Largest relative interpenetration over the bond pairs at the end of relaxation.
     pub interpenetration_max: f64,
+    /// Standard deviation of the relative interpenetration over the contacts.
+    pub interpenetration_std: f64,
+    /// 1 % quantile of the relative interpenetration over the contacts.
+    pub interpenetration_p01: f64,
+    /// Median of the relative interpenetration over the contacts.
+    pub interpenetration_p50: f64,
+    /// 99 % quantile of the relative interpenetration over the contacts.
+    pub interpenetration_p99: f64,
+    /// Fraction of the packing's bond pairs still in contact (overlapping) at
+    /// the end of relaxation; the others have a gap and get no prestrain
+    /// ([`Bonds::l0_free`]).
+    pub contact_fraction: f64,
+    /// Mean relative interpenetration over **all** the packing's bond pairs,
+    /// gaps counted negative (the `uniform_shrink` relaxation's stopping metric).
+    pub interpenetration_mean_bonds: f64,
+    /// Widest gap over the bond pairs, relative to `R_i + R_j` (0 when every
+    /// bond pair overlaps).
+    pub gap_max: f64,
     /// Porosity of the final sphere packing in the box: `1 - V_solid / V_box`,
     /// sphere volumes inside the box with each overlap (lens) counted once
     /// (triple overlaps neglected) (see [`crate::packing::porosity`]).
@@ -300,9 +322,11 @@ pub struct PackingStats {
     pub mean_radius: f64,
     /// Damped-dynamics iterations of the compaction.
     pub compaction_steps: usize,
-    /// Rounding steps of the relaxation (a uniform radius shrink, see
-    /// [`crate::packing`]; 0 or a few).
+    /// Steps of the relaxation: decompression steps (`dynamic`) or rounding
+    /// steps (`uniform_shrink`, 0 or a few); see [`crate::packing`].
     pub relaxation_steps: usize,
+    /// Damped-dynamics iterations of the relaxation (0 for `uniform_shrink`).
+    pub relaxation_iterations: usize,
 }
 
 /// The polyhedra of the kept cells (world frame at preparation), for output
@@ -527,7 +551,8 @@ pub fn assemble(
         bonds.i.push(ni);
         bonds.j.push(nj);
         bonds.l0.push(l0);
-        bonds.l0_free.push(l0 * rs / d);
+        // A pair with a gap is not interpenetrating: no prestrain.
+        bonds.l0_free.push(if d < rs { l0 * rs / d } else { l0 });
         bonds.r_mean.push(0.5 * rs);
         bonds.a_vorono.push(a_vorono);
     }
@@ -556,6 +581,7 @@ pub fn assemble(
         }
     }
 
+    let ip = &packing.interpenetration;
     let stats = PackingStats {
         spheres: n,
         removed_in_notches: n - m,
@@ -567,12 +593,20 @@ pub fn assemble(
         } else {
             0.0
         },
-        interpenetration_mean: packing.interpenetration_mean,
-        interpenetration_max: packing.interpenetration_max,
+        interpenetration_mean: ip.mean,
+        interpenetration_max: ip.max,
+        interpenetration_std: ip.std,
+        interpenetration_p01: ip.p01,
+        interpenetration_p50: ip.p50,
+        interpenetration_p99: ip.p99,
+        contact_fraction: ip.contact_fraction(),
+        interpenetration_mean_bonds: ip.mean_bonds,
+        gap_max: (-ip.min_bonds).max(0.0),
         porosity: packing.porosity,
         mean_radius: packing.mean_radius,
         compaction_steps: packing.compaction_steps,
         relaxation_steps: packing.relaxation_steps,
+        relaxation_iterations: packing.relaxation_iterations,
     };
     Ok(Specimen {
         spec: spec.clone(),

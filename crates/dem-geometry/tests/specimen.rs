@@ -9,8 +9,8 @@ use std::sync::OnceLock;
 
 use dem_geometry::specimen::Domain;
 use dem_geometry::{
-    DomainSpec, GeometryError, InputError, NOTCH_FACE, PackingSpec, SPECIMEN_FILE, SetsSpec,
-    Specimen, SpecimenSpec, assemble, pack, prepare, radical_voronoi,
+    DomainSpec, GeometryError, InputError, NOTCH_FACE, PackingSpec, Relaxation, SPECIMEN_FILE,
+    SetsSpec, Specimen, SpecimenSpec, assemble, pack, prepare, radical_voronoi,
 };
 
 const N: usize = 2000;
@@ -83,7 +83,8 @@ fn every_bond_has_a_facet_with_its_area() {
         assert!((b.l0[k] - l0).abs() <= 1e-15 * l0);
         let d = (s.elements.sphere_centre[j] - s.elements.sphere_centre[i]).length();
         let rs = s.elements.radius[i] + s.elements.radius[j];
-        assert!((b.l0_free[k] - l0 * rs / d).abs() <= 1e-14 * l0);
+        let free = if d < rs { l0 * rs / d } else { l0 };
+        assert!((b.l0_free[k] - free).abs() <= 1e-14 * l0);
         assert!((b.r_mean[k] - 0.5 * rs).abs() <= 1e-15 * rs);
     }
     assert!((b.r_beam(0, 0.6) - 0.6 * b.r_mean[0]).abs() < 1e-18);
@@ -202,10 +203,15 @@ fn load_refuses_corrupt_truncated_wrong_version_and_inconsistent_files() {
     assert!(load_err(truncated).contains("truncated"));
     assert!(load_err(&good[..10]).contains("shorter than"));
 
+    // A version this build does not write (the version before it: files of
+    // format 1 predate the relaxation option and the gap rule of l0_free).
     let mut version = good.clone();
-    version[8..12].copy_from_slice(&2u32.to_le_bytes());
+    version[8..12].copy_from_slice(&1u32.to_le_bytes());
     let e = load_err(&version);
-    assert!(e.contains("version 2") && e.contains("version 1"), "{e}");
+    assert!(e.contains("version 1") && e.contains("version 2"), "{e}");
+    version[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let e = load_err(&version);
+    assert!(e.contains("version 3") && e.contains("version 2"), "{e}");
 
     let mut magic = good.clone();
     magic[0] = b'X';
@@ -222,6 +228,12 @@ fn load_refuses_corrupt_truncated_wrong_version_and_inconsistent_files() {
     fix_crc(&mut bytes);
     let e = load_err(&bytes);
     assert!(e.contains("bond 0"), "{e}");
+
+    // A tensile prestrain (l0_free < l0) is refused.
+    let mut bad = s.clone();
+    bad.bonds.l0_free[3] = 0.999 * bad.bonds.l0[3];
+    let e = load_err(&bad.to_bytes());
+    assert!(e.contains("bond 3") && e.contains("l0_free"), "{e}");
 
     let mut bad = s.clone();
     bad.elements.volume.pop();
@@ -274,7 +286,21 @@ fn output_files_have_headers_and_one_row_per_item() {
     assert_eq!(json["counts"]["spheres"], N);
     assert!(json["packing"]["coordination"].as_f64().is_some());
     assert!(json["packing"]["porosity"].as_f64().is_some());
-    assert!(json["packing"]["interpenetration_mean"].as_f64().is_some());
+    for key in [
+        "interpenetration_mean",
+        "interpenetration_max",
+        "interpenetration_std",
+        "interpenetration_p01",
+        "interpenetration_p50",
+        "interpenetration_p99",
+        "contact_fraction",
+        "interpenetration_mean_bonds",
+        "gap_max",
+    ] {
+        assert!(json["packing"][key].as_f64().is_some(), "{key}");
+    }
+    assert!(json["packing"]["relaxation_iterations"].as_u64().is_some());
+    assert_eq!(json["spec"]["packing"]["relaxation"], "dynamic");
     assert_eq!(json["specimen_file"], SPECIMEN_FILE);
 
     // The reloadable file is next to them.
@@ -349,6 +375,54 @@ fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
         let a = std::fs::read(dirs[0].path().join(name)).unwrap();
         let b = std::fs::read(dirs[1].path().join(name)).unwrap();
         assert!(a == b, "{name} differs between 1 and 2 threads");
+    }
+}
+
+#[test]
+fn prestress_rest_lengths_give_no_tensile_prestrain_for_either_relaxation() {
+    for relaxation in [Relaxation::Dynamic, Relaxation::UniformShrink] {
+        let mut spec = prism_spec(1500);
+        spec.packing.interpenetration = 1.5e-4;
+        spec.packing.relaxation = relaxation;
+        spec.packing.seed = 4;
+        let s = prepare(&spec).unwrap();
+        s.check_consistency().unwrap();
+        let (b, el) = (&s.bonds, &s.elements);
+        let mut gaps = 0usize;
+        for k in 0..b.len() {
+            let (i, j) = (b.i[k] as usize, b.j[k] as usize);
+            assert!(b.l0_free[k] >= b.l0[k], "{relaxation:?} bond {k}");
+            let d = (el.sphere_centre[j] - el.sphere_centre[i]).length();
+            if d >= el.radius[i] + el.radius[j] {
+                // A pair with a gap is not interpenetrating: no prestrain.
+                assert_eq!(b.l0_free[k], b.l0[k]);
+                gaps += 1;
+            } else {
+                assert!(b.l0_free[k] > b.l0[k]);
+            }
+        }
+        let p = &s.packing;
+        // The kept bonds open about as often as all of the packing's.
+        let open = gaps as f64 / b.len() as f64;
+        assert!(
+            (open - (1.0 - p.contact_fraction)).abs() < 0.05,
+            "{relaxation:?}: {open} vs {}",
+            p.contact_fraction
+        );
+        assert!(p.interpenetration_p01 <= p.interpenetration_p50);
+        assert!(p.interpenetration_p50 <= p.interpenetration_p99);
+        assert!(p.interpenetration_p99 <= p.interpenetration_max);
+        assert!(p.gap_max >= 0.0 && p.interpenetration_mean_bonds < p.interpenetration_mean);
+        match relaxation {
+            Relaxation::Dynamic => {
+                assert!(p.interpenetration_mean <= 1.5e-4 && p.relaxation_steps > 1);
+                assert!(p.contact_fraction > 0.6 && p.interpenetration_std < 1.5e-4);
+            }
+            Relaxation::UniformShrink => {
+                assert!((p.interpenetration_mean_bonds - 1.5e-4).abs() < 1e-12);
+                assert!(p.interpenetration_std > 1e-3 && p.relaxation_iterations == 0);
+            }
+        }
     }
 }
 
@@ -470,12 +544,27 @@ fn specimen_json_parses_with_defaults_and_refuses_unknown_fields() {
     )
     .unwrap();
     assert_eq!(spec.packing.seed, 3);
+    assert_eq!(spec.packing.relaxation, Relaxation::Dynamic);
     assert_eq!(spec.sets.gauge_length, Some(0.1));
+    for (text, want) in [
+        ("dynamic", Relaxation::Dynamic),
+        ("uniform_shrink", Relaxation::UniformShrink),
+    ] {
+        let spec: SpecimenSpec = serde_json::from_str(&format!(
+            r#"{{"domain": {{"kind": "double_notched_prism"}},
+                "packing": {{"elements": 100, "relaxation": "{text}"}}}}"#
+        ))
+        .unwrap();
+        assert_eq!(spec.packing.relaxation, want);
+        let back = serde_json::to_value(&spec).unwrap();
+        assert_eq!(back["packing"]["relaxation"], text);
+    }
     for bad in [
         r#"{"domain": {"kind": "box", "size": [1, 1, 1], "extra": 1}, "packing": {"elements": 100}}"#,
         r#"{"domain": {"kind": "sphere"}, "packing": {"elements": 100}}"#,
         r#"{"domain": {"kind": "box", "size": [1, 1, 1]}, "packing": {"elements": 100, "seeds": 1}}"#,
         r#"{"domain": {"kind": "box", "size": [1, 1, 1]}, "packing": {"elements": 100}, "other": 1}"#,
+        r#"{"domain": {"kind": "box", "size": [1, 1, 1]}, "packing": {"elements": 100, "relaxation": "shrink"}}"#,
     ] {
         assert!(serde_json::from_str::<SpecimenSpec>(bad).is_err(), "{bad}");
     }
@@ -483,6 +572,7 @@ fn specimen_json_parses_with_defaults_and_refuses_unknown_fields() {
     let schema = schemars::schema_for!(SpecimenSpec);
     let text = serde_json::to_string(&schema).unwrap();
     assert!(text.contains("double_notched_prism") && text.contains("interpenetration"));
+    assert!(text.contains("uniform_shrink") && text.contains("dynamic"));
 }
 
 /// The paper-size specimen (MODEL.md 6), both relaxation targets. Slow in
@@ -491,13 +581,32 @@ fn specimen_json_parses_with_defaults_and_refuses_unknown_fields() {
 #[test]
 #[ignore]
 fn paper_size_prism_5000() {
-    for target in [0.0, 1.5e-4] {
+    for (target, relaxation) in [
+        (0.0, Relaxation::Dynamic),
+        (1.5e-4, Relaxation::Dynamic),
+        (0.0, Relaxation::UniformShrink),
+        (1.5e-4, Relaxation::UniformShrink),
+    ] {
         let mut spec = prism_spec(5000);
         spec.packing.interpenetration = target;
-        let s = prepare(&spec).unwrap();
+        spec.packing.relaxation = relaxation;
+        let (s, t) = dem_geometry::prepare_timed(&spec).unwrap();
         assert!((s.packing.coordination - 6.2).abs() <= 0.1);
-        assert!(s.packing.interpenetration_mean <= target);
-        assert!(s.packing.interpenetration_mean >= target - 1e-12);
+        match relaxation {
+            Relaxation::Dynamic => {
+                let stop = target.max(dem_geometry::packing::ZERO_INTERPENETRATION);
+                assert!(s.packing.interpenetration_mean <= stop);
+                assert!(s.packing.interpenetration_mean >= 0.75 * target);
+            }
+            Relaxation::UniformShrink => {
+                assert!(s.packing.interpenetration_mean_bonds <= target);
+                assert!(s.packing.interpenetration_mean_bonds >= target - 1e-12);
+            }
+        }
+        println!(
+            "{relaxation:?}: prepared in {:.3} s (packing {:.3} s)",
+            t.total, t.packing
+        );
         let v: f64 = s.elements.volume.iter().sum();
         assert!(v < s.domain.box_volume());
         s.check_consistency().unwrap();
