@@ -49,6 +49,11 @@ pub struct ClosureModel {
     pub a_vorono: f64,
     /// How bending/torsion/shear closure is measured.
     pub moments: ClosureMoments,
+    /// Coulomb friction coefficient of the closed crack lips (the paper's
+    /// proposed extension), or `None`: the closure shear is then elastic.
+    /// Only with [`ClosureMoments::LockedAtClosure`] (slip moves the locked
+    /// reference). See [`ClosureModel::loads`].
+    pub friction: Option<f64>,
 }
 
 /// Closure history of one bond.
@@ -72,6 +77,8 @@ pub struct ClosureOutput {
     pub energy: f64,
     /// Energy released because the lips reopened at this evaluation (J, >= 0).
     pub released: f64,
+    /// Energy dissipated by friction of the closed lips at this evaluation (J, >= 0).
+    pub friction_work: f64,
 }
 
 impl ClosureModel {
@@ -97,9 +104,8 @@ impl ClosureModel {
             };
             state.closed = false;
             return ClosureOutput {
-                loads: BeamLoads::default(),
-                energy: 0.0,
                 released,
+                ..ClosureOutput::default()
             };
         }
         match self.moments {
@@ -120,6 +126,12 @@ impl ClosureModel {
         if d_c == 0.0 {
             return ClosureOutput::default();
         }
+        let friction_work = match (self.moments, self.friction) {
+            (ClosureMoments::LockedAtClosure, Some(mu)) => {
+                self.slip(section, kin, d_c, mu, &mut state.theta_closure)
+            }
+            _ => 0.0,
+        };
         let shifted = shifted_kinematics(kin, &state.theta_closure);
         let mut loads = BeamLoads::elastic(section, &shifted).scaled(d_c);
         // eq. 10: the axial closure goes through the Voronoi facet.
@@ -129,7 +141,46 @@ impl ClosureModel {
             loads,
             energy: axial + bending,
             released: 0.0,
+            friction_work,
         }
+    }
+
+    /// Coulomb friction of the closed lips: the closure's shear force
+    /// `|V| = D_c (6 E I / (L0 L)) |s|`, with `s` the shear (symmetric) mode
+    /// of the end rotations measured from the locked state
+    /// (`s = (theta_1 - theta_1c) + (theta_2 - theta_2c)` per plane), may not
+    /// exceed `mu N`, `N` the compressive closure force through the facet.
+    /// Beyond it the lips slip: the locked reference moves so that `|V| = mu N`
+    /// (the bending, antisymmetric mode is untouched). The friction work of
+    /// the step is the limit force times the slip, `K_s f (1 - f) |s|^2` with
+    /// `K_s = 3 D_c E I / L0` the stiffness of that mode and `f` the
+    /// scale-down of `s`: exact for steady sliding (the return mapping's
+    /// dissipation), within `K_s ((1 - f) |s|)^2 / 2` when slip starts.
+    fn slip(
+        &self,
+        section: &BeamSection,
+        kin: &BeamKinematics,
+        d_c: f64,
+        mu: f64,
+        theta_c: &mut [f64; 5],
+    ) -> f64 {
+        let (e, i, l0) = (section.e, section.i, section.l0);
+        let n = d_c * e * self.a_vorono * (l0 - kin.length) / l0;
+        let s_y = (kin.theta_1y - theta_c[0]) + (kin.theta_2y - theta_c[2]);
+        let s_z = (kin.theta_1z - theta_c[1]) + (kin.theta_2z - theta_c[3]);
+        let s2 = s_y * s_y + s_z * s_z;
+        let v = d_c * 6.0 * e * i / (l0 * kin.length) * s2.sqrt();
+        let limit = mu * n.max(0.0);
+        if v <= limit || v == 0.0 {
+            return 0.0;
+        }
+        let f = limit / v;
+        let (dy, dz) = (0.5 * (1.0 - f) * s_y, 0.5 * (1.0 - f) * s_z);
+        theta_c[0] += dy;
+        theta_c[2] += dy;
+        theta_c[1] += dz;
+        theta_c[3] += dz;
+        3.0 * d_c * e * i / l0 * s2 * f * (1.0 - f)
     }
 
     /// Elastic energy stored in the closure of a bond with history `state`

@@ -19,7 +19,11 @@
 //! let section = BeamSection::circular(182.29e9, 0.3, 0.6e-3, l0);
 //! let (p1, p2, q) = (DVec3::ZERO, DVec3::new(l0, 0.0, 0.0), DQuat::IDENTITY);
 //! let anchors = BondAnchors::new(p1, q, p2, q);
-//! let model = ClosureModel { a_vorono: 1.57 * section.area, moments: ClosureMoments::LockedAtClosure };
+//! let model = ClosureModel {
+//!     a_vorono: 1.57 * section.area,
+//!     moments: ClosureMoments::LockedAtClosure,
+//!     friction: None,
+//! };
 //! let mut state = ClosureState::default();
 //! // The bond, damaged to D = 0.5, is squeezed by 1e-7 m: the crack lips close.
 //! let kin = BeamKinematics::from_quats(&anchors, p1, q, p2 - DVec3::new(1e-7, 0.0, 0.0), q);

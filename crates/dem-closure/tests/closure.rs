@@ -16,6 +16,7 @@ fn model(moments: ClosureMoments) -> ClosureModel {
     ClosureModel {
         a_vorono: 1.57 * section().area,
         moments,
+        friction: None,
     }
 }
 
@@ -237,4 +238,89 @@ fn closure_never_creates_energy_over_a_closed_cycle() {
         let (w, _) = cycle_work(&m, 0.5 + 0.5 * rnd().abs(), &closed_path(&corners, 300));
         assert!(w <= geometric, "random cycle created {w:e} J");
     }
+}
+
+/// Crack-lip friction: a closed, fully damaged bond (only the closure acts)
+/// under a fixed compression, sheared back and forth by a transverse
+/// displacement of element 2 (rotations held). The closure shear saturates at
+/// mu N, the loop dissipates what the work of the shear force says, and the
+/// energy is balanced: work in = stored + friction work.
+#[test]
+fn crack_lip_friction_is_a_coulomb_slider() {
+    let pair = Pair::new();
+    let s = section();
+    let mu = 0.6;
+    let m = ClosureModel {
+        friction: Some(mu),
+        ..model(ClosureMoments::LockedAtClosure)
+    };
+    let d = 1.0;
+    let squeeze = 2e-8;
+    let mut state = ClosureState::default();
+    let n = d * E0 * m.a_vorono * squeeze / L0;
+    // Transverse amplitude well past the stick limit: V = 12 E I u / L^3 at stick.
+    let u_stick = mu * n * L0 * L0 * L0 / (12.0 * E0 * s.i);
+    let amp = 5.0 * u_stick;
+    let steps = 2000;
+    let path: Vec<f64> = (0..=steps)
+        .map(|k| {
+            let t = k as f64 / steps as f64;
+            amp * (2.0 * std::f64::consts::PI * t).sin()
+        })
+        .collect();
+    let (mut work, mut friction, mut vmax) = (0.0, 0.0, 0.0f64);
+    let eval = |state: &mut ClosureState, u: f64| {
+        let p2 = DVec3::new(L0 - squeeze, u, 0.0);
+        let kin = pair.kin(p2, DQuat::IDENTITY);
+        let out = m.loads(&s, &kin, d, state);
+        // D = 1: the damaged beam carries nothing, only the closure.
+        (out.loads.element_loads(&kin).f2, out)
+    };
+    let (mut f_prev, first) = eval(&mut state, path[0]);
+    let mut energy = first.energy;
+    let e_start = energy;
+    for w in path.windows(2) {
+        let (f, out) = eval(&mut state, w[1]);
+        work += 0.5 * (f_prev.y + f.y) * (w[1] - w[0]);
+        friction += out.friction_work;
+        vmax = vmax.max(out.loads.vy.abs());
+        energy = out.energy;
+        f_prev = f;
+    }
+    // Saturation at the Coulomb limit (the shear of the chord frame).
+    assert!(
+        vmax <= mu * n * (1.0 + 1e-6),
+        "shear {vmax} above mu N {}",
+        mu * n
+    );
+    assert!(
+        vmax >= mu * n * (1.0 - 1e-3),
+        "shear {vmax} never reached mu N {}",
+        mu * n
+    );
+    // The element moved by the bond: work done BY the bond is -(work done on it).
+    let work_in = -work;
+    assert!(friction > 0.0);
+    let balance = (work_in - (energy - e_start) - friction).abs();
+    assert!(
+        balance <= 2e-3 * friction,
+        "in {work_in:e}, stored {:e}, friction {friction:e}",
+        energy - e_start
+    );
+    // A spring-slider (stick stiffness k, limit F) driven 0 -> a -> -a -> 0
+    // slips (a - F/k) + 2 (a - F/k) + (a - 2 F/k) and dissipates F times that.
+    let slider = mu * n * (4.0 * amp - 5.0 * u_stick);
+    assert!(
+        ((friction - slider) / slider).abs() < 0.02,
+        "friction {friction:e} vs slider {slider:e}"
+    );
+    // Without friction the same loop dissipates nothing.
+    let mut elastic = ClosureState::default();
+    let plain = model(ClosureMoments::LockedAtClosure);
+    let mut total = 0.0;
+    for u in &path {
+        let kin = pair.kin(DVec3::new(L0 - squeeze, *u, 0.0), DQuat::IDENTITY);
+        total += plain.loads(&s, &kin, d, &mut elastic).friction_work;
+    }
+    assert_eq!(total, 0.0);
 }

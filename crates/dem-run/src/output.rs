@@ -21,7 +21,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 }
 
 /// Columns of `series.csv`, in order.
-pub const SERIES_COLUMNS: [&str; 18] = [
+pub const SERIES_COLUMNS: [&str; 19] = [
     "step",
     "time_s",
     "strain",
@@ -35,6 +35,7 @@ pub const SERIES_COLUMNS: [&str; 18] = [
     "e_kinetic_j",
     "w_damage_j",
     "w_closure_j",
+    "w_friction_j",
     "w_damping_j",
     "balance_error",
     "segment",
@@ -101,7 +102,7 @@ impl SeriesWriter {
         use std::fmt::Write as _;
         writeln!(
             line,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
             s.step,
             s.time_s,
             s.strain,
@@ -115,6 +116,7 @@ impl SeriesWriter {
             s.e_kinetic_j,
             s.w_damage_j,
             s.w_closure_j,
+            s.w_friction_j,
             s.w_damping_j,
             s.balance_error,
             s.segment,
@@ -169,11 +171,12 @@ pub fn read_series(path: &Path) -> io::Result<Vec<Sample>> {
             e_kinetic_j: num(10)?,
             w_damage_j: num(11)?,
             w_closure_j: num(12)?,
-            w_damping_j: num(13)?,
-            balance_error: num(14)?,
-            segment: int(15)? as usize,
-            criticality: num(16)?,
-            speed_factor: num(17)?,
+            w_friction_j: num(13)?,
+            w_damping_j: num(14)?,
+            balance_error: num(15)?,
+            segment: int(16)? as usize,
+            criticality: num(17)?,
+            speed_factor: num(18)?,
         });
     }
     Ok(rows)

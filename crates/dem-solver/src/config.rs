@@ -138,6 +138,10 @@ pub struct ClosureSpec {
     /// Measure of the closure moments.
     #[serde(default)]
     pub moments: ClosureMomentsSpec,
+    /// Coulomb friction coefficient of the closed crack lips (the paper's
+    /// proposed extension); absent: no friction. Needs `locked_at_closure`.
+    #[serde(default)]
+    pub friction_coefficient: Option<f64>,
 }
 
 /// Initial internal prestress (paper section 3, MODEL.md section 4): beams get
@@ -477,6 +481,22 @@ impl ModelSpec {
             finite_positive(&mut e, &pm, "shear", m.shear);
             finite_positive(&mut e, &pm, "bending", m.bending);
             finite_positive(&mut e, &pm, "torsion", m.torsion);
+        }
+        if let Some(c) = &self.closure
+            && let Some(mu) = c.friction_coefficient
+        {
+            if !(mu.is_finite() && mu >= 0.0) {
+                e.push(InputError {
+                    path: format!("{path}.closure.friction_coefficient"),
+                    reason: format!("must be a finite number >= 0, got {mu}"),
+                });
+            }
+            if c.moments != ClosureMomentsSpec::LockedAtClosure {
+                e.push(InputError {
+                    path: format!("{path}.closure.friction_coefficient"),
+                    reason: "crack-lip friction slips the locked closure reference: it needs moments `locked_at_closure`".into(),
+                });
+            }
         }
         if self.closure.is_some() && self.damage.is_none() {
             e.push(InputError {

@@ -29,6 +29,8 @@ pub struct BondStats {
     pub w_damage: f64,
     /// Closure energy released by reopening lips (J).
     pub w_released: f64,
+    /// Energy dissipated by crack-lip friction (J).
+    pub w_friction: f64,
     /// Evaluations of the damage law.
     pub law_evaluations: u64,
     /// Bonds that broke in this pass.
@@ -45,6 +47,7 @@ impl BondStats {
     fn add(mut self, o: &BondStats) -> Self {
         self.w_damage += o.w_damage;
         self.w_released += o.w_released;
+        self.w_friction += o.w_friction;
         self.law_evaluations += o.law_evaluations;
         self.newly_broken += o.newly_broken;
         self.criticality = self.criticality.max(o.criticality);
@@ -64,6 +67,7 @@ pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
     let c = scene.params.components;
     let opts = BondOptions {
         moments: scene.params.closure_moments,
+        friction: scene.params.closure_friction,
         eq6_norm: scene.params.eq6_norm,
         critical: scene.params.critical,
     };
@@ -79,6 +83,7 @@ pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
 #[derive(Clone, Copy)]
 struct BondOptions {
     moments: ClosureMoments,
+    friction: Option<f64>,
     eq6_norm: bool,
     critical: f64,
 }
@@ -174,9 +179,11 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
         let model = ClosureModel {
             a_vorono: b.a_vorono,
             moments: opts.moments,
+            friction: opts.friction,
         };
         let c = model.loads(&b.section, &kin, d, &mut state.closure);
         st.w_released += c.released;
+        st.w_friction += c.friction_work;
         total = total + c.loads;
     }
     total.element_loads(&kin)
@@ -188,6 +195,7 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
     let el = &scene.elements;
     let bonds = &scene.bonds;
     let moments = scene.params.closure_moments;
+    let friction = scene.params.closure_friction;
     let closure = scene.params.components.closure;
     let partial: Vec<f64> = bonds
         .constant
@@ -209,6 +217,7 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
                     let model = ClosureModel {
                         a_vorono: b.a_vorono,
                         moments,
+                        friction,
                     };
                     e += model.energy(&b.section, &kin, &s.closure);
                 }

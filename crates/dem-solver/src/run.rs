@@ -45,9 +45,11 @@ pub struct Sample {
     pub w_damage_j: f64,
     /// Closure energy released when crack lips reopen (J).
     pub w_closure_j: f64,
+    /// Energy dissipated by crack-lip friction (J).
+    pub w_friction_j: f64,
     /// Energy dissipated by damping (J).
     pub w_damping_j: f64,
-    /// `|W_ext + E_0 - (E_el + E_kin + W_damage + W_closure + W_damping)|`
+    /// `|W_ext + E_0 - (E_el + E_kin + W_damage + W_closure + W_friction + W_damping)|`
     /// over the largest `W_ext + E_0` so far (MODEL.md section 5).
     pub balance_error: f64,
     /// Index of the loading segment being followed.
@@ -178,6 +180,7 @@ struct Ledger {
     w_ext: f64,
     w_damage: f64,
     w_released: f64,
+    w_friction: f64,
     w_damping: f64,
     w_damping_pending: f64,
     e_initial: f64,
@@ -487,6 +490,7 @@ impl Simulation {
         self.broken += b.newly_broken;
         self.ledger.w_damage += b.w_damage;
         self.ledger.w_released += b.w_released;
+        self.ledger.w_friction += b.w_friction;
         let e_elastic = if sample {
             Some(pass::elastic_energy(&self.scene))
         } else {
@@ -539,7 +543,7 @@ impl Simulation {
         };
         let l = self.ledger;
         let input = l.w_ext + l.e_initial;
-        let held = e_el + s.kinetic + l.w_damage + l.w_released + l.w_damping;
+        let held = e_el + s.kinetic + l.w_damage + l.w_released + l.w_friction + l.w_damping;
         self.ledger.scale = self.ledger.scale.max(input.abs()).max(e_el);
         let scale = self.ledger.scale;
         let residual = held - input;
@@ -568,6 +572,7 @@ impl Simulation {
             e_kinetic_j: s.kinetic,
             w_damage_j: l.w_damage,
             w_closure_j: l.w_released,
+            w_friction_j: l.w_friction,
             w_damping_j: l.w_damping,
             balance_error,
             segment: self.controller.segment(),
@@ -742,7 +747,12 @@ impl Simulation {
         let mut details = vec![
             format!(
                 "energy held {:.6e} J exceeds energy put in {:.6e} J by {:.3e} J ({:.2} %)",
-                s.e_elastic_j + s.e_kinetic_j + s.w_damage_j + s.w_closure_j + s.w_damping_j,
+                s.e_elastic_j
+                    + s.e_kinetic_j
+                    + s.w_damage_j
+                    + s.w_closure_j
+                    + s.w_friction_j
+                    + s.w_damping_j,
                 s.w_ext_j + self.ledger.e_initial,
                 residual,
                 100.0 * s.balance_error

@@ -247,6 +247,8 @@ pub struct SceneParams {
     pub components: Components,
     /// Closure measure.
     pub closure_moments: ClosureMoments,
+    /// Crack-lip friction coefficient of the closure, if any.
+    pub closure_friction: Option<f64>,
     /// Eq. 6 with the rotation-invariant norms (true) or the printed component sums.
     pub eq6_norm: bool,
     /// Bonds whose onset opening was capped (`SnapBack::CapStrength`).
@@ -575,6 +577,7 @@ impl Scene {
                 Some(ClosureMomentsSpec::Intact) => ClosureMoments::Intact,
                 _ => ClosureMoments::LockedAtClosure,
             },
+            closure_friction: model.closure.as_ref().and_then(|c| c.friction_coefficient),
             eq6_norm: model.damage.as_ref().map(|d| d.eq6_magnitudes)
                 != Some(Eq6MagnitudesSpec::ComponentSum),
             capped_bonds,
