@@ -323,12 +323,28 @@ impl MixedModeLaw {
     #[inline]
     pub fn damage(&self, delta_i: f64, delta_ii: f64, d_previous: f64) -> f64 {
         // Shortcut inside the eq. 3 ellipse, the common case in a solver.
-        let x_i = (if delta_i > 0.0 { delta_i } else { 0.0 }) * self.inv_delta_ei;
-        let x_ii = delta_ii.abs() * self.inv_delta_eii;
-        if x_i * x_i + x_ii * x_ii < PRE_ONSET {
+        if self.before_onset(self.onset_measure(delta_i, delta_ii)) {
             return clamp_damage(d_previous);
         }
         self.mix(delta_i, delta_ii).damage(d_previous)
+    }
+
+    /// Left side of the onset criterion (eq. 3), `(dI/delta_eI)^2 + (dII/delta_eII)^2`,
+    /// which is also `(delta_m / delta_em)^2` at any mixity: the squared
+    /// normalised opening. Cheap: no mixed quantity is formed.
+    #[inline]
+    pub fn onset_measure(&self, delta_i: f64, delta_ii: f64) -> f64 {
+        let x_i = (if delta_i > 0.0 { delta_i } else { 0.0 }) * self.inv_delta_ei;
+        let x_ii = delta_ii.abs() * self.inv_delta_eii;
+        x_i * x_i + x_ii * x_ii
+    }
+
+    /// True when an [`onset_measure`](Self::onset_measure) is far enough
+    /// inside the ellipse that `D_trial` is exactly 0 (rounding included):
+    /// a solver may then skip the mixed law.
+    #[inline]
+    pub fn before_onset(&self, onset_measure: f64) -> bool {
+        onset_measure < PRE_ONSET
     }
 
     /// Mixed-mode state (eq. 7-8) at the opening `(delta_i, delta_ii)` with

@@ -135,42 +135,46 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     let law = law.expect("damage scenes carry one law per bond");
     let d_prev = state.damage;
     if d_prev < 1.0 {
-        let (shear_force, bending_force) = if opts.eq6_norm {
-            (
-                intact.shear_force_norm(),
-                intact.bending_force_norm(kin.length),
-            )
-        } else {
-            (intact.shear_force(), intact.bending_force(kin.length))
-        };
-        let split = ModeIISplit {
-            shear_force,
-            bending_force,
-            delta_shear_bending: kin.curve_excess(),
-            delta_torsion: kin.torsion_displacement(b.r_beam),
-        };
-        let k_ii = law.mode_ii.weighted(&split);
-        let mix = law.law.mix_with_k_ii(
-            kin.elongation(b.section.l0),
-            split.delta_shear_bending + split.delta_torsion,
-            k_ii,
-        );
+        let delta_i = kin.elongation(b.section.l0);
+        let delta_sb = kin.curve_excess();
+        let delta_t = kin.torsion_displacement(b.r_beam);
+        let measure = law.law.onset_measure(delta_i, delta_sb + delta_t);
         st.law_evaluations += 1;
-        let kappa = mix.delta_m / mix.delta_em;
+        // kappa = delta_m / delta_em, the normalised opening (eq. 3).
+        let kappa = measure.sqrt();
         let criticality = kappa / state.kappa_max.max(1.0);
         state.kappa_max = state.kappa_max.max(kappa);
         st.criticality = st.criticality.max(criticality);
         st.critical_bonds += u64::from(criticality >= opts.critical);
-        let mut d = d_prev.max(mix.damage_trial());
-        if d >= BROKEN_DAMAGE {
-            d = 1.0;
-            st.newly_broken += 1;
-        }
-        if d > d_prev {
-            // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
-            // independent of the current D when locked at closure).
-            st.w_damage += BeamEnergy::elastic(&b.section, &kin).total() * (d - d_prev);
-            state.damage = d;
+        // Inside the eq. 3 ellipse D_trial is exactly 0: skip the mixed law.
+        if !law.law.before_onset(measure) {
+            let (shear_force, bending_force) = if opts.eq6_norm {
+                (
+                    intact.shear_force_norm(),
+                    intact.bending_force_norm(kin.length),
+                )
+            } else {
+                (intact.shear_force(), intact.bending_force(kin.length))
+            };
+            let split = ModeIISplit {
+                shear_force,
+                bending_force,
+                delta_shear_bending: delta_sb,
+                delta_torsion: delta_t,
+            };
+            let k_ii = law.mode_ii.weighted(&split);
+            let mix = law.law.mix_with_k_ii(delta_i, delta_sb + delta_t, k_ii);
+            let mut d = d_prev.max(mix.damage_trial());
+            if d >= BROKEN_DAMAGE {
+                d = 1.0;
+                st.newly_broken += 1;
+            }
+            if d > d_prev {
+                // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
+                // independent of the current D when locked at closure).
+                st.w_damage += BeamEnergy::elastic(&b.section, &kin).total() * (d - d_prev);
+                state.damage = d;
+            }
         }
     }
     let d = state.damage;
@@ -335,10 +339,20 @@ pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>
                     f: &mut f[k],
                     t: &mut t[k],
                 };
-                let m = el.mass[e];
-                let inertia = el.inertia[e];
+                let mass = (el.mass[e], el.inv_mass[e]);
+                let inv_inertia = el.inv_inertia[e];
                 let role = el.role[e];
-                update_element(&ctx, e, m, inertia, role, adj, loads, &mut s, &mut st);
+                update_element(
+                    &ctx,
+                    e,
+                    mass,
+                    inv_inertia,
+                    role,
+                    adj,
+                    loads,
+                    &mut s,
+                    &mut st,
+                );
             }
             st
         })
@@ -369,8 +383,8 @@ struct ElementSlot<'a> {
 fn update_element(
     ctx: &Ctx,
     e: usize,
-    m: f64,
-    inertia: DVec3,
+    (m, inv_m): (f64, f64),
+    inv_inertia: DVec3,
     role: u8,
     adj: &Adjacency,
     loads: &[dem_beam::ElementLoads],
@@ -425,12 +439,12 @@ fn update_element(
     };
     let mut v = *s.v;
     if ctx.drive.complete_kick {
-        let (v1, w) = kick(ctx, v, f, m, h, free);
+        let (v1, w) = kick(ctx, v, f, (m, inv_m), h, free);
         v = v1;
         st.w_damping_complete += w;
     }
     st.kinetic += 0.5 * m * (v * free).length_squared();
-    let (v1, w) = kick(ctx, v, f, m, h, free);
+    let (v1, w) = kick(ctx, v, f, (m, inv_m), h, free);
     v = v1;
     st.w_damping_start += w;
     if held {
@@ -448,12 +462,12 @@ fn update_element(
     // Euler's equations with the gyroscopic term in the principal frame).
     if rotation_free {
         let mut l = *s.l;
-        let mut omega = world_omega(*s.r, inertia, l);
+        let mut omega = world_omega(*s.r, inv_inertia, l);
         if ctx.drive.complete_kick {
             let (l1, w) = kick_rot(ctx, l, t, omega, h);
             l = l1;
             st.w_damping_complete += w;
-            omega = world_omega(*s.r, inertia, l);
+            omega = world_omega(*s.r, inv_inertia, l);
         }
         st.kinetic += 0.5 * omega.dot(l);
         let (l1, w) = kick_rot(ctx, l, t, omega, h);
@@ -462,9 +476,9 @@ fn update_element(
         *s.l = l;
         // Implicit-midpoint orientation update (one predictor), body frame.
         let q = *s.q;
-        let w_body = (s.r.transpose() * l) / inertia;
+        let w_body = (s.r.transpose() * l) * inv_inertia;
         let q_mid = q * quat_exp(w_body * h);
-        let w_mid = (q_mid.inverse() * l) / inertia;
+        let w_mid = (q_mid.inverse() * l) * inv_inertia;
         let q_new = (q * quat_exp(w_mid * ctx.dt)).normalize();
         *s.q = q_new;
         *s.r = DMat3::from_quat(q_new);
@@ -493,21 +507,28 @@ fn quat_exp(phi: DVec3) -> DQuat {
 }
 
 #[inline(always)]
-fn world_omega(r: DMat3, inertia: DVec3, l: DVec3) -> DVec3 {
-    r * ((r.transpose() * l) / inertia)
+fn world_omega(r: DMat3, inv_inertia: DVec3, l: DVec3) -> DVec3 {
+    r * ((r.transpose() * l) * inv_inertia)
 }
 
 /// Half kick of the free translational components with damping; returns the
 /// new velocity and the damping work.
 #[inline(always)]
-fn kick(ctx: &Ctx, v: DVec3, f: DVec3, m: f64, h: f64, free: DVec3) -> (DVec3, f64) {
+fn kick(
+    ctx: &Ctx,
+    v: DVec3,
+    f: DVec3,
+    (m, inv_m): (f64, f64),
+    h: f64,
+    free: DVec3,
+) -> (DVec3, f64) {
     let fd = match ctx.damping {
         DampingSpec::None => DVec3::ZERO,
         DampingSpec::Local { coefficient } => -coefficient * f.abs() * signum0(v),
         DampingSpec::Viscous { .. } => -ctx.viscous_c * m * v,
     };
     let fd = fd * free;
-    (v + (f * free + fd) * (h / m), -fd.dot(v) * h)
+    (v + (f * free + fd) * (h * inv_m), -fd.dot(v) * h)
 }
 
 /// Half kick of the angular momentum with damping (`omega` the world angular
@@ -523,7 +544,9 @@ fn kick_rot(ctx: &Ctx, l: DVec3, t: DVec3, omega: DVec3, h: f64) -> (DVec3, f64)
     (l + (t + td) * h, -td.dot(omega) * h)
 }
 
-/// Component-wise sign with sign(0) = 0 (no damping force on a resting component).
+/// Component-wise sign with sign(0) = 0 (no damping force on a resting
+/// component), without branches: the hot loop evaluates it four times per
+/// element.
 #[inline(always)]
 fn signum0(v: DVec3) -> DVec3 {
     DVec3::new(sgn(v.x), sgn(v.y), sgn(v.z))
@@ -531,13 +554,7 @@ fn signum0(v: DVec3) -> DVec3 {
 
 #[inline(always)]
 fn sgn(a: f64) -> f64 {
-    if a > 0.0 {
-        1.0
-    } else if a < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    f64::from(u8::from(a > 0.0)) - f64::from(u8::from(a < 0.0))
 }
 
 /// Per-element virial stress (Pa) from the loads of the last bond pass.

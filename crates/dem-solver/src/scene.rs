@@ -81,6 +81,11 @@ pub struct Elements {
     pub mass: Vec<f64>,
     /// Principal moments of inertia (kg m^2).
     pub inertia: Vec<DVec3>,
+    /// `1 / mass` and `1 / inertia`, derived by [`Scene::from_parts`] (the
+    /// hot loop multiplies).
+    pub inv_mass: Vec<f64>,
+    /// `1 / inertia`, component-wise.
+    pub inv_inertia: Vec<DVec3>,
     /// Internal force of the bonds at the last evaluation (N).
     pub force: Vec<DVec3>,
     /// Internal torque of the bonds at the last evaluation (N m).
@@ -115,6 +120,8 @@ impl Elements {
             torque: vec![DVec3::ZERO; n],
             reference_position: position.clone(),
             reference_orientation: orientation.clone(),
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            inv_inertia: inertia.iter().map(|i| DVec3::ONE / *i).collect(),
             position,
             orientation,
             mass,
@@ -598,11 +605,13 @@ impl Scene {
     /// A scene from its parts (tests build small scenes this way): the
     /// adjacency, fresh bond histories and zero loads are made here.
     pub fn from_parts(
-        elements: Elements,
+        mut elements: Elements,
         constant: Vec<BondConst>,
         law: Vec<BondLaw>,
         params: SceneParams,
     ) -> Scene {
+        elements.inv_mass = elements.mass.iter().map(|m| 1.0 / m).collect();
+        elements.inv_inertia = elements.inertia.iter().map(|i| DVec3::ONE / *i).collect();
         let nb = constant.len();
         let laws = if params.components.damage { nb } else { 0 };
         assert_eq!(law.len(), laws, "damage scenes carry one law per bond");
