@@ -213,7 +213,10 @@ mod tests {
                 let (s, c) = (r * c, c);
                 let a = twist_angle(s, c);
                 let b = s.atan2(c);
-                assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs(), "{s} {c}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 4.0 * f64::EPSILON * b.abs(),
+                    "{s} {c}: {a} vs {b}"
+                );
             }
         }
         assert_eq!(twist_angle(0.0, -1.0), 0.0f64.atan2(-1.0));
