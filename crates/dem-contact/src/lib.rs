@@ -1,0 +1,147 @@
+//! # dem-contact: contacts between convex cells, with Coulomb friction
+//!
+//! Contact detection between the rigid convex cells (Voronoi elements) of the
+//! Damaging Beam Model and the contact forces: a penalty normal spring from
+//! the penetration depth and an elastic tangential spring capped by Coulomb
+//! friction, with a history per contact. It keeps cells that are not bonded
+//! (neighbours across a crack, fragments) from passing through each other and
+//! dissipates friction work between crack lips.
+//!
+//! The crate is plain data and pure functions over the solver's arrays (no
+//! other workspace crate, no global state):
+//!
+//! * [`CellShapes`]: built once from each cell's vertices in its **body
+//!   frame** (relative to its centre of mass, in its principal axes), as
+//!   parry3d [`ConvexPolyhedron`](parry3d_f64::shape::ConvexPolyhedron)s, with
+//!   bounding and equivalent radii;
+//! * [`BroadPhase`]: candidate pairs from bounding spheres inflated by a
+//!   margin on a uniform grid, sorted by `(i, j)`, rebuilt only when some
+//!   centre has moved more than `margin / 2`; excluded pairs (intact bonds)
+//!   are left out;
+//! * [`evaluate`]: narrow phase (parry3d contact query) on the candidates,
+//!   parallel over fixed chunks, then the loads ([`Contact`]: force and torque
+//!   on both elements, world frame) and energies ([`ContactEnergy`]) of each
+//!   active contact, and the friction history ([`ContactHistory`]) for the
+//!   next step;
+//! * [`ContactLaw`]: normal force `k_n (d - d_0)` for a penetration depth `d`
+//!   above a tolerance `d_0`, `k_n = E A_c / L_c` with `A_c = pi r_i r_j`,
+//!   `L_c = r_i + r_j`; `k_t = k_n / (2 (1 + nu))`; Coulomb coefficient `mu`;
+//!   [`coulomb`] and [`transport_spring`] are the friction update, usable
+//!   alone (e.g. for the crack-lip friction of a closed bond);
+//! * [`ContactModel`]: the three together for a step loop.
+//!
+//! Conventions: the normal points from `i` to `j` (`i < j`); [`Contact::force`]
+//! is the force on `j`, `-force` the one on `i`, both applied at the contact
+//! point (the midpoint of the two witness points), so the torques are
+//! `r x F` about each element's centre and the pair's loads have zero
+//! resultant and zero moment about any point. Cells that share a facet touch
+//! at round-off depth and exert nothing: a contact needs a depth above
+//! `d_0 = depth_tolerance (r_i + r_j)` (1e-9 by default).
+//!
+//! Every result is independent of the rayon thread count: parallel work is
+//! split in fixed chunks and gathered in chunk order.
+//!
+//! ```
+//! use dem_contact::{CellShapes, ContactLaw, ContactModel};
+//! use glam::{DQuat, DVec3};
+//!
+//! // Two unit cubes (body frame: centred, principal axes = cube axes).
+//! let cube: Vec<DVec3> = (0..8)
+//!     .map(|k| DVec3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64) - 0.5)
+//!     .collect();
+//! let shapes = CellShapes::from_cells(&[&cube, &cube])?;
+//! let law = ContactLaw::new(1e9, 0.25, 0.5)?;
+//! let mut model = ContactModel::new(law, 0.05)?;
+//!
+//! // Cube 1 pressed 1 mm into cube 0 along z.
+//! let depth = 1e-3;
+//! let position = [DVec3::ZERO, DVec3::new(0.1, 0.2, 1.0 - depth)];
+//! let orientation = [DQuat::IDENTITY; 2];
+//! let step = model.step(&shapes, &position, &orientation);
+//! assert_eq!(step.contacts.len(), 1);
+//! let c = &step.contacts[0];
+//! let (r0, r1) = (shapes.equivalent_radius(0), shapes.equivalent_radius(1));
+//! let k_n = law.normal_stiffness(r0, r1);
+//! let d_0 = law.depth_tolerance * (r0 + r1);
+//! assert!((c.normal - DVec3::Z).length() < 1e-12);
+//! assert!((c.depth - depth).abs() < 1e-12);
+//! assert!((c.force - k_n * (depth - d_0) * DVec3::Z).length() < 1e-9 * k_n * depth);
+//!
+//! // Shear cube 1 along x: the tangential spring resists, up to mu F_n.
+//! let position = [DVec3::ZERO, DVec3::new(0.1 + 1e-6, 0.2, 1.0 - depth)];
+//! let step = model.step(&shapes, &position, &orientation);
+//! let f_t = step.contacts[0].tangential_force;
+//! assert!(f_t.x < 0.0 && f_t.length() <= 0.5 * step.contacts[0].normal_force);
+//!
+//! // Per-element loads, gathered in a fixed order.
+//! let (mut force, mut torque) = ([DVec3::ZERO; 2], [DVec3::ZERO; 2]);
+//! step.accumulate(&mut force, &mut torque);
+//! assert_eq!(force[0], -force[1]);
+//! # Ok::<(), dem_contact::ContactError>(())
+//! ```
+//!
+//! Features: `serde` derives `Serialize`/`Deserialize` on [`ContactHistory`],
+//! [`FrictionState`] and [`ContactLaw`] (checkpoints).
+#![deny(missing_docs)]
+
+mod broad;
+mod error;
+mod law;
+mod narrow;
+mod shapes;
+
+pub use broad::BroadPhase;
+pub use error::ContactError;
+pub use law::{ContactLaw, CoulombStep, DEFAULT_DEPTH_TOLERANCE, coulomb, transport_spring};
+pub use narrow::{
+    CONTACT_CHUNK, Contact, ContactEnergy, ContactHistory, ContactStep, FrictionState, NarrowStats,
+    evaluate,
+};
+pub use shapes::CellShapes;
+
+use glam::{DQuat, DVec3};
+
+/// The contact component of a scene: law, broad phase and friction history.
+#[derive(Clone, Debug)]
+pub struct ContactModel {
+    /// The contact law.
+    pub law: ContactLaw,
+    /// Candidate pairs and exclusions.
+    pub broad: BroadPhase,
+    /// Friction history of the active contacts (what a checkpoint stores).
+    pub history: ContactHistory,
+}
+
+impl ContactModel {
+    /// A model with no exclusions and an empty history; the broad phase is
+    /// built at the first step. Errors: an invalid law or margin.
+    pub fn new(law: ContactLaw, margin: f64) -> Result<Self, ContactError> {
+        law.validate()?;
+        Ok(ContactModel {
+            law,
+            broad: BroadPhase::new(margin)?,
+            history: ContactHistory::new(),
+        })
+    }
+
+    /// One step: updates the broad phase (rebuilt only if needed), evaluates
+    /// the contacts ([`evaluate`]) and keeps the new history.
+    pub fn step(
+        &mut self,
+        shapes: &CellShapes,
+        position: &[DVec3],
+        orientation: &[DQuat],
+    ) -> ContactStep {
+        self.broad.update(shapes, position);
+        let (step, history) = evaluate(
+            shapes,
+            &self.law,
+            self.broad.candidates(),
+            position,
+            orientation,
+            &self.history,
+        );
+        self.history = history;
+        step
+    }
+}
