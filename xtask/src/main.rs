@@ -1,2 +1,386 @@
 //! Developer commands (`cargo xtask ...`).
-fn main() {}
+//!
+//! `cargo xtask validate [--quick | --full]`: the validation runs of the
+//! Damaging Beam Model (issue 5). It builds `dem-run`, runs case variants of
+//! `cases/` one at a time under `<target>/validate/<mode>/`, prints every
+//! check as `measured | target | PASS/FAIL`, writes a Markdown report with
+//! its figures and exits 1 when a check fails (2 when it cannot run).
+
+mod analysis;
+mod cyclic;
+mod elastic;
+mod figures;
+mod fracture;
+mod report;
+mod runner;
+mod stability;
+mod sweep;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+
+use report::{Header, Report};
+use runner::{Env, Runner};
+
+#[derive(Parser)]
+#[command(about = "Developer commands of the dbm workspace")]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Validation runs: elastic calibration, tension, compression, cyclic
+    /// tension-compression, error against run time, stability.
+    Validate(ValidateArgs),
+}
+
+/// The checks, in the order they run.
+const CHECKS: [&str; 6] = [
+    "elastic",
+    "tension",
+    "compression",
+    "cyclic",
+    "sweep",
+    "stability",
+];
+
+#[derive(clap::Args)]
+struct ValidateArgs {
+    /// CI size: ~500-element specimens, a few minutes on two cores (default).
+    #[arg(long, conflicts_with = "full")]
+    quick: bool,
+    /// Paper size: ~5,000-element specimens, hours on two cores.
+    #[arg(long)]
+    full: bool,
+    /// With --full: the error-against-run-time sweep at the quick sizes.
+    #[arg(long)]
+    sweep_small: bool,
+    /// Run only these checks (comma-separated): elastic, tension,
+    /// compression, cyclic, sweep, stability.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// The report (default: docs/validation.md for --full,
+    /// <target>/validate/quick/validation.md for --quick); its figures go to
+    /// the directory of the same name without `.md`.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Do not build dem-run first (use the binary in the target directory).
+    #[arg(long)]
+    no_build: bool,
+}
+
+/// What a mode runs: sizes, rates and sweeps.
+pub struct Plan {
+    /// `--quick`.
+    pub quick: bool,
+    /// The shipped cases of this size (`cases/small` or `cases`).
+    pub cases: &'static str,
+    /// Element counts of the elastic convergence table.
+    pub elastic_counts: Vec<usize>,
+    /// Element count of the paper-values elastic test and of the calibration.
+    pub elastic_n: usize,
+    /// Loading rate of the elastic tests (1/s).
+    pub elastic_rate: f64,
+    /// Cap on the prestress equilibration steps (quick), `None`: the case's.
+    pub prestress_equilibration: Option<u64>,
+    /// Cycles of the prestressed cyclic path (quick: fewer), `None`: all.
+    pub prestress_cycles: Option<usize>,
+    /// The sweep.
+    pub sweep: sweep::SweepPlan,
+}
+
+impl Plan {
+    fn new(quick: bool, sweep_small: bool) -> Plan {
+        let mut small_sweep = sweep::SweepPlan {
+            tension_elements: vec![250, 500],
+            cyclic_elements: vec![250, 500],
+            tension_nominal: 500,
+            cyclic_nominal: 500,
+            safety: vec![0.6, 0.3, 0.15],
+            rates: vec![1.0, 0.5, 0.25],
+            cyclic_cycles: Some(3),
+            cases: "cases/small",
+            note: "",
+        };
+        if !quick && sweep_small {
+            small_sweep.note = "This `--full` report ran the sweep at the quick size (`--sweep-small`): \
+                the paper-size sweep (tension at 5,000 elements, its reference at safety 0.15 and rate \
+                0.125; cyclic at 2,000 elements over the whole path) needs about one more hour on two \
+                cores, estimated from this report's run times (tension at 5,000 elements ~60 s and the \
+                cyclic test ~500 s at the nominal settings; run time ~ N^(4/3) / (safety x rate)). \
+                `cargo xtask validate --full --only sweep` runs it.";
+        }
+        if quick {
+            Plan {
+                quick,
+                cases: "cases/small",
+                elastic_counts: vec![500, 1000, 2000],
+                elastic_n: 1000,
+                elastic_rate: 0.1,
+                prestress_equilibration: Some(50_000),
+                prestress_cycles: Some(3),
+                sweep: small_sweep,
+            }
+        } else {
+            Plan {
+                quick,
+                cases: "cases",
+                elastic_counts: vec![500, 1000, 2000, 5000, 10_000, 20_000],
+                elastic_n: 5000,
+                elastic_rate: 0.1,
+                prestress_equilibration: None,
+                prestress_cycles: None,
+                sweep: if sweep_small {
+                    small_sweep
+                } else {
+                    sweep::SweepPlan {
+                        tension_elements: vec![1000, 2000, 5000],
+                        cyclic_elements: vec![500, 1000, 2000],
+                        tension_nominal: 5000,
+                        cyclic_nominal: 2000,
+                        safety: vec![0.6, 0.3, 0.15],
+                        rates: vec![1.0, 0.5, 0.25, 0.125],
+                        cyclic_cycles: None,
+                        cases: "cases",
+                        note: "",
+                    }
+                },
+            }
+        }
+    }
+
+    /// A shipped case of this plan's size.
+    pub fn case(&self, name: &str) -> String {
+        format!("{}/{name}.json", self.cases)
+    }
+}
+
+/// Results a later check uses.
+#[derive(Default)]
+pub struct Shared {
+    /// Tensile strength of the tension check, default area ratio (Pa).
+    pub ft: Option<f64>,
+}
+
+fn git(root: &Path, args: &[&str]) -> String {
+    Command::new("git")
+        .args(args)
+        .current_dir(root)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn relative_link(report: &Path, figures: &Path) -> String {
+    let base = report.parent().unwrap_or(Path::new(""));
+    figures
+        .strip_prefix(base)
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|_| figures.display().to_string())
+}
+
+fn validate(args: ValidateArgs) -> Result<usize, String> {
+    let t0 = Instant::now();
+    let quick = !args.full;
+    let plan = Plan::new(quick, args.sweep_small);
+    for o in &args.only {
+        if !CHECKS.contains(&o.as_str()) {
+            return Err(format!(
+                "--only {o}: unknown check (one of {})",
+                CHECKS.join(", ")
+            ));
+        }
+    }
+    let selected: Vec<&str> = CHECKS
+        .iter()
+        .copied()
+        .filter(|c| args.only.is_empty() || args.only.iter().any(|o| o == c))
+        .collect();
+    let env = Env::locate();
+    // The commit and the state of the tree the binary is built from.
+    let commit = git(&env.root, &["rev-parse", "HEAD"]);
+    let dirty = git(
+        &env.root,
+        &["status", "--porcelain", "--untracked-files=no"],
+    );
+    if !args.no_build {
+        env.build()?;
+    } else if !env.bin.exists() {
+        return Err(format!(
+            "{} does not exist (drop --no-build)",
+            env.bin.display()
+        ));
+    }
+    let mode = if quick { "quick" } else { "full" };
+    let report_path = args.report.clone().unwrap_or_else(|| {
+        if quick {
+            env.target
+                .join("validate")
+                .join("quick")
+                .join("validation.md")
+        } else {
+            env.root.join("docs").join("validation.md")
+        }
+    });
+    let report_path = if report_path.is_absolute() {
+        report_path
+    } else {
+        std::env::current_dir()
+            .map_err(|e| e.to_string())?
+            .join(report_path)
+    };
+    let figures = report_path.with_extension("");
+    std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
+    let work = env.target.join("validate").join(format!("{mode}-runs"));
+    let root = env.root.clone();
+    let bin = env.bin.clone();
+    let mut runner = Runner::new(env, work.clone())?;
+    let mut command = format!("cargo xtask validate --{mode}");
+    if args.sweep_small && !quick {
+        command.push_str(" --sweep-small");
+    }
+    let mut report = Report {
+        checks: Vec::new(),
+        sections: Vec::new(),
+        figures_link: relative_link(&report_path, &figures),
+        figures,
+        command: command.clone(),
+    };
+    let mut shared = Shared::default();
+    let mut timings = Vec::new();
+    for c in &selected {
+        let t = Instant::now();
+        eprintln!("== {c}");
+        match *c {
+            "elastic" => elastic::run(&mut runner, &mut report, &plan),
+            "tension" => fracture::tension(&mut runner, &mut report, &plan, &mut shared),
+            "compression" => fracture::compression(&mut runner, &mut report, &plan, &shared),
+            "cyclic" => cyclic::run(&mut runner, &mut report, &plan),
+            "sweep" => sweep::run(&mut runner, &mut report, &plan.sweep),
+            "stability" => stability::run(&mut runner, &mut report),
+            _ => unreachable!(),
+        }
+        timings.push((c.to_string(), t.elapsed().as_secs_f64()));
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    // Run-time appendix.
+    let mut rows = Vec::new();
+    for r in &runner.records {
+        rows.push(vec![
+            format!("`{}`", r.name),
+            r.code.to_string(),
+            analysis::sig(r.elements, 5),
+            analysis::sig(r.steps, 6),
+            format!("{:.1}", r.runtime_s),
+            format!("{:.1}", r.step_loop_s),
+        ]);
+    }
+    let total_runs: f64 = runner.records.iter().map(|r| r.runtime_s).sum();
+    report.section(
+        "Appendix: every run",
+        format!(
+            "Run one at a time; each `dem-run` uses every core. The case files and outputs are under \
+             `{}` after a validation (not kept in the repository).\n\n{}\nSum of the run times: {:.0} s.\n",
+            work.strip_prefix(&root).unwrap_or(&work).display(),
+            report::table(
+                &["run", "exit", "elements", "steps", "run time (s)", "step loop (s)"],
+                &rows
+            ),
+            total_runs
+        ),
+    );
+    let header = Header {
+        title: format!("Validation of the Damaging Beam Model ({mode})"),
+        lines: vec![
+            format!(
+                "Command: `{command}`{}",
+                if args.only.is_empty() {
+                    String::new()
+                } else {
+                    format!(" `--only {}`", args.only.join(","))
+                }
+            ),
+            format!("Machine: {cores} cores ({cpu}), {}", std::env::consts::OS),
+            format!(
+                "Commit: `{commit}` at the start of the validation{}",
+                if dirty.is_empty() || dirty == "unknown" {
+                    String::new()
+                } else {
+                    format!(
+                        ", with uncommitted changes in {} tracked file(s): {}",
+                        dirty.lines().count(),
+                        dirty
+                            .lines()
+                            .map(|l| format!("`{}`", l.split_whitespace().last().unwrap_or(l)))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                }
+            ),
+            format!(
+                "dem-run: `{}`",
+                bin.strip_prefix(&root).unwrap_or(&bin).display()
+            ),
+            format!(
+                "Wall time: {wall:.0} s, the build of dem-run included ({})",
+                timings
+                    .iter()
+                    .map(|(c, t)| format!("{c} {t:.0} s"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ],
+        intro: "Written by `cargo xtask validate` (`xtask/`). Every check prints a measured value, a target with its \
+             tolerance and PASS/FAIL; report-only lines give a value against a reference without a verdict. \
+             The command exits non-zero when any check fails. `--quick` runs the ~500-element cases of \
+             `cases/small` (CI size), `--full` the paper-size cases of `cases/`. Each figure states the command \
+             that reproduces it (`--only` reruns one check; `--report PATH` writes elsewhere).\n\n\
+             Quantities: stress = platen reaction / net section area (50 x 50 mm for the notched prism, the \
+             whole section for a box), strain = gauge strain (35 mm gauge across the notches; for the box \
+             0.7 x its height). Paper values: Table 2 (E_M 37.9 GPa, nu_M 0.2; E_mu 182.29 GPa, nu_mu 0.3, \
+             r_mu 0.6), Table 3 (G_fI 101 J/m^2, eps_eI 7.18e-5, alpha 8). Expected numbers: `../shared/MODEL.md` \
+             sections 2, 3 and 6."
+        .into(),
+    };
+    report::write(&report_path, &header, &report)
+        .map_err(|e| format!("{}: {e}", report_path.display()))?;
+    let fails = report.failures();
+    eprintln!(
+        "== {} checks, {} failed; report {} ({wall:.0} s)",
+        report.checks.len(),
+        fails,
+        report_path.display()
+    );
+    Ok(fails)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Cmd::Validate(a) => match validate(a) {
+            Ok(0) => ExitCode::SUCCESS,
+            Ok(_) => ExitCode::from(1),
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+    }
+}

@@ -1,0 +1,418 @@
+//! Check 1: elastic calibration. Uniaxial tension of a box with sliding
+//! platens: `E_M` from the stress-strain slope, `nu_M` from the lateral
+//! strains; convergence with the element count; an automatic calibration of
+//! `E_mu` and `r_mu` for a target `(E_M, nu_M)`.
+
+use std::fmt::Write as _;
+
+use serde_json::{Value, json};
+
+use crate::Plan;
+use crate::analysis::{linfit, sig};
+use crate::figures::{self, Panel, Series, Style};
+use crate::report::{Report, Verdict, table};
+use crate::runner::{Run, Runner, set};
+use plotters::prelude::SeriesLabelPosition;
+
+/// Paper Table 2.
+pub const E_M: f64 = 37.9e9;
+/// Paper Table 2.
+pub const NU_M: f64 = 0.2;
+const E_MU: f64 = 182.29e9;
+const R_MU: f64 = 0.6;
+/// Strain target of the elastic tests (below any damage; no damage model anyway).
+const STRAIN: f64 = 5e-5;
+
+/// Macroscopic elastic constants of one run.
+#[derive(Clone, Copy)]
+pub struct Elastic {
+    /// Young modulus (Pa).
+    pub e: f64,
+    /// -strain_x / strain.
+    pub nu_x: f64,
+    /// -strain_z / strain.
+    pub nu_z: f64,
+    /// Mean of the two.
+    pub nu: f64,
+    /// Elements of the specimen.
+    pub elements: f64,
+    /// Run time (s).
+    pub runtime: f64,
+}
+
+/// The elastic box case: a 50 mm cube, sliding platens, no damage.
+pub fn case(runner: &Runner, plan: &Plan, n: usize, e_mu: f64, r_mu: f64) -> Result<Value, String> {
+    let mut c = runner.case(&plan.case("elastic_tension"))?;
+    set(&mut c, "title", json!(format!("Elastic box, {n} elements")));
+    set(
+        &mut c,
+        "specimen.domain",
+        json!({"kind": "box", "size": [0.05, 0.05, 0.05]}),
+    );
+    set(&mut c, "specimen.packing.elements", json!(n));
+    set(&mut c, "material.e_mu", json!(e_mu));
+    set(&mut c, "material.r_mu", json!(r_mu));
+    set(&mut c, "model", json!({}));
+    set(&mut c, "loading.platens", json!("sliding"));
+    set(&mut c, "loading.strain_rate", json!(plan.elastic_rate));
+    set(
+        &mut c,
+        "loading.path",
+        json!([{"kind": "strain", "target": STRAIN}]),
+    );
+    set(&mut c, "output.plot", json!(false));
+    Ok(c)
+}
+
+/// Least-squares slopes over the last 70 % of the ramp (the first samples
+/// carry the start-up transient), intercept free.
+pub fn measure(run: &Run) -> Option<Elastic> {
+    if !run.ok() {
+        return None;
+    }
+    let pts: Vec<_> = run
+        .series
+        .iter()
+        .filter(|s| s.segment == 0 && s.strain >= 0.3 * STRAIN)
+        .collect();
+    let e = linfit(
+        &pts.iter()
+            .map(|s| (s.strain, s.stress_pa))
+            .collect::<Vec<_>>(),
+    )?
+    .0;
+    let nx = -linfit(
+        &pts.iter()
+            .map(|s| (s.strain, s.strain_x))
+            .collect::<Vec<_>>(),
+    )?
+    .0;
+    let nz = -linfit(
+        &pts.iter()
+            .map(|s| (s.strain, s.strain_z))
+            .collect::<Vec<_>>(),
+    )?
+    .0;
+    Some(Elastic {
+        e,
+        nu_x: nx,
+        nu_z: nz,
+        nu: 0.5 * (nx + nz),
+        elements: run.s("n_elements"),
+        runtime: run.runtime(),
+    })
+}
+
+fn elastic_run(
+    runner: &mut Runner,
+    plan: &Plan,
+    name: &str,
+    n: usize,
+    e_mu: f64,
+    r_mu: f64,
+) -> Option<Elastic> {
+    let c = case(runner, plan, n, e_mu, r_mu).ok()?;
+    let r = runner.run(name, &c);
+    measure(&r)
+}
+
+/// Runs check 1.
+pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
+    let mut body = String::new();
+    let _ = writeln!(
+        body,
+        "Uniaxial tension of a 50 mm cube (`specimen.domain` box) with sliding platens (`loading.platens: \
+         sliding`: only y imposed at the platen layers, so the test is uniaxial), to a gauge strain of {STRAIN:e} \
+         at a rate of {} /s, no damage model. E_M is the least-squares slope of stress against gauge strain over \
+         the last 70 % of the ramp (intercept free: the first samples carry the start-up transient); nu_M is \
+         the mean of -strain_x/strain and -strain_z/strain fitted the same way (lateral strains between the \
+         layers along the x and z faces). At this rate the result is quasi-static: a rate 5 x lower changes \
+         E_M by < 0.1 % at 500 and 5,000 elements (measured while writing this check).\n",
+        plan.elastic_rate
+    );
+
+    // Convergence with the element count, paper lattice values.
+    let mut rows = Vec::new();
+    let mut conv: Vec<(usize, Elastic)> = Vec::new();
+    for &n in &plan.elastic_counts {
+        match elastic_run(runner, plan, &format!("elastic/n{n}"), n, E_MU, R_MU) {
+            Some(m) => {
+                rows.push(vec![
+                    n.to_string(),
+                    sig(m.elements, 6),
+                    format!("{:.2}", m.e * 1e-9),
+                    format!("{:.3}", m.nu_x),
+                    format!("{:.3}", m.nu_z),
+                    format!("{:.3}", m.nu),
+                    format!("{:.1}", m.runtime),
+                ]);
+                conv.push((n, m));
+            }
+            None => rows.push(vec![
+                n.to_string(),
+                "run failed".into(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ]),
+        }
+    }
+    let _ = writeln!(
+        body,
+        "### Paper lattice values (E_mu 182.29 GPa, nu_mu 0.3, r_mu 0.6) and convergence with element count\n\n{}",
+        table(
+            &[
+                "spheres",
+                "elements",
+                "E_M (GPa)",
+                "nu_x",
+                "nu_z",
+                "nu_M",
+                "run time (s)"
+            ],
+            &rows
+        )
+    );
+    let paper = conv.iter().find(|(n, _)| *n == plan.elastic_n).map(|x| x.1);
+    match paper {
+        Some(m) => {
+            report.check(
+                "1a",
+                &format!("E_M, paper lattice values, {} elements", sig(m.elements, 5)),
+                format!("{:.2} GPa", m.e * 1e-9),
+                "37.9 GPa (paper), PASS in [34.1, 39.8] (-10 %/+5 %)".into(),
+                Verdict::of(m.e > 0.90 * E_M && m.e < 1.05 * E_M),
+            );
+            report.check(
+                "1b",
+                &format!(
+                    "nu_M, paper lattice values, {} elements",
+                    sig(m.elements, 5)
+                ),
+                format!("{:.3}", m.nu),
+                "0.2 (paper), PASS in [0.17, 0.23] (+-15 %)".into(),
+                Verdict::of(m.nu > 0.17 && m.nu < 0.23),
+            );
+        }
+        None => report.check(
+            "1a",
+            "E_M and nu_M, paper lattice values",
+            "run failed".into(),
+            "37.9 GPa, 0.2".into(),
+            Verdict::Fail,
+        ),
+    }
+    if conv.len() >= 2 {
+        let (n1, a) = conv[conv.len() - 2];
+        let (n2, b) = conv[conv.len() - 1];
+        report.check(
+            "1c",
+            &format!("E_M, nu_M change from {n1} to {n2} spheres"),
+            format!(
+                "{:+.1} %, {:+.1} %",
+                100.0 * (b.e / a.e - 1.0),
+                100.0 * (b.nu / a.nu - 1.0)
+            ),
+            "convergence (different packings: a few % of scatter)".into(),
+            Verdict::Info,
+        );
+    }
+    let _ = writeln!(
+        body,
+        "Tolerances: MODEL.md section 2 gives E_M 37.1-37.9 GPa and nu_M 0.204-0.207 for these formulas on a \
+         periodic packing (no free faces), i.e. the paper's Table 2 to ~2 %. A finite specimen with free faces \
+         reads a little softer, and a coarse packing scatters by a few %: E_M is accepted in [-10 %, +5 %] of \
+         37.9 GPa and nu_M in 0.2 +- 15 % (r_mu +- 0.05 moves nu_M by about +- 0.017, MODEL.md); a larger miss \
+         points to a bug. The change between the two finest counts is report-only: each count is another \
+         packing, so part of it is scatter, not discretisation error.\n"
+    );
+    if !conv.is_empty() {
+        let (path, link) = report.figure("elastic_convergence.png");
+        let e_pts: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.e * 1e-9)).collect();
+        let nu_pts: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu)).collect();
+        let nux: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu_x)).collect();
+        let nuz: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu_z)).collect();
+        let n_range = (conv[0].1.elements, conv[conv.len() - 1].1.elements);
+        let res = figures::plot(
+            &path,
+            &[
+                Panel {
+                    title: "E_M, paper lattice values".into(),
+                    x_desc: "elements".into(),
+                    y_desc: "E_M (GPa)".into(),
+                    log_x: true,
+                    log_y: false,
+                    series: vec![
+                        Series {
+                            label: "DBM box, sliding platens".into(),
+                            points: e_pts,
+                            style: Style::LinePoints,
+                        },
+                        Series {
+                            label: "paper 37.9 GPa".into(),
+                            points: vec![(n_range.0, 37.9), (n_range.1, 37.9)],
+                            style: Style::Line,
+                        },
+                    ],
+                    legend: SeriesLabelPosition::UpperRight,
+                },
+                Panel {
+                    title: "nu_M, paper lattice values".into(),
+                    x_desc: "elements".into(),
+                    y_desc: "nu_M".into(),
+                    log_x: true,
+                    log_y: false,
+                    series: vec![
+                        Series {
+                            label: "mean".into(),
+                            points: nu_pts,
+                            style: Style::LinePoints,
+                        },
+                        Series {
+                            label: "x faces".into(),
+                            points: nux,
+                            style: Style::Points,
+                        },
+                        Series {
+                            label: "z faces".into(),
+                            points: nuz,
+                            style: Style::Points,
+                        },
+                        Series {
+                            label: "paper 0.2".into(),
+                            points: vec![(n_range.0, 0.2), (n_range.1, 0.2)],
+                            style: Style::Line,
+                        },
+                    ],
+                    legend: SeriesLabelPosition::UpperRight,
+                },
+            ],
+            600,
+            450,
+        );
+        match res {
+            Ok(()) => {
+                let _ = writeln!(
+                    body,
+                    "![E_M and nu_M against element count]({link})\n\n`{}` reproduces it.\n",
+                    report.command_for("elastic")
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(body, "(figure failed: {e})\n");
+            }
+        }
+    }
+
+    // Calibration.
+    let (hist, found) = calibrate(runner, plan);
+    let mut rows = Vec::new();
+    for (k, (r, e_mu, m)) in hist.iter().enumerate() {
+        rows.push(vec![
+            k.to_string(),
+            format!("{r:.4}"),
+            format!("{:.2}", e_mu * 1e-9),
+            m.map_or("failed".into(), |m| format!("{:.3}", m.e * 1e-9)),
+            m.map_or(String::new(), |m| format!("{:.4}", m.nu)),
+        ]);
+    }
+    let _ = writeln!(
+        body,
+        "### Automatic calibration for (E_M, nu_M) = (37.9 GPa, 0.2), {} spheres\n\n\
+         nu_M depends on r_mu alone (monotone, decreasing) and E_M is proportional to E_mu (linear elasticity): \
+         each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: slope -0.33 from MODEL.md) and \
+         sets E_mu = 37.9 GPa / k(r_mu), with k = E_M/E_mu interpolated from the last two iterations (first: \
+         k ~ r_mu^2.77 from MODEL.md), until both are within 1 %. nu_mu stays 0.3 (it barely matters, MODEL.md).\n\n{}",
+        plan.elastic_n,
+        table(
+            &["iteration", "r_mu", "E_mu (GPa)", "E_M (GPa)", "nu_M"],
+            &rows
+        )
+    );
+    match found {
+        Some((r, e_mu, m)) => {
+            report.check(
+                "1d",
+                &format!("calibration to (37.9 GPa, 0.2), {} spheres", plan.elastic_n),
+                format!(
+                    "E_mu {:.2} GPa, r_mu {r:.4}: E_M {:.2} GPa, nu_M {:.4} ({} runs)",
+                    e_mu * 1e-9,
+                    m.e * 1e-9,
+                    m.nu,
+                    hist.len()
+                ),
+                "both within 1 %".into(),
+                Verdict::Pass,
+            );
+        }
+        None => report.check(
+            "1d",
+            &format!("calibration to (37.9 GPa, 0.2), {} spheres", plan.elastic_n),
+            "not within 1 % after the iteration limit".into(),
+            "both within 1 %".into(),
+            Verdict::Fail,
+        ),
+    }
+    report.section("1. Elastic calibration", body);
+}
+
+type Iter = (f64, f64, Option<Elastic>);
+
+fn calibrate(runner: &mut Runner, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, Elastic)>) {
+    let n = plan.elastic_n;
+    let (mut r, mut e_mu) = (R_MU, E_MU);
+    let mut hist: Vec<Iter> = Vec::new();
+    for k in 0..10 {
+        // The first iteration is the paper-values run of the convergence table.
+        let name = if k == 0 {
+            format!("elastic/n{n}")
+        } else {
+            format!("elastic/calib{k}")
+        };
+        let m = elastic_run(runner, plan, &name, n, e_mu, r);
+        hist.push((r, e_mu, m));
+        let Some(m) = m else { return (hist, None) };
+        let (de, dnu) = ((m.e / E_M - 1.0).abs(), (m.nu / NU_M - 1.0).abs());
+        if de <= 0.01 && dnu <= 0.01 {
+            return (hist, Some((r, e_mu, m)));
+        }
+        // Secant on nu(r) over the last two distinct r (or the MODEL.md slope).
+        let ok: Vec<(f64, f64, Elastic)> = hist
+            .iter()
+            .filter_map(|(r, e, m)| m.map(|m| (*r, *e, m)))
+            .collect();
+        let last = ok[ok.len() - 1];
+        let prev = ok
+            .iter()
+            .rev()
+            .skip(1)
+            .find(|p| (p.0 - last.0).abs() > 1e-6);
+        let slope = prev
+            .map(|p| (last.2.nu - p.2.nu) / (last.0 - p.0))
+            .filter(|s| s.is_finite() && *s < 0.0)
+            .unwrap_or(-0.33);
+        let r_new = if dnu > 0.005 {
+            (last.0 + (NU_M - last.2.nu) / slope).clamp(0.3, 1.0)
+        } else {
+            last.0
+        };
+        let k_last = last.2.e / last.1;
+        let k_new = match prev {
+            Some(p) if (r_new - last.0).abs() > 1e-9 => {
+                let kp = p.2.e / p.1;
+                let (a, b) = ((k_last / kp).ln() / (last.0 / p.0).ln(), k_last);
+                if a.is_finite() {
+                    b * (r_new / last.0).powf(a)
+                } else {
+                    k_last
+                }
+            }
+            _ => k_last * (r_new / last.0).powf(2.77),
+        };
+        r = r_new;
+        e_mu = E_M / k_new;
+    }
+    (hist, None)
+}

@@ -1,0 +1,429 @@
+//! Check 6: stability. Stiff and extreme parameter sets, each either runs
+//! (no NaN, energy balance error < 1 %, kinetic energy bounded by the energy
+//! put in) or is refused before the run with a message; anything else fails.
+
+use std::fmt::Write as _;
+
+use serde_json::{Value, json};
+
+use crate::analysis::{finite, sig};
+use crate::report::{Report, Verdict, table};
+use crate::runner::{Run, Runner, num, read_bonds, set};
+
+/// The base of every scenario: the small notched prism in tension.
+const BASE: &str = "cases/small/tension_monotonic.json";
+
+enum Scenario {
+    Run {
+        id: &'static str,
+        what: String,
+        expect: &'static str,
+        case: Value,
+    },
+    NotCovered {
+        id: &'static str,
+        what: &'static str,
+        hook: &'static str,
+    },
+}
+
+struct Assessed {
+    outcome: String,
+    verdict: Verdict,
+    kin_max: f64,
+    balance: f64,
+}
+
+fn assess(r: &Run) -> Assessed {
+    match r.code {
+        0 => {
+            let s = &r.series;
+            let nan = s.iter().any(|x| !finite(x))
+                || ["peak_stress_pa", "max_balance_error", "w_damage_j"]
+                    .iter()
+                    .any(|k| !r.s(k).is_finite());
+            let e0 = s.first().map_or(0.0, |x| x.e_elastic_j);
+            let mut w_in: f64 = 0.0;
+            let mut kin_max: f64 = 0.0;
+            for x in s {
+                w_in = w_in.max(x.w_ext_j + e0);
+                if w_in > 0.0 {
+                    kin_max = kin_max.max(x.e_kinetic_j / w_in);
+                }
+            }
+            let balance = r.s("max_balance_error");
+            let ok = !nan && balance < 0.01 && kin_max <= 1.0 && !s.is_empty();
+            let mut what = Vec::new();
+            if nan {
+                what.push("NaN/inf in the outputs".to_string());
+            }
+            if balance >= 0.01 {
+                what.push(format!("balance error {balance:.2e} >= 1 %"));
+            }
+            if kin_max > 1.0 {
+                what.push(format!("kinetic energy {kin_max:.2} x the energy put in"));
+            }
+            Assessed {
+                outcome: if ok {
+                    "ran: no NaN, balance < 1 %, kinetic bounded".into()
+                } else {
+                    format!("ran, but {}", what.join(", "))
+                },
+                verdict: Verdict::of(ok),
+                kin_max,
+                balance,
+            }
+        }
+        2 => {
+            let msg = r.first_error();
+            let clear = msg.contains(':') && msg.len() > 10;
+            Assessed {
+                outcome: format!("refused before the run: {msg}"),
+                verdict: Verdict::of(clear),
+                kin_max: f64::NAN,
+                balance: f64::NAN,
+            }
+        }
+        3 => Assessed {
+            outcome: format!("UNSTABLE (exit 3): {}", r.first_error()),
+            verdict: Verdict::Fail,
+            kin_max: f64::NAN,
+            balance: r.s("max_balance_error"),
+        },
+        4 => Assessed {
+            outcome: "step limit (exit 4): inconclusive".into(),
+            verdict: Verdict::Fail,
+            kin_max: f64::NAN,
+            balance: r.s("max_balance_error"),
+        },
+        c => Assessed {
+            outcome: format!("exit {c}: {}", r.first_error()),
+            verdict: Verdict::Fail,
+            kin_max: f64::NAN,
+            balance: f64::NAN,
+        },
+    }
+}
+
+/// The largest `G_fI` for which some bond's mode I* or II* law snaps back:
+/// `2 G > K delta_e^2` per mode with `G_I = (A_vorono/A_beam) G_fI`,
+/// `K_I = E0/L0`, `K_II <= E0/L0` (its largest part, shear/bending),
+/// `delta_eII = alpha delta_eI`, `G_II = alpha G_I`.
+fn g_limit(runner: &mut Runner, base: &Value) -> Result<(f64, f64, f64), String> {
+    let dir = runner.prepare("stability/prepare_base", base)?;
+    let bonds = read_bonds(&dir)?;
+    let e0 = num(base, "material.e_mu");
+    let eps = num(base, "model.damage.eps_ei");
+    let alpha = num(base, "model.damage.alpha");
+    let g = bonds
+        .iter()
+        .map(|b| alpha.max(1.0) * e0 * eps * eps * b.l0 * b.a_beam / (2.0 * b.a_vorono))
+        .fold(0.0, f64::max);
+    let mean = bonds.iter().map(|b| b.l0).sum::<f64>() / bonds.len().max(1) as f64;
+    let min = bonds.iter().map(|b| b.l0).fold(f64::INFINITY, f64::min);
+    Ok((g, min, mean))
+}
+
+/// Check 6.
+pub fn run(runner: &mut Runner, report: &mut Report) {
+    let mut body = String::new();
+    let base = match runner.case(BASE) {
+        Ok(mut c) => {
+            set(&mut c, "output.plot", json!(false));
+            // Bound the cost of a scenario that would crawl (exit 4: inconclusive, a failure).
+            set(&mut c, "solver.max_steps", json!(600_000));
+            c
+        }
+        Err(e) => {
+            report.check("6", "stability", e, String::new(), Verdict::Fail);
+            return;
+        }
+    };
+    let e_mu = num(&base, "material.e_mu");
+    let g_fi = num(&base, "model.damage.g_fi");
+    let eps = num(&base, "model.damage.eps_ei");
+    let rate = num(&base, "loading.strain_rate");
+    let edit = |edits: &[(&str, Value)]| {
+        let mut c = base.clone();
+        for (p, v) in edits {
+            set(&mut c, p, v.clone());
+        }
+        c
+    };
+    let (g_lim, l_min, l_mean) = match g_limit(runner, &base) {
+        Ok(x) => x,
+        Err(e) => {
+            let _ = writeln!(body, "Bond statistics unavailable: {e}\n");
+            (f64::NAN, f64::NAN, f64::NAN)
+        }
+    };
+    // Short bonds: a wider radius spread. Some spreads give a bond without a
+    // shared facet (refused by dem-geometry); take the first that prepares.
+    let mut tried = Vec::new();
+    let mut short = None;
+    for spread in [0.6, 0.5, 0.7, 0.45, 0.4] {
+        let mut c = base.clone();
+        set(&mut c, "specimen.packing.radius_spread", json!(spread));
+        match runner
+            .prepare(&format!("stability/prepare_spread{spread}"), &c)
+            .and_then(|d| read_bonds(&d))
+        {
+            Ok(b) => {
+                let mean = b.iter().map(|x| x.l0).sum::<f64>() / b.len().max(1) as f64;
+                let min = b.iter().map(|x| x.l0).fold(f64::INFINITY, f64::min);
+                short = Some((spread, c, min / mean));
+                break;
+            }
+            Err(e) => tried.push(format!("radius_spread {spread}: {e}")),
+        }
+    }
+    if !tried.is_empty() {
+        let _ = writeln!(
+            body,
+            "Short-bond specimens refused by `dem-run prepare` before one prepared:\n\n{}\n",
+            tried
+                .iter()
+                .map(|t| format!("* {t}"))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+    }
+    let (spread, short_case, short_ratio) = short.unwrap_or_else(|| {
+        let mut c = base.clone();
+        set(&mut c, "specimen.packing.radius_spread", json!(0.6));
+        (0.6, c, f64::NAN)
+    });
+    let sq = 1000f64.sqrt();
+    let refuse = ("model.damage.snap_back", json!("refuse"));
+    let scenarios = vec![
+        Scenario::Run {
+            id: "6a",
+            what: "baseline (the small tension case)".into(),
+            expect: "runs",
+            case: base.clone(),
+        },
+        Scenario::Run {
+            id: "6b",
+            what: "stiff: E_mu x 1e3, elastic (no damage model), to strain 5e-5".into(),
+            expect: "runs (time step 31.6 x smaller)",
+            case: edit(&[
+                ("material.e_mu", json!(e_mu * 1e3)),
+                ("model", json!({})),
+                ("loading.path", json!([{"kind": "strain", "target": 5e-5}])),
+            ]),
+        },
+        Scenario::Run {
+            id: "6c",
+            what: "stiff: E_mu x 1e3 with damage, G_f and eps_e unchanged, `snap_back: refuse`".into(),
+            expect: "refused (every bond snaps back)",
+            case: edit(&[("material.e_mu", json!(e_mu * 1e3)), refuse.clone()]),
+        },
+        Scenario::Run {
+            id: "6d",
+            what: format!(
+                "stiff: E_mu x 1e3 and G_f x 1e3 (the same problem in other units), rate x {sq:.1} (same steps per strain)"
+            ),
+            expect: "runs, stress 1e3 x the baseline's",
+            case: edit(&[
+                ("material.e_mu", json!(e_mu * 1e3)),
+                ("model.damage.g_fi", json!(g_fi * 1e3)),
+                ("loading.strain_rate", json!(rate * sq)),
+            ]),
+        },
+        Scenario::NotCovered {
+            id: "6e",
+            what: "stiff: some bonds 1e3 x stiffer than their neighbours",
+            hook: "a per-bond stiffness factor (e.g. `material.stiff_bonds: {fraction, factor, seed}` or a bond \
+                   list in the specimen file): the case format sets one E_mu for every bond",
+        },
+        Scenario::Run {
+            id: "6f",
+            what: "extreme: alpha = 1".into(),
+            expect: "runs",
+            case: edit(&[("model.damage.alpha", json!(1.0))]),
+        },
+        Scenario::Run {
+            id: "6g",
+            what: "extreme: alpha = 100 (the case's `snap_back: cap_strength`)".into(),
+            expect: "runs with capped bonds, or refused",
+            case: edit(&[("model.damage.alpha", json!(100.0))]),
+        },
+        Scenario::Run {
+            id: "6h",
+            what: "extreme: eps_eI / 100, to strain 2e-3 (its softening to 0.15 x peak would need ~100 x the strain)".into(),
+            expect: "runs",
+            case: edit(&[
+                ("model.damage.eps_ei", json!(eps / 100.0)),
+                ("loading.path", json!([{"kind": "strain", "target": 2e-3}])),
+            ]),
+        },
+        Scenario::Run {
+            id: "6i",
+            what: format!(
+                "extreme: G_f = 1.02 x the elastic-energy limit of the specimen's worst bond ({g_lim:.2} J/m^2), `snap_back: refuse`"
+            ),
+            expect: "runs (or refused if a mixed mode is stricter)",
+            case: edit(&[("model.damage.g_fi", json!(1.02 * g_lim)), refuse.clone()]),
+        },
+        Scenario::Run {
+            id: "6j",
+            what: "extreme: G_f = 0.98 x that limit, `snap_back: refuse`".into(),
+            expect: "refused, naming the bond",
+            case: edit(&[("model.damage.g_fi", json!(0.98 * g_lim)), refuse]),
+        },
+        Scenario::Run {
+            id: "6k",
+            what: format!(
+                "short bonds: `radius_spread` {spread} (shortest bond {} of the mean, against {} at the default 0.25)",
+                sig(short_ratio, 3),
+                sig(l_min / l_mean, 3)
+            ),
+            expect: "runs (smaller time step)",
+            case: short_case,
+        },
+        Scenario::NotCovered {
+            id: "6l",
+            what: "very short bonds (L0 -> 0, far below the packing's shortest)",
+            hook: "a way to place two elements very close (e.g. a specimen edit hook that moves one element \
+                   towards a neighbour, or elements given explicitly in the case): the packing does not make \
+                   bonds much shorter than the radius spread allows",
+        },
+        Scenario::Run {
+            id: "6m",
+            what: format!("loading 100 x faster (rate {} /s)", rate * 100.0),
+            expect: "runs (dynamic)",
+            case: edit(&[("loading.strain_rate", json!(rate * 100.0))]),
+        },
+        Scenario::Run {
+            id: "6n",
+            what: format!(
+                "D -> 1 in many bonds at once: tension to strain 1e-2 (~40 x the peak strain) at rate {} /s",
+                rate * 10.0
+            ),
+            expect: "runs, many broken bonds",
+            case: edit(&[
+                ("loading.strain_rate", json!(rate * 10.0)),
+                ("loading.path", json!([{"kind": "strain", "target": 1e-2}])),
+            ]),
+        },
+        Scenario::Run {
+            id: "6o",
+            what: "no damping (`solver.damping: none`)".into(),
+            expect: "runs (dynamic; the balance holds without damping work)",
+            case: edit(&[("solver.damping", json!({"kind": "none"}))]),
+        },
+    ];
+    let mut rows = Vec::new();
+    let mut base_peak = f64::NAN;
+    let mut not_covered = Vec::new();
+    for sc in scenarios {
+        match sc {
+            Scenario::NotCovered { id, what, hook } => {
+                rows.push(vec![
+                    id.into(),
+                    what.into(),
+                    "–".into(),
+                    "**NOT COVERED**".into(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                ]);
+                not_covered.push(format!("* **{id} {what}**: needs {hook}."));
+                println!("[{id}] {what}: NOT COVERED (needs a code hook)");
+            }
+            Scenario::Run {
+                id,
+                what,
+                expect,
+                case,
+            } => {
+                let r = runner.run(&format!("stability/{id}"), &case);
+                let a = assess(&r);
+                if id == "6a" && r.ok() {
+                    base_peak = r.s("peak_stress_pa");
+                }
+                let mut extra = r.notes.clone();
+                if r.ok() {
+                    let capped = r.s("capped_bonds");
+                    if capped > 0.0 {
+                        extra.push(format!("{capped} bonds capped"));
+                    }
+                    let broken = r.series.last().map_or(0, |x| x.broken_bonds);
+                    if broken > 0 {
+                        extra.push(format!("{broken} of {} bonds broken", r.s("n_bonds")));
+                    }
+                    if id == "6d" && base_peak.is_finite() {
+                        extra.push(format!(
+                            "peak / 1e3 = {:.4} x the baseline's",
+                            r.s("peak_stress_pa") / 1e3 / base_peak
+                        ));
+                    }
+                }
+                rows.push(vec![
+                    id.into(),
+                    what.clone(),
+                    expect.into(),
+                    a.outcome.clone(),
+                    if r.ok() {
+                        format!("{:.3}", r.s("peak_stress_pa") * 1e-6)
+                    } else {
+                        String::new()
+                    },
+                    if a.balance.is_finite() {
+                        format!("{:.1e}", a.balance)
+                    } else {
+                        String::new()
+                    },
+                    if a.kin_max.is_finite() {
+                        format!("{:.2e}", a.kin_max)
+                    } else {
+                        String::new()
+                    },
+                    format!("{:.1}", r.runtime()),
+                    extra.join("; "),
+                ]);
+                report.check(
+                    id,
+                    &format!("stability: {what}"),
+                    a.outcome,
+                    "runs cleanly or refused with a message".into(),
+                    a.verdict,
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        body,
+        "Base: `{BASE}` (notched prism, ~500 elements, softening to 0.15 x peak), one change at a time; \
+         `solver.max_steps` 600,000 bounds each run (reaching it fails as inconclusive). Each scenario \
+         passes when it either runs with no NaN or infinity in series.csv and summary.json, a largest energy \
+         balance error (summary `max_balance_error`) below 1 % and a kinetic energy that never exceeds the \
+         energy put in (W_ext + initial elastic energy; the column gives the largest ratio), or is refused \
+         before the run (exit 2) with a message naming the problem. An unstable run (exit 3), a step limit \
+         (exit 4) or a run that breaks a condition fails.\n\n{}",
+        table(
+            &[
+                "#",
+                "scenario",
+                "expected",
+                "what happened",
+                "peak (MPa)",
+                "max balance error",
+                "max E_kin / energy in",
+                "run time (s)",
+                "note"
+            ],
+            &rows
+        )
+    );
+    let _ = writeln!(
+        body,
+        "The elastic-energy limit of 6i/6j is max over bonds of alpha E_mu eps_eI^2 L0 A_beam / (2 A_vorono) \
+         (mode II*, whose stiffness is at most E_mu/L0 with the default factors; bonds.csv of `dem-run \
+         prepare`).\n\n**Not covered** (a code hook is needed):\n\n{}\n",
+        not_covered.join("\n")
+    );
+    report.section("6. Stability", body);
+}
