@@ -18,6 +18,15 @@ pub const G_FI: f64 = 101.0;
 /// Paper Table 3.
 pub const EPS_EI: f64 = 7.18e-5;
 
+/// Strain target of the sliding-platen compression runs.
+const SLIDING_TARGET: f64 = -8e-3;
+
+/// The alphas of the compression calibration (check 3d).
+const ALPHAS: [f64; 4] = [1.0, 2.0, 4.0, 8.0];
+
+/// Target of the calibration: fc/ft of concrete.
+const FC_OVER_FT: f64 = 10.0;
+
 /// Stress fractions of the peak (after it) at which W_damage is tabulated.
 const FRACTIONS: [f64; 3] = [0.5, 0.3, 0.15];
 
@@ -363,6 +372,10 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
     ] {
         let mut c = base.clone();
         set(&mut c, "loading.platens", json!(platens));
+        if platens == "sliding" {
+            // Far enough for the uniaxial peak (the shipped -4e-3 ends just before it at 5,000 elements).
+            set(&mut c, "loading.path", json!([{"kind": "strain", "target": SLIDING_TARGET}]));
+        }
         let r = runner.run_or_cap(&format!("compression/{platens}"), &c);
         if !r.ok() {
             rows.push(vec![
@@ -433,13 +446,13 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
                 Verdict::Info,
             );
             let ratio = fc / ft;
-            let ok = peaked && (7.0..=15.0).contains(&ratio);
             report.check(
                 "3b",
                 "fc/ft (sliding platens, alpha 8)",
                 format!("{}{ratio:.1}", if peaked { "" } else { ">= " }),
-                "concrete ~10, PASS in [7, 15]".into(),
-                Verdict::of(ok),
+                "concrete ~10 (report-only: alpha is the parameter the paper calibrates on compression, see 3d)"
+                    .into(),
+                Verdict::Info,
             );
         }
         None => report.check(
@@ -461,9 +474,13 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
     }
     let _ = writeln!(
         body,
-        "Tolerance: for concrete the uniaxial fc/ft is typically 8-15 (about 10); accepted [7, 15]. A run \
-         that ends before the peak gives a lower bound of fc (`>=`) and passes only if a peak is reached.\n"
+        "For concrete the uniaxial fc/ft is typically 8-15 (about 10). The paper does not fix fc/ft: it \
+         calibrates alpha on a fracture test with mode II* mechanisms such as compression (paper section 2, \
+         its ref. [12]), so fc/ft at alpha = 8 is report-only and the calibration of alpha for fc/ft = 10 \
+         below is the check. A run that ends before the peak gives a lower bound of fc (`>=`). The sliding \
+         run goes to strain {SLIDING_TARGET:e} so that it passes the peak.\n"
     );
+    alpha_calibration(runner, report, &mut body);
     if !curves.is_empty() {
         let (stem, link) = report.figure("compression.png");
         match figures::stress_strain(&stem.with_extension(""), "Monotonic compression", &curves) {
@@ -480,4 +497,116 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
         }
     }
     report.section("3. Compression", body);
+}
+
+/// Check 3d: fc/ft against alpha (tension and sliding-platen compression at
+/// each alpha, on the small specimen of `cases/small` whatever the mode: 8
+/// runs of ~10 s), and the alpha that gives fc/ft = 10 (log-log
+/// interpolation between the bracketing alphas).
+fn alpha_calibration(runner: &mut Runner, report: &mut Report, body: &mut String) {
+    let (tension, compression) = match (
+        runner.case("cases/small/tension_monotonic.json"),
+        runner.case("cases/small/compression_monotonic.json"),
+    ) {
+        (Ok(t), Ok(c)) => (t, c),
+        (Err(e), _) | (_, Err(e)) => {
+            report.check("3d", "alpha calibration", e, String::new(), Verdict::Fail);
+            return;
+        }
+    };
+    let mut rows = Vec::new();
+    let mut points = Vec::new();
+    let mut all_peaked = true;
+    for alpha in ALPHAS {
+        let mut t = tension.clone();
+        set(&mut t, "model.damage.alpha", json!(alpha));
+        let rt = runner.run_or_cap(&format!("compression/alpha{alpha}/tension"), &t);
+        let mut c = compression.clone();
+        set(&mut c, "model.damage.alpha", json!(alpha));
+        set(&mut c, "loading.platens", json!("sliding"));
+        set(&mut c, "loading.path", json!([{"kind": "strain", "target": SLIDING_TARGET}]));
+        let rc = runner.run_or_cap(&format!("compression/alpha{alpha}/compression"), &c);
+        if !rt.ok() || !rc.ok() {
+            all_peaked = false;
+            rows.push(vec![
+                format!("{alpha}"),
+                rt.outcome(),
+                rc.outcome(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ]);
+            continue;
+        }
+        let ft = rt.s("peak_stress_pa");
+        let fc = -rc.s("min_stress_pa");
+        let end = rc.series.last().map_or(f64::NAN, |x| -x.stress_pa);
+        let peaked = end < 0.98 * fc;
+        all_peaked &= peaked;
+        rows.push(vec![
+            format!("{alpha}"),
+            format!("{:.2}", ft * 1e-6),
+            format!("{}{:.1}", if peaked { "" } else { ">= " }, fc * 1e-6),
+            format!("{}{:.1}", if peaked { "" } else { ">= " }, fc / ft),
+            format!(
+                "{:.2e}",
+                rc.series
+                    .iter()
+                    .min_by(|a, b| a.stress_pa.total_cmp(&b.stress_pa))
+                    .map_or(f64::NAN, |x| x.strain)
+            ),
+            format!("{:.1}", rt.runtime() + rc.runtime()),
+        ]);
+        points.push((alpha, fc / ft));
+    }
+    let monotone = points.windows(2).all(|w| w[1].1 > w[0].1);
+    let found = points.windows(2).find_map(|w| {
+        let ((a0, r0), (a1, r1)) = (w[0], w[1]);
+        ((r0 - FC_OVER_FT) * (r1 - FC_OVER_FT) <= 0.0).then(|| {
+            let t = (FC_OVER_FT.ln() - r0.ln()) / (r1.ln() - r0.ln());
+            (a0.ln() + t * (a1.ln() - a0.ln())).exp()
+        })
+    });
+    let _ = writeln!(
+        body,
+        "### Calibration of alpha for fc/ft = {FC_OVER_FT}\n\nTension (`cases/small/tension_monotonic.json`, f_t = its \
+         peak) and sliding-platen compression to strain {SLIDING_TARGET:e} (`cases/small/compression_monotonic.json`) \
+         at each alpha, on the ~500-element specimen in both modes (8 runs).\n\n{}",
+        table(
+            &["alpha", "f_t (MPa)", "fc (MPa)", "fc/ft", "strain at fc", "run time (s)"],
+            &rows
+        )
+    );
+    let measured = match found {
+        Some(a) => format!(
+            "alpha = {a:.2} (fc/ft: {})",
+            points
+                .iter()
+                .map(|(a, r)| format!("{r:.1} at {a}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        None => format!(
+            "not bracketed by alpha in [{}, {}] (fc/ft: {})",
+            ALPHAS[0],
+            ALPHAS[ALPHAS.len() - 1],
+            points
+                .iter()
+                .map(|(a, r)| format!("{r:.1} at {a}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let _ = writeln!(
+        body,
+        "Result: {measured}. PASS when every run reaches its compressive peak, fc/ft grows with alpha and \
+         fc/ft = {FC_OVER_FT} lies inside the range of alphas.\n"
+    );
+    report.check(
+        "3d",
+        "alpha giving fc/ft = 10 (small specimen, sliding platens)",
+        measured,
+        "found inside [1, 8], fc/ft increasing with alpha".into(),
+        Verdict::of(all_peaked && monotone && found.is_some()),
+    );
 }
