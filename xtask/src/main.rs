@@ -7,12 +7,14 @@
 //! its figures and exits 1 when a check fails (2 when it cannot run).
 
 mod analysis;
+mod bench;
 mod cyclic;
 mod elastic;
 mod figures;
 mod fracture;
 mod report;
 mod runner;
+mod soak;
 mod stability;
 mod sweep;
 
@@ -37,6 +39,10 @@ enum Cmd {
     /// Validation runs: elastic calibration, tension, compression, cyclic
     /// tension-compression, error against run time, stability.
     Validate(ValidateArgs),
+    /// Performance: step kernel per size, 1M elements, cyclic case per solver mode.
+    Bench(bench::BenchArgs),
+    /// Memory of a long cyclic run at 50,000 elements (sampled RSS).
+    Soak(soak::SoakArgs),
 }
 
 /// The checks, in the order they run.
@@ -382,5 +388,17 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+        Cmd::Bench(a) => report_error(bench::run(a)),
+        Cmd::Soak(a) => report_error(soak::run(a)),
+    }
+}
+
+fn report_error(r: Result<(), String>) -> ExitCode {
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
     }
 }

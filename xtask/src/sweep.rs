@@ -40,7 +40,7 @@ pub struct SweepPlan {
 /// A solver mode of the sweep: a label and the case edits that select it.
 /// Adding a mode is one entry here; a mode dem-run does not know yet (the
 /// case is refused with exit 2 for an unknown field) is reported as skipped.
-fn modes() -> Vec<(&'static str, Vec<(&'static str, Value)>)> {
+pub fn modes() -> Vec<(&'static str, Vec<(&'static str, Value)>)> {
     vec![
         ("explicit dynamic (default)", vec![]),
         ("quasi-static", vec![("solver.mode", json!("quasi_static"))]),
@@ -76,7 +76,9 @@ struct Point {
     note: String,
 }
 
-fn errors(kind: &str, run: &Run, reference: &Run) -> (f64, f64, f64) {
+/// Errors of a run against the reference: (L2 of the curve, peak stress,
+/// damage dissipation), relative; NaN when the run did not complete.
+pub fn errors(kind: &str, run: &Run, reference: &Run) -> (f64, f64, f64) {
     if !run.ok() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }

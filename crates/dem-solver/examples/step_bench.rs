@@ -3,18 +3,52 @@
 //!
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
-//! `STEP_BENCH_REPS` repetitions, default 5), and checks that 1 and 2 threads
-//! give bit-identical states. `STEP_BENCH_ONLY=dbm:1` runs one configuration
-//! (for callgrind).
+//! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation),
+//! the bond pass and the element pass alone (medians too), and checks that 1
+//! and 2 threads give bit-identical states (a `{"identical": ...}` line, then
+//! a panic when they differ).
+//!
+//! Environment:
+//! * `STEP_BENCH_ONLY=dbm:1` (or a comma list `elastic:2,dbm:2`) runs only
+//!   these configurations (for callgrind; the identity check needs both
+//!   thread counts of a scene).
+//! * `STEP_BENCH_PREPARE_ONLY=1`: prepare (or load) the specimen and stop, so
+//!   a later process's peak memory is that of the stepping alone.
+//! * `STEP_BENCH_FRESH=1`: prepare again even when the cache holds the specimen.
+//!
+//! A fresh preparation writes `prism_N.prep.json` next to the cached
+//! specimen (its wall time and the preparing process's peak memory); every
+//! run prints it back in its `{"specimen": ...}` line, and ends with a
+//! `{"memory": ...}` line: peak resident memory (`VmHWM`) of this process,
+//! and the resident memory the specimen added; each configuration's line
+//! has the resident memory its first simulation added (`rss_scene_kib`).
 
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use dem_geometry::{Specimen, SpecimenSpec};
 use dem_solver::Simulation;
 use dem_solver::config::{
     ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
 };
+
+/// A `kB` field of `/proc/self/status` (0 where there is none).
+fn status_kib(field: &str) -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with(field))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -23,22 +57,55 @@ fn main() {
     let cache = PathBuf::from(args.get(3).map_or("target/bench-specimens", |s| s.as_str()));
     std::fs::create_dir_all(&cache).unwrap();
     let file = cache.join(format!("prism_{n}.dem"));
+    let sidecar = cache.join(format!("prism_{n}.prep.json"));
     let spec = SpecimenSpec::model_prism(n);
+    let fresh = std::env::var_os("STEP_BENCH_FRESH").is_some_and(|v| v == "1");
+    let rss_start = status_kib("VmRSS:");
     let t = Instant::now();
-    let specimen = match Specimen::load(&file) {
-        Ok(s) if s.spec == spec => s,
-        _ => {
+    let cached = if fresh {
+        None
+    } else {
+        Specimen::load(&file).ok().filter(|s| s.spec == spec)
+    };
+    let (specimen, source) = match cached {
+        Some(s) => (s, "cache"),
+        None => {
             let s = dem_geometry::prepare(&spec).expect("prepare");
+            let prep_s = t.elapsed().as_secs_f64();
             s.save(&file).expect("save");
-            s
+            let now = SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs());
+            std::fs::write(
+                &sidecar,
+                format!(
+                    "{{\"prep_s\": {prep_s:.3}, \"prep_peak_kib\": {}, \"threads\": {}, \"unix_time\": {now}}}\n",
+                    status_kib("VmHWM:"),
+                    rayon::current_num_threads()
+                ),
+            )
+            .expect("write the preparation record");
+            (s, "prepared")
         }
     };
-    eprintln!(
-        "specimen of {} elements, {} bonds in {:.2} s",
+    let load_s = t.elapsed().as_secs_f64();
+    let rss_specimen = status_kib("VmRSS:");
+    let prep = std::fs::read_to_string(&sidecar)
+        .map(|t| t.trim().to_string())
+        .unwrap_or_else(|_| "null".into());
+    println!(
+        "{{\"specimen\": {{\"elements\": {}, \"bonds\": {}, \"source\": \"{source}\", \"load_s\": {load_s:.3}, \"preparation\": {prep}}}}}",
         specimen.elements.len(),
         specimen.bonds.len(),
-        t.elapsed().as_secs_f64()
     );
+    eprintln!(
+        "specimen of {} elements, {} bonds in {load_s:.2} s ({source})",
+        specimen.elements.len(),
+        specimen.bonds.len(),
+    );
+    if std::env::var_os("STEP_BENCH_PREPARE_ONLY").is_some_and(|v| v == "1") {
+        return;
+    }
     let material = MaterialSpec {
         density: 2400.0,
         e_mu: 182.29e9,
@@ -62,16 +129,18 @@ fn main() {
             snap_back: dem_solver::config::SnapBackSpec::CapStrength,
         }),
         closure: Some(ClosureSpec::default()),
-        prestress: None,
+        ..ModelSpec::default()
     };
     let reps: usize = std::env::var("STEP_BENCH_REPS").map_or(5, |v| v.parse().expect("reps"));
-    let only = std::env::var("STEP_BENCH_ONLY").ok();
+    let only: Option<Vec<String>> = std::env::var("STEP_BENCH_ONLY")
+        .ok()
+        .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
     let mut states = Vec::new();
     for (name, model) in [("elastic", ModelSpec::default()), ("dbm", dbm)] {
         for threads in [1usize, 2] {
             if only
                 .as_ref()
-                .is_some_and(|o| *o != format!("{name}:{threads}"))
+                .is_some_and(|o| !o.contains(&format!("{name}:{threads}")))
             {
                 continue;
             }
@@ -79,9 +148,11 @@ fn main() {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            let mut times = Vec::new();
+            let (mut times, mut t_bonds, mut t_elems) = (Vec::new(), Vec::new(), Vec::new());
             let mut last = None;
+            let mut rss_scene = None;
             for _ in 0..reps {
+                let before = status_kib("VmRSS:");
                 let mut sim = Simulation::new(
                     &specimen,
                     &material,
@@ -90,7 +161,9 @@ fn main() {
                     &loading,
                 )
                 .unwrap();
-                // Strain the specimen first so the damage law works past onset.
+                if rss_scene.is_none() {
+                    rss_scene = Some(status_kib("VmRSS:").saturating_sub(before));
+                }
                 let t = pool.install(|| {
                     let t = Instant::now();
                     for _ in 0..steps {
@@ -100,52 +173,66 @@ fn main() {
                 });
                 times.push(t);
                 last = Some(sim.scene.elements.position.clone());
+                // The two passes alone, on the state the steps reached.
+                let (mut bs, mut es) = (Vec::new(), Vec::new());
+                let (t_bond, t_elem) = pool.install(|| {
+                    let drive = dem_solver::pass::Drive {
+                        platens_active: true,
+                        top_velocity: 0.0,
+                        complete_kick: true,
+                    };
+                    let t = Instant::now();
+                    for _ in 0..steps {
+                        dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
+                    }
+                    let tb = t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    for _ in 0..steps {
+                        dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
+                    }
+                    (tb, t.elapsed().as_secs_f64())
+                });
+                t_bonds.push(t_bond);
+                t_elems.push(t_elem);
             }
-            times.sort_by(f64::total_cmp);
-            let median = times[reps / 2];
-            // The two passes alone, on the last state.
-            let mut sim = Simulation::new(
-                &specimen,
-                &material,
-                &model,
-                &SolverSpec::default(),
-                &loading,
-            )
-            .unwrap();
-            let (mut bs, mut es) = (Vec::new(), Vec::new());
-            let (t_bond, t_elem) = pool.install(|| {
-                let drive = dem_solver::pass::Drive {
-                    platens_active: true,
-                    top_velocity: 0.0,
-                    complete_kick: true,
-                };
-                let t = Instant::now();
-                for _ in 0..steps {
-                    dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
-                }
-                let tb = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                for _ in 0..steps {
-                    dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
-                }
-                (tb, t.elapsed().as_secs_f64())
-            });
-            let ns = median / steps as f64 / specimen.bonds.len() as f64 * 1e9;
+            let median_s = median(times);
+            let ns = median_s / steps as f64 / specimen.bonds.len() as f64 * 1e9;
             println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}}}",
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}}}",
                 specimen.elements.len(),
                 specimen.bonds.len(),
-                steps as f64 / median,
-                t_bond / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                t_elem / steps as f64 / specimen.elements.len() as f64 * 1e9,
+                steps as f64 / median_s,
+                median(t_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                median(t_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
+                rss_scene.unwrap_or(0),
             );
             states.push((name, threads, last.unwrap()));
         }
     }
-    if only.is_none() {
-        for w in states.chunks(2) {
-            assert_eq!(w[0].2, w[1].2, "{}: 1 and 2 threads differ", w[0].0);
+    let mut identical = Vec::new();
+    for name in ["elastic", "dbm"] {
+        let s: Vec<_> = states.iter().filter(|s| s.0 == name).collect();
+        if let [a, b] = s[..] {
+            identical.push((name, a.2 == b.2));
         }
+    }
+    println!(
+        "{{\"identical\": {{{}}}}}",
+        identical
+            .iter()
+            .map(|(n, same)| format!("\"{n}\": {same}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "{{\"memory\": {{\"vmhwm_kib\": {}, \"rss_start_kib\": {rss_start}, \"rss_specimen_kib\": {}}}}}",
+        status_kib("VmHWM:"),
+        rss_specimen.saturating_sub(rss_start),
+    );
+    for (name, same) in &identical {
+        assert!(same, "{name}: 1 and 2 threads differ");
+    }
+    if !identical.is_empty() {
         eprintln!("1 and 2 threads: bit-identical positions");
     }
 }

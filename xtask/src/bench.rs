@@ -1,0 +1,832 @@
+//! `cargo xtask bench`: the performance figures of issue 6.
+//!
+//! * Kernel table: for each size, the `step_bench` example of dem-solver runs
+//!   in child processes (one to prepare the specimen when the cache under
+//!   `<target>/bench/specimens` lacks it, one to step it), so each size's
+//!   peak memory (`VmHWM`) is its own. It prints the preparation time of the
+//!   fresh preparation (recorded next to the cached specimen), the ns per
+//!   bond-step of the elastic and the full DBM scenes at 1 and 2 threads,
+//!   steps per second, speed-up, the elastic/DBM ratio, the 1-vs-2-thread
+//!   bit-identity and the memory per element and per bond.
+//! * `--million`: the same at 1,000,000 elements (a few steps).
+//! * Cyclic table (`--cyclic`, or `--quick` at the small size): the paper's
+//!   cyclic case run through dem-run in each solver mode, with its run time
+//!   and its error against a reference (explicit, time-step safety and
+//!   loading rate halved), kept under `<target>/bench/cyclic/*/reference`
+//!   and reused while its case is unchanged.
+//!
+//! Goals print as `measured | goal | PASS/FAIL`; the command reports and
+//! exits 0 unless something could not run. `--report FILE` writes (or
+//! updates) the Markdown sections this run measured, each with its command,
+//! machine and commit; sections of other runs in the file are kept.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use serde_json::{Value, json};
+
+use crate::analysis::sig;
+use crate::report::{Verdict, table};
+use crate::runner::{Env, Run, Runner, num, remove, set};
+use crate::sweep;
+
+/// `cargo xtask bench`.
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// 5,000 elements only, and the small cyclic case (cases/small).
+    #[arg(long)]
+    quick: bool,
+    /// Element counts of the kernel table (comma-separated; default
+    /// 5000,50000,500000).
+    #[arg(long, value_delimiter = ',')]
+    sizes: Vec<usize>,
+    /// Skip the kernel table.
+    #[arg(long)]
+    no_kernel: bool,
+    /// Prepare and step 1,000,000 elements (~20 min on two cores).
+    #[arg(long)]
+    million: bool,
+    /// The paper's cyclic case (cases/cyclic_tc.json) in each solver mode
+    /// (~10 min explicit, plus the reference the first time, ~30 min).
+    #[arg(long)]
+    cyclic: bool,
+    /// Prepare the specimens again even when cached.
+    #[arg(long)]
+    fresh: bool,
+    /// Repetitions of each kernel measurement (median; default 5).
+    #[arg(long, default_value_t = 5)]
+    reps: usize,
+    /// Write or update these sections of a Markdown report (e.g. docs/performance.md).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Do not build step_bench and dem-run first.
+    #[arg(long)]
+    no_build: bool,
+}
+
+/// One goal line.
+struct Goal {
+    what: String,
+    measured: String,
+    goal: String,
+    verdict: Verdict,
+}
+
+fn goal(goals: &mut Vec<Goal>, what: String, measured: String, target: &str, verdict: Verdict) {
+    println!("  {what}: {measured} | {target} | {}", verdict.label());
+    goals.push(Goal {
+        what,
+        measured,
+        goal: target.into(),
+        verdict,
+    });
+}
+
+fn goals_table(goals: &[Goal]) -> String {
+    let rows: Vec<Vec<String>> = goals
+        .iter()
+        .map(|g| {
+            vec![
+                g.what.clone(),
+                g.measured.clone(),
+                g.goal.clone(),
+                match g.verdict {
+                    Verdict::Fail => "**FAIL**".into(),
+                    v => v.label().into(),
+                },
+            ]
+        })
+        .collect();
+    table(&["goal", "measured", "target", "result"], &rows)
+}
+
+/// The machine and the tree, for a report section.
+pub fn provenance(root: &Path, command: &str) -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let mem = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<f64>().ok())
+        })
+        .map_or_else(|| "?".into(), |k| format!("{:.1} GiB", k / 1048576.0));
+    let commit = crate::git(root, &["rev-parse", "--short", "HEAD"]);
+    let dirty = crate::git(root, &["status", "--porcelain", "--untracked-files=no"]);
+    let date = Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    format!(
+        "Command: `{command}`. Machine: {cores} cores ({cpu}), {mem}, {}, shared with other work \
+         (timings are noisy: medians, and ratios taken within one run). Commit `{commit}`{}. {date}.\n",
+        std::env::consts::OS,
+        if dirty.is_empty() || dirty == "unknown" {
+            String::new()
+        } else {
+            format!(
+                " with uncommitted changes in {}",
+                dirty
+                    .lines()
+                    .map(|l| format!("`{}`", l.split_whitespace().last().unwrap_or(l)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    )
+}
+
+/// Replaces (or appends) the block between `<!-- name -->` and
+/// `<!-- /name -->` of a Markdown file, creating it with `title` as its
+/// first heading when missing.
+pub fn update_section(path: &Path, title: &str, name: &str, body: &str) -> Result<(), String> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|_| format!("# {title}\n\n"));
+    let (open, close) = (format!("<!-- {name} -->"), format!("<!-- /{name} -->"));
+    let block = format!("{open}\n{}\n{close}", body.trim_end());
+    let new = match (text.find(&open), text.find(&close)) {
+        (Some(a), Some(b)) if b > a => {
+            format!("{}{block}{}", &text[..a], &text[b + close.len()..])
+        }
+        _ => format!("{}\n{block}\n", text.trim_end()),
+    };
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    std::fs::write(path, new).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn build(root: &Path, args: &[&str]) -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    eprintln!("== cargo {}", args.join(" "));
+    let status = Command::new(cargo)
+        .args(args)
+        .current_dir(root)
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("cargo {} failed: {status}", args.join(" ")))
+    }
+}
+
+/// What one size measured.
+struct Size {
+    requested: usize,
+    elements: f64,
+    bonds: f64,
+    /// `{"specimen": ...}` line.
+    specimen: Value,
+    /// Whether this run prepared the specimen.
+    prepared_now: bool,
+    /// One line per (scene, threads).
+    configs: Vec<Value>,
+    identical: Value,
+    memory: Value,
+    wall_s: f64,
+}
+
+impl Size {
+    fn config(&self, scene: &str, threads: u64) -> Option<&Value> {
+        self.configs
+            .iter()
+            .find(|c| c["scene"] == scene && c["threads"].as_u64() == Some(threads))
+    }
+
+    fn ns(&self, scene: &str, threads: u64, key: &str) -> f64 {
+        self.config(scene, threads)
+            .and_then(|c| c[key].as_f64())
+            .unwrap_or(f64::NAN)
+    }
+
+    fn prep_s(&self) -> f64 {
+        self.specimen["preparation"]["prep_s"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    }
+
+    fn peak_kib(&self) -> f64 {
+        self.memory["vmhwm_kib"].as_f64().unwrap_or(f64::NAN)
+    }
+}
+
+/// Runs the step_bench child: `prepare_only` stops after the specimen.
+fn step_bench(
+    bin: &Path,
+    cache: &Path,
+    n: usize,
+    steps: u64,
+    reps: usize,
+    env: &[(&str, &str)],
+) -> Result<Vec<Value>, String> {
+    let mut cmd = Command::new(bin);
+    cmd.arg(n.to_string())
+        .arg(steps.to_string())
+        .arg(cache)
+        .env("STEP_BENCH_REPS", reps.to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let o = cmd
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", bin.display()))?;
+    let lines: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    if !o.status.success() && lines.is_empty() {
+        return Err(format!("step_bench {n} failed: {}", o.status));
+    }
+    if !o.status.success() {
+        eprintln!("   step_bench {n} exited {} (its lines are kept)", o.status);
+    }
+    Ok(lines)
+}
+
+/// Steps per repetition: ~1 s of single-thread work at ~100 ns per bond-step.
+fn steps_for(n: usize) -> u64 {
+    ((1e7 / (3.1 * n as f64)) as u64).clamp(3, 400)
+}
+
+fn measure(
+    bin: &Path,
+    cache: &Path,
+    n: usize,
+    steps: u64,
+    reps: usize,
+    fresh: bool,
+) -> Result<Size, String> {
+    let t = Instant::now();
+    let dem = cache.join(format!("prism_{n}.dem"));
+    let record = cache.join(format!("prism_{n}.prep.json"));
+    let mut prepared_now = false;
+    if fresh || !dem.exists() || !record.exists() {
+        eprintln!("== {n} elements: preparing (child process)");
+        step_bench(
+            bin,
+            cache,
+            n,
+            steps,
+            reps,
+            &[("STEP_BENCH_PREPARE_ONLY", "1"), ("STEP_BENCH_FRESH", "1")],
+        )?;
+        prepared_now = true;
+    }
+    eprintln!("== {n} elements: {steps} steps x {reps} repetitions per configuration");
+    let lines = step_bench(bin, cache, n, steps, reps, &[])?;
+    let pick = |key: &str| {
+        lines
+            .iter()
+            .find_map(|l| l.get(key).cloned())
+            .unwrap_or(Value::Null)
+    };
+    let specimen = pick("specimen");
+    if specimen["source"] == "prepared" {
+        // The cache did not hold a usable specimen (another description).
+        prepared_now = true;
+    }
+    let configs: Vec<Value> = lines
+        .iter()
+        .filter(|l| l.get("scene").is_some())
+        .cloned()
+        .collect();
+    Ok(Size {
+        requested: n,
+        elements: num(&specimen, "elements"),
+        bonds: num(&specimen, "bonds"),
+        prepared_now,
+        configs,
+        identical: pick("identical"),
+        memory: pick("memory"),
+        specimen,
+        wall_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+fn mib(kib: f64) -> String {
+    format!("{:.0}", kib / 1024.0)
+}
+
+fn kernel_tables(sizes: &[Size]) -> String {
+    let mut spec_rows = Vec::new();
+    let mut step_rows = Vec::new();
+    for s in sizes {
+        let prep = &s.specimen["preparation"];
+        let peak = s.peak_kib();
+        spec_rows.push(vec![
+            sig(s.requested as f64, 7),
+            sig(s.elements, 7),
+            sig(s.bonds, 8),
+            format!(
+                "{:.1}{}",
+                s.prep_s(),
+                if s.prepared_now { "" } else { " (cached)" }
+            ),
+            mib(num(prep, "prep_peak_kib")),
+            mib(peak),
+            format!("{:.0}", peak * 1024.0 / s.elements),
+            format!("{:.0}", peak * 1024.0 / s.bonds),
+            format!(
+                "{:.0}",
+                num(&s.memory, "rss_specimen_kib") * 1024.0 / s.elements
+            ),
+            format!(
+                "{:.0}",
+                s.config("elastic", 1)
+                    .or(s.configs.first())
+                    .map_or(f64::NAN, |c| num(c, "rss_scene_kib"))
+                    * 1024.0
+                    / s.bonds
+            ),
+            format!("{:.0}", s.wall_s),
+        ]);
+        for scene in ["elastic", "dbm"] {
+            for threads in [1, 2] {
+                let Some(c) = s.config(scene, threads) else {
+                    continue;
+                };
+                let ns = num(c, "ns_per_bond_step");
+                let speedup = s.ns(scene, 1, "ns_per_bond_step") / ns;
+                let ratio = s.ns("dbm", threads, "ns_per_bond_step")
+                    / s.ns("elastic", threads, "ns_per_bond_step");
+                step_rows.push(vec![
+                    sig(s.elements, 7),
+                    scene.into(),
+                    threads.to_string(),
+                    format!("{}x{}", num(c, "reps"), num(c, "steps")),
+                    format!("{ns:.1}"),
+                    format!("{:.1}", num(c, "bond_pass_ns_per_bond")),
+                    format!("{:.1}", num(c, "element_pass_ns_per_element")),
+                    sig(num(c, "steps_per_s"), 4),
+                    if threads == 2 {
+                        format!("{speedup:.2}")
+                    } else {
+                        String::new()
+                    },
+                    if scene == "elastic" {
+                        format!("{ratio:.2}")
+                    } else {
+                        String::new()
+                    },
+                    match s.identical.get(scene).and_then(Value::as_bool) {
+                        Some(true) => "yes".into(),
+                        Some(false) => "**no**".into(),
+                        None => "–".into(),
+                    },
+                ]);
+            }
+        }
+    }
+    format!(
+        "{}\nPreparation: wall time of a fresh `dem_geometry::prepare` (2 threads) in its own process, \
+         and that process's peak resident memory; `(cached)`: measured when the cached specimen was \
+         prepared. Stepping peak: `VmHWM` of the stepping process (specimen loaded from the cache, \
+         every configuration's simulations built and stepped); per element and per bond it is that peak \
+         divided by the count. Specimen / scene: resident memory the loaded specimen and the first \
+         simulation added.\n\n{}\nns per bond-step: wall time of whole steps (`Simulation::step`: bond \
+         pass, element pass, controller) / (steps x bonds), median of the repetitions, each on a fresh \
+         simulation from the unloaded state (the platen moving at 0.5 /s: the bonds stay inside the \
+         eq. 3 ellipse, where the damage law is skipped). Bond pass / element pass: each pass alone, \
+         repeated on the state the steps reached. Speed-up: 1-thread time / 2-thread time. \
+         DBM/elastic: DBM time / elastic time at that thread count. Bit-identical: element positions \
+         after the steps, 1 vs 2 threads.\n",
+        table(
+            &[
+                "requested",
+                "elements",
+                "bonds",
+                "preparation (s)",
+                "preparation peak (MiB)",
+                "stepping peak (MiB)",
+                "bytes / element",
+                "bytes / bond",
+                "specimen bytes / element",
+                "scene bytes / bond",
+                "bench wall (s)",
+            ],
+            &spec_rows
+        ),
+        table(
+            &[
+                "elements",
+                "scene",
+                "threads",
+                "reps x steps",
+                "ns / bond-step",
+                "bond pass ns / bond",
+                "element pass ns / element",
+                "steps / s",
+                "speed-up 1 -> 2",
+                "DBM / elastic",
+                "bit-identical 1 vs 2",
+            ],
+            &step_rows
+        )
+    )
+}
+
+fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
+    for s in sizes {
+        let n = sig(s.elements, 7);
+        if s.requested == 5000 {
+            let p = s.prep_s();
+            goal(
+                goals,
+                format!("preparation of {n} elements"),
+                format!("{p:.2} s"),
+                "<= 5 s",
+                Verdict::of(p <= 5.0),
+            );
+        }
+        if s.requested == 50_000 {
+            let b = s.ns("dbm", 2, "bond_pass_ns_per_bond");
+            let w = s.ns("dbm", 2, "ns_per_bond_step");
+            goal(
+                goals,
+                format!("DBM bond pass, 2 threads, {n} elements"),
+                format!("{b:.1} ns / bond-step"),
+                "<= 30 ns",
+                Verdict::of(b <= 30.0),
+            );
+            goal(
+                goals,
+                format!("DBM whole step, 2 threads, {n} elements"),
+                format!("{w:.1} ns / bond-step"),
+                "<= 30 ns",
+                Verdict::of(w <= 30.0),
+            );
+        }
+        for scene in ["elastic", "dbm"] {
+            let sp = s.ns(scene, 1, "ns_per_bond_step") / s.ns(scene, 2, "ns_per_bond_step");
+            if sp.is_finite() {
+                goal(
+                    goals,
+                    format!("speed-up 1 -> 2 threads, {scene}, {n} elements"),
+                    format!("{sp:.2}x"),
+                    ">= 1.8x",
+                    Verdict::of(sp >= 1.8),
+                );
+            }
+        }
+        let r = s.ns("dbm", 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
+        if r.is_finite() {
+            goal(
+                goals,
+                format!("elastic faster than DBM, 2 threads, {n} elements"),
+                format!("{r:.2}x"),
+                ">= 1.5x",
+                Verdict::of(r >= 1.5),
+            );
+        }
+        if let Some(m) = s.identical.as_object().filter(|m| !m.is_empty()) {
+            let all = m.values().all(|v| v.as_bool() == Some(true));
+            goal(
+                goals,
+                format!("1 vs 2 threads bit-identical, {n} elements"),
+                m.iter()
+                    .map(|(k, v)| {
+                        format!(
+                            "{k} {}",
+                            if v.as_bool() == Some(true) {
+                                "yes"
+                            } else {
+                                "no"
+                            }
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                "identical",
+                Verdict::of(all),
+            );
+        }
+    }
+}
+
+/// A stored run (`<dir>/<name>/case.json` and `out/`), if complete and of
+/// this case.
+fn stored_run(dir: &Path, name: &str, case: &Value) -> Option<Run> {
+    let d = dir.join(name);
+    let stored: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("case.json")).ok()?).ok()?;
+    let strip = |v: &Value| {
+        let mut v = v.clone();
+        remove(&mut v, "specimen_file");
+        v
+    };
+    if strip(&stored) != strip(case) {
+        return None;
+    }
+    let out = d.join("out");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).ok()?).ok()?;
+    if summary["outcome"] != "completed" {
+        return None;
+    }
+    let series = dem_run::output::read_series(&out.join("series.csv")).ok()?;
+    let wall_s = num(&summary, "runtime_s");
+    Some(Run {
+        code: 0,
+        stderr: String::new(),
+        summary: Some(summary),
+        series,
+        wall_s,
+        notes: vec![format!("reused from {}", d.display())],
+        case: stored,
+    })
+}
+
+/// The reference: stored, or run now (and stored).
+fn reference(dir: &Path, case: &Value) -> Result<Run, String> {
+    if let Some(r) = stored_run(dir, "ref", case).or_else(|| {
+        let mut c = case.clone();
+        set(&mut c, "model.damage.snap_back", json!("cap_strength"));
+        stored_run(dir, "ref_cap", &c)
+    }) {
+        eprintln!("== reference: reusing {}", dir.display());
+        return Ok(r);
+    }
+    eprintln!(
+        "== reference: running (explicit, safety and rate halved) in {}",
+        dir.display()
+    );
+    let mut runner = Runner::new(Env::locate(), dir.to_path_buf())?;
+    let r = runner.run_or_cap("ref", case);
+    if r.ok() {
+        Ok(r)
+    } else {
+        Err(format!("reference run: {}", r.outcome()))
+    }
+}
+
+fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, String> {
+    let env = Env::locate();
+    let rel = if quick {
+        "cases/small/cyclic_tc.json"
+    } else {
+        "cases/cyclic_tc.json"
+    };
+    let size = if quick { "quick" } else { "full" };
+    let base_dir = target.join("bench").join("cyclic").join(size);
+    let mut runner = Runner::new(env, base_dir.join("runs"))?;
+    let mut base = runner.case(rel)?;
+    set(&mut base, "output.plot", json!(false));
+    let safety = num(&base, "solver.time_step_safety");
+    let rate = num(&base, "loading.strain_rate");
+    let mut refcase = base.clone();
+    set(&mut refcase, "solver.time_step_safety", json!(safety * 0.5));
+    set(&mut refcase, "loading.strain_rate", json!(rate * 0.5));
+    let reference = reference(&base_dir.join("reference"), &refcase)?;
+    // Prepared first: the run times below load it.
+    let t = Instant::now();
+    runner.prepare("prepare", &base)?;
+    let prep_s = t.elapsed().as_secs_f64();
+    let mut rows = vec![vec![
+        "reference: explicit, safety and rate halved".into(),
+        sig(reference.s("n_elements"), 6),
+        format!("{:.2e}", reference.s("dt_s")),
+        sig(reference.s("steps"), 7),
+        format!("{:.1}", reference.s("step_loop_s")),
+        format!("{:.1}", reference.runtime()),
+        "–".into(),
+        "0".into(),
+        "0".into(),
+        "0".into(),
+        reference.notes.join("; "),
+    ]];
+    let pct = |v: f64| {
+        if v.is_finite() {
+            format!("{:.2} %", 100.0 * v)
+        } else {
+            "–".into()
+        }
+    };
+    for (label, edits) in sweep::modes() {
+        let mut c = base.clone();
+        for (p, v) in &edits {
+            set(&mut c, p, v.clone());
+        }
+        let tag = label.split_whitespace().next().unwrap_or(label);
+        eprintln!("== cyclic, {label}");
+        let r = runner.run_or_cap(tag, &c);
+        let (l2, peak, energy) = sweep::errors("cyclic", &r, &reference);
+        let wall = prep_s + r.wall_s;
+        rows.push(vec![
+            label.into(),
+            sig(r.s("n_elements"), 6),
+            format!("{:.2e}", r.s("dt_s")),
+            sig(r.s("steps"), 7),
+            format!("{:.1}", r.s("step_loop_s")),
+            format!("{:.1}", r.runtime()),
+            format!("{wall:.1}"),
+            pct(l2),
+            pct(peak),
+            pct(energy),
+            if r.ok() {
+                r.notes.join("; ")
+            } else {
+                r.outcome()
+            },
+        ]);
+        goal(
+            goals,
+            format!("cyclic case ({rel}), {label}: wall time, preparation included"),
+            format!("{wall:.1} s"),
+            "<= 60 s",
+            Verdict::of(r.ok() && wall <= 60.0),
+        );
+        goal(
+            goals,
+            format!("cyclic case, {label}: relative L2 of the stress-strain path"),
+            pct(l2),
+            "<= 2 %",
+            Verdict::of(l2 <= 0.02),
+        );
+    }
+    Ok(format!(
+        "`{rel}`, whole path. Errors against the reference (explicit, time-step safety {} and loading \
+         rate {} /s: both halved): L2 = relative L2 norm of the stress along the path (segment by \
+         segment, against the normalised strain travelled in it: `analysis::path_l2`, as in `cargo \
+         xtask validate`), peak = relative error of the peak tensile stress, energy = of the damage \
+         dissipation at the end. Step loop and run time (`runtime_s`: specimen loading + step loop) \
+         from summary.json; wall = this run's preparation of the specimen (`dem-run prepare`, \
+         {prep_s:.1} s) + the `dem-run run` process. The reference is kept under `{}` and reused \
+         while its case is unchanged.\n\n{}",
+        safety * 0.5,
+        rate * 0.5,
+        base_dir.join("reference").display(),
+        table(
+            &[
+                "solver mode",
+                "elements",
+                "dt (s)",
+                "steps",
+                "step loop (s)",
+                "run time (s)",
+                "wall incl. preparation (s)",
+                "L2",
+                "peak",
+                "energy",
+                "note",
+            ],
+            &rows
+        )
+    ))
+}
+
+/// `cargo xtask bench`.
+pub fn run(args: BenchArgs) -> Result<(), String> {
+    let env = Env::locate();
+    let root = env.root.clone();
+    let target = env.target.clone();
+    let run_cyclic = args.cyclic || (args.quick && !args.million);
+    if !args.no_build {
+        build(
+            &root,
+            &[
+                "build",
+                "--release",
+                "-p",
+                "dem-solver",
+                "--example",
+                "step_bench",
+            ],
+        )?;
+        if run_cyclic {
+            env.build()?;
+        }
+    }
+    let bin = target
+        .join("release")
+        .join("examples")
+        .join(format!("step_bench{}", std::env::consts::EXE_SUFFIX));
+    let cache = target.join("bench").join("specimens");
+    std::fs::create_dir_all(&cache).map_err(|e| format!("{}: {e}", cache.display()))?;
+    let mut command = String::from("cargo xtask bench");
+    for (on, flag) in [
+        (args.quick, " --quick"),
+        (args.million, " --million"),
+        (args.cyclic, " --cyclic"),
+        (args.no_kernel, " --no-kernel"),
+        (args.fresh, " --fresh"),
+    ] {
+        if on {
+            command.push_str(flag);
+        }
+    }
+    if !args.sizes.is_empty() {
+        let s: Vec<String> = args.sizes.iter().map(usize::to_string).collect();
+        let _ = write!(command, " --sizes {}", s.join(","));
+    }
+    let mut sections: Vec<(&str, &str, String)> = Vec::new();
+
+    if !args.no_kernel && !args.million {
+        let sizes = if !args.sizes.is_empty() {
+            args.sizes.clone()
+        } else if args.quick {
+            vec![5000]
+        } else {
+            vec![5000, 50_000, 500_000]
+        };
+        let mut measured = Vec::new();
+        for &n in &sizes {
+            measured.push(measure(
+                &bin,
+                &cache,
+                n,
+                steps_for(n),
+                args.reps,
+                args.fresh,
+            )?);
+        }
+        let tables = kernel_tables(&measured);
+        println!("\n{tables}");
+        let mut goals = Vec::new();
+        kernel_goals(&measured, &mut goals);
+        sections.push((
+            "bench-kernel",
+            "Step kernel",
+            format!(
+                "## Step kernel\n\n{}\n{tables}\n{}",
+                provenance(&root, &command),
+                goals_table(&goals)
+            ),
+        ));
+    }
+
+    if args.million {
+        let n = 1_000_000;
+        let s = measure(&bin, &cache, n, 3, 1, args.fresh)?;
+        let tables = kernel_tables(std::slice::from_ref(&s));
+        println!("\n{tables}");
+        let mut goals = Vec::new();
+        let done = s.configs.len() == 4;
+        goal(
+            &mut goals,
+            format!("{} elements prepared and stepped", sig(s.elements, 7)),
+            format!(
+                "{}; preparation {:.0} s, stepping peak {} MiB",
+                if done { "done" } else { "incomplete" },
+                s.prep_s(),
+                mib(s.peak_kib())
+            ),
+            "on this machine",
+            Verdict::of(done),
+        );
+        kernel_goals(std::slice::from_ref(&s), &mut goals);
+        sections.push((
+            "bench-million",
+            "One million elements",
+            format!(
+                "## One million elements\n\n{}\nThree steps per configuration, one repetition.\n\n{tables}\n{}",
+                provenance(&root, &command),
+                goals_table(&goals)
+            ),
+        ));
+    }
+
+    if run_cyclic {
+        let quick = args.quick;
+        let mut goals = Vec::new();
+        let body = cyclic(quick, &target, &mut goals)?;
+        println!("\n{body}");
+        let (name, title) = if quick {
+            ("bench-cyclic-quick", "Cyclic case (small)")
+        } else {
+            ("bench-cyclic", "Cyclic case")
+        };
+        sections.push((
+            name,
+            title,
+            format!(
+                "## {title}\n\n{}\n{body}\n{}",
+                provenance(&root, &command),
+                goals_table(&goals)
+            ),
+        ));
+    }
+
+    if let Some(path) = &args.report {
+        for (name, _, body) in &sections {
+            update_section(path, "Performance", name, body)?;
+        }
+        eprintln!("== report: {}", path.display());
+    }
+    Ok(())
+}
