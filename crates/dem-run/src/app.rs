@@ -632,6 +632,7 @@ fn follow(ready: Ready, t0: Instant, quiet: bool, checkpoint_every: Option<Every
         (c.damage, "damage"),
         (c.closure, "closure"),
         (c.prestress, "prestress"),
+        (c.contact, "contact"),
     ] {
         if on {
             components.push(name.into());
@@ -666,6 +667,8 @@ fn follow(ready: Ready, t0: Instant, quiet: bool, checkpoint_every: Option<Every
         w_damage_j: samples.last().map_or(0.0, |s| s.w_damage_j),
         net_section_area_m2: sim.scene.params.net_section_area,
         law_evaluations: sim.law_evaluations(),
+        contact_evaluations: sim.contact_evaluations(),
+        contacts_at_end: sim.active_contacts(),
         capped_bonds: sim.scene.params.capped_bonds,
         rows: obs.series.rows,
     };

@@ -15,8 +15,9 @@ use crate::output::write_atomic;
 
 /// Name of the checkpoint file in the output directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-/// Format version this build writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+/// Format version this build writes and reads (2: the state carries the
+/// contact history).
+pub const CHECKPOINT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 const HEADER: usize = 8 + 4 + 8 + 4;
 

@@ -233,6 +233,11 @@ pub struct Summary {
     pub net_section_area_m2: f64,
     /// Damage-law evaluations (0 for an elastic scene).
     pub law_evaluations: u64,
+    /// Candidate pairs examined by the contact narrow phase (0 without
+    /// `model.contact`: no contact work is done).
+    pub contact_evaluations: u64,
+    /// Active contacts at the last step (0 without `model.contact`).
+    pub contacts_at_end: u64,
     /// Bonds whose onset opening was capped (`model.damage.snap_back`).
     pub capped_bonds: usize,
     /// Rows of series.csv.

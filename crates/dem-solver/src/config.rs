@@ -144,6 +144,67 @@ pub struct ClosureSpec {
     pub friction_coefficient: Option<f64>,
 }
 
+/// Contacts between cells that are not (or no longer) bonded: detection over
+/// the cells' convex polyhedra (`dem-contact`), a penalty normal force and
+/// Coulomb friction with an elastic tangential spring (docs/model.md,
+/// "Contacts"). Absent: no contact detection at all.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// Coulomb friction coefficient `mu` of the contacts (>= 0; 0:
+    /// frictionless, no tangential spring).
+    #[serde(default = "default_contact_friction")]
+    pub friction_coefficient: f64,
+    /// Factor on the normal stiffness `k_n = E0 pi r_i r_j / (r_i + r_j)`
+    /// (`r` the cells' equivalent radii): `A_c = stiffness_factor pi r_i r_j`
+    /// (> 0). The tangential stiffness is `k_n / (2 (1 + nu))`.
+    #[serde(default = "one")]
+    pub stiffness_factor: f64,
+    /// Penetration a contact ignores, relative to `r_i + r_j` (>= 0, < 0.1):
+    /// the force is `k_n (d - d_0)`, `d_0 = depth_tolerance (r_i + r_j)`. Cells
+    /// that share a facet without a bond touch at round-off depth; below this
+    /// compressive strain across the facet they exert nothing, so an intact
+    /// lattice in compression is not stiffened by its unbonded neighbours.
+    #[serde(default = "default_depth_tolerance")]
+    pub depth_tolerance: f64,
+    /// Broad-phase margin, relative to the mean equivalent cell radius
+    /// (>= 0): candidate pairs are rebuilt when an element has moved more
+    /// than half of it.
+    #[serde(default = "default_contact_margin")]
+    pub margin: f64,
+    /// Whether the pair of a broken bond (`D = 1`) becomes a contact
+    /// candidate; intact and damaged bonds never are.
+    #[serde(default = "yes")]
+    pub broken_bonds: bool,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        Self {
+            friction_coefficient: default_contact_friction(),
+            stiffness_factor: 1.0,
+            depth_tolerance: default_depth_tolerance(),
+            margin: default_contact_margin(),
+            broken_bonds: true,
+        }
+    }
+}
+
+fn default_contact_friction() -> f64 {
+    0.0
+}
+
+/// Default `model.contact.depth_tolerance` (docs/model.md, "Contacts").
+pub const DEFAULT_CONTACT_DEPTH_TOLERANCE: f64 = 2e-3;
+
+fn default_depth_tolerance() -> f64 {
+    DEFAULT_CONTACT_DEPTH_TOLERANCE
+}
+
+fn default_contact_margin() -> f64 {
+    0.1
+}
+
 /// Initial internal prestress (paper section 3, MODEL.md section 4): beams get
 /// the non-interpenetrating rest length and the free specimen is equilibrated
 /// before loading. Absent: rest length = initial centroid distance, stress free.
@@ -200,6 +261,9 @@ pub struct ModelSpec {
     /// Initial internal prestress.
     #[serde(default)]
     pub prestress: Option<PrestressSpec>,
+    /// Contacts between unbonded cells (with or without damage).
+    #[serde(default)]
+    pub contact: Option<ContactSpec>,
 }
 
 /// Damping of the quasi-static explicit runs (MODEL.md section 5).
@@ -504,6 +568,32 @@ impl ModelSpec {
                 reason: "closure acts on damaged bonds only: it needs model.damage".into(),
             });
         }
+        if let Some(c) = &self.contact {
+            let pc = format!("{path}.contact");
+            let mu = c.friction_coefficient;
+            if !(mu.is_finite() && mu >= 0.0) {
+                e.push(InputError {
+                    path: format!("{pc}.friction_coefficient"),
+                    reason: format!("must be a finite number >= 0, got {mu}"),
+                });
+            }
+            finite_positive(&mut e, &pc, "stiffness_factor", c.stiffness_factor);
+            let d = c.depth_tolerance;
+            if !(d.is_finite() && (0.0..0.1).contains(&d)) {
+                e.push(InputError {
+                    path: format!("{pc}.depth_tolerance"),
+                    reason: format!(
+                        "must be in [0, 0.1) (a penetration relative to r_i + r_j), got {d}"
+                    ),
+                });
+            }
+            if !(c.margin.is_finite() && c.margin >= 0.0) {
+                e.push(InputError {
+                    path: format!("{pc}.margin"),
+                    reason: format!("must be a finite number >= 0, got {}", c.margin),
+                });
+            }
+        }
         if let Some(p) = &self.prestress {
             let pp = format!("{path}.prestress");
             if p.equilibration_steps == 0 {
@@ -724,5 +814,38 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(m.validate("model")[0].path, "model.closure");
+    }
+
+    #[test]
+    fn contact_parameters_are_checked_with_their_paths() {
+        let ok = ModelSpec {
+            contact: Some(ContactSpec::default()),
+            ..Default::default()
+        };
+        assert!(ok.validate("model").is_empty());
+        let c: ContactSpec = serde_json::from_str("{}").unwrap();
+        assert_eq!(c, ContactSpec::default());
+        let bad = ModelSpec {
+            contact: Some(ContactSpec {
+                friction_coefficient: -0.1,
+                stiffness_factor: 0.0,
+                depth_tolerance: 0.5,
+                margin: f64::NAN,
+                broken_bonds: true,
+            }),
+            ..Default::default()
+        };
+        let paths: Vec<String> = bad.validate("model").into_iter().map(|e| e.path).collect();
+        assert_eq!(
+            paths,
+            [
+                "model.contact.friction_coefficient",
+                "model.contact.stiffness_factor",
+                "model.contact.depth_tolerance",
+                "model.contact.margin"
+            ]
+        );
+        let r: Result<ContactSpec, _> = serde_json::from_str(r#"{"mu": 0.5}"#);
+        assert!(r.unwrap_err().to_string().contains("mu"));
     }
 }

@@ -11,7 +11,11 @@
 //!    a fixed order, velocity Verlet for translations and rotations (world
 //!    angular momentum, principal inertia), damping, platen drive, sensors.
 //!
-//! Both passes are parallel (rayon) over fixed chunks with no racy
+//! 3. [`contact::contact_pass`] (only in scenes with `model.contact`), between
+//!    the two: contacts between unbonded cells (`dem-contact`), their loads
+//!    summed per element and added by the element pass.
+//!
+//! The passes are parallel (rayon) over fixed chunks with no racy
 //! accumulation: results are bit-identical for any thread count.
 //!
 //! [`Simulation`] assembles a [`scene::Scene`] from a prepared specimen
@@ -21,6 +25,7 @@
 #![deny(missing_docs)]
 
 pub mod config;
+pub mod contact;
 pub mod loading;
 pub mod pass;
 pub mod run;

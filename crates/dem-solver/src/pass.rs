@@ -299,12 +299,40 @@ pub struct Drive {
 /// Gathers the loads, finishes the velocity Verlet step (half kick), measures,
 /// then starts the next one (half kick, drift). Positions and rotations are
 /// left at the next step; measurements refer to the current one.
+///
+/// In a scene with contacts, each element's contact force and torque of the
+/// last [`crate::contact::contact_pass`] are added after its bonds' loads;
+/// without, the pass is the one monomorphised with no contact load (no
+/// extra load, no branch).
 pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>) {
-    let p = &scene.params;
+    let Scene {
+        elements,
+        bonds,
+        adjacency,
+        params,
+        contact,
+    } = scene;
+    match contact {
+        None => run_elements::<false>(elements, bonds, adjacency, params, drive, &[], &[], out),
+        Some(c) => run_elements::<true>(
+            elements, bonds, adjacency, params, drive, &c.force, &c.torque, out,
+        ),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_elements<const CONTACT: bool>(
+    el: &mut Elements,
+    bonds: &Bonds,
+    adj: &Adjacency,
+    p: &crate::scene::SceneParams,
+    drive: Drive,
+    contact_force: &[DVec3],
+    contact_torque: &[DVec3],
+    out: &mut Vec<ElementStats>,
+) {
     let (dt, damping, viscous_c, platens) = (p.dt, p.damping, p.viscous_c, p.platens);
-    let loads = &scene.bonds.loads[..];
-    let adj = &scene.adjacency;
-    let el = &mut scene.elements;
+    let loads = &bonds.loads[..];
     let n = el.position.len();
     let chunks = n.div_ceil(ELEMENT_CHUNK);
     let ctx = Ctx {
@@ -342,6 +370,11 @@ pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>
                 let mass = (el.mass[e], el.inv_mass[e]);
                 let inv_inertia = el.inv_inertia[e];
                 let role = el.role[e];
+                let extra = if CONTACT {
+                    Some((contact_force[e], contact_torque[e]))
+                } else {
+                    None
+                };
                 update_element(
                     &ctx,
                     e,
@@ -350,6 +383,7 @@ pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>
                     role,
                     adj,
                     loads,
+                    extra,
                     &mut s,
                     &mut st,
                 );
@@ -388,6 +422,7 @@ fn update_element(
     role: u8,
     adj: &Adjacency,
     loads: &[dem_beam::ElementLoads],
+    extra: Option<(DVec3, DVec3)>,
     s: &mut ElementSlot,
     st: &mut ElementStats,
 ) {
@@ -404,6 +439,10 @@ fn update_element(
             f += b.f2;
             t += b.t2;
         }
+    }
+    if let Some((fc, tc)) = extra {
+        f += fc;
+        t += tc;
     }
     let f_old = *s.f;
     *s.f = f;

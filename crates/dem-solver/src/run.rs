@@ -8,6 +8,7 @@ use glam::{DMat3, DVec3};
 use crate::config::{
     DampingSpec, LoadingSpec, MaterialSpec, ModelSpec, PrestressSpec, SolverModeSpec, SolverSpec,
 };
+use crate::contact::contact_pass;
 use crate::loading::Controller;
 use crate::pass::{
     self, BondStats, Drive, ElementStats, bond_pass, element_pass, sum_bond_stats,
@@ -37,7 +38,8 @@ pub struct Sample {
     pub broken_bonds: u64,
     /// External work of the platens since the start of loading (J).
     pub w_ext_j: f64,
-    /// Elastic energy of the bonds (J), including the initial (prestress) part.
+    /// Elastic energy of the bonds and of the contacts' normal and
+    /// tangential springs (J), including the initial (prestress) part.
     pub e_elastic_j: f64,
     /// Kinetic energy (J).
     pub e_kinetic_j: f64,
@@ -45,7 +47,9 @@ pub struct Sample {
     pub w_damage_j: f64,
     /// Closure energy released when crack lips reopen (J).
     pub w_closure_j: f64,
-    /// Energy dissipated by crack-lip friction (J).
+    /// Energy dissipated by friction (J): crack-lip friction of closed
+    /// bonds and Coulomb slip of contacts (with the tangential spring energy
+    /// of contacts that ended).
     pub w_friction_j: f64,
     /// Energy dissipated by damping (J).
     pub w_damping_j: f64,
@@ -160,6 +164,8 @@ pub struct SimState {
     reference_orientation: Vec<glam::DQuat>,
     rest_length: Vec<f64>,
     bonds: Vec<crate::scene::BondState>,
+    /// Contacts: friction history and narrow-phase evaluations so far.
+    contact: Option<(dem_contact::ContactHistory, u64)>,
 }
 
 /// Result of the prestress equilibration.
@@ -295,6 +301,17 @@ impl Simulation {
         self.law_evaluations
     }
 
+    /// Candidate pairs examined by the contact narrow phase so far (0 in a
+    /// scene without contacts: no contact work is done).
+    pub fn contact_evaluations(&self) -> u64 {
+        self.scene.contact.as_ref().map_or(0, |c| c.evaluations)
+    }
+
+    /// Active contacts at the last evaluation (0 without contacts).
+    pub fn active_contacts(&self) -> u64 {
+        self.scene.contact.as_ref().map_or(0, |c| c.active)
+    }
+
     /// Mean internal stress at the start of loading (Pa, volume-averaged
     /// virial stress magnitude).
     pub fn mean_prestress(&self) -> f64 {
@@ -333,7 +350,9 @@ impl Simulation {
         let s = sum_bond_stats(&self.bond_buf);
         self.law_evaluations += s.law_evaluations;
         self.broken += s.newly_broken;
-        let e0 = pass::elastic_energy(&self.scene);
+        let e_contact =
+            contact_pass(&mut self.scene, s.newly_broken > 0).map_or(0.0, |e| e.elastic());
+        let e0 = pass::elastic_energy(&self.scene) + e_contact;
         self.ledger = Ledger {
             e_initial: e0,
             scale: e0,
@@ -410,6 +429,11 @@ impl Simulation {
                 }
             }
             bond_pass(&mut self.scene, &mut self.bond_buf);
+            let mut e_contact = 0.0;
+            if self.scene.contact.is_some() {
+                let broke = sum_bond_stats(&self.bond_buf).newly_broken > 0;
+                e_contact = contact_pass(&mut self.scene, broke).map_or(0.0, |e| e.elastic());
+            }
             let drive = Drive {
                 platens_active: false,
                 top_velocity: 0.0,
@@ -420,7 +444,7 @@ impl Simulation {
             steps += 1;
             if steps >= ramp && steps.is_multiple_of(check_every) {
                 let kinetic = sum_element_stats(&self.elem_buf).kinetic;
-                elastic = pass::elastic_energy(&self.scene);
+                elastic = pass::elastic_energy(&self.scene) + e_contact;
                 ratio = if elastic > 0.0 {
                     kinetic / elastic
                 } else {
@@ -491,8 +515,14 @@ impl Simulation {
         self.ledger.w_damage += b.w_damage;
         self.ledger.w_released += b.w_released;
         self.ledger.w_friction += b.w_friction;
+        // Contacts at the state the bond pass saw (nothing without contacts).
+        let mut e_contact = 0.0;
+        if let Some(c) = contact_pass(&mut self.scene, b.newly_broken > 0) {
+            self.ledger.w_friction += c.friction_work + c.released;
+            e_contact = c.elastic();
+        }
         let e_elastic = if sample {
-            Some(pass::elastic_energy(&self.scene))
+            Some(pass::elastic_energy(&self.scene) + e_contact)
         } else {
             None
         };
@@ -668,6 +698,11 @@ impl Simulation {
                 .map(|b| b.section.l0)
                 .collect(),
             bonds: self.scene.bonds.state.clone(),
+            contact: self
+                .scene
+                .contact
+                .as_ref()
+                .map(|c| (c.history().clone(), c.evaluations)),
         }
     }
 
@@ -692,6 +727,22 @@ impl Simulation {
                 s.position.len(),
                 s.bonds.len()
             ));
+        }
+        if s.contact.is_some() != self.scene.contact.is_some() {
+            return Err(format!(
+                "the state {} contacts, the scene {}",
+                if s.contact.is_some() { "has" } else { "has no" },
+                if self.scene.contact.is_some() {
+                    "has"
+                } else {
+                    "has none"
+                }
+            ));
+        }
+        if let Some((h, _)) = &s.contact
+            && h.pairs().iter().any(|p| p[1] as usize >= n)
+        {
+            return Err("the state's contact history names elements the scene lacks".into());
         }
         self.step = s.step;
         self.time = s.time;
@@ -721,6 +772,14 @@ impl Simulation {
             b.section.l0 = l0;
         }
         self.scene.bonds.state = s.bonds;
+        if let (Some(c), Some((history, evaluations))) = (self.scene.contact.as_mut(), s.contact) {
+            c.restore(
+                history,
+                evaluations,
+                &self.scene.bonds.constant,
+                &self.scene.bonds.state,
+            );
+        }
         Ok(())
     }
 

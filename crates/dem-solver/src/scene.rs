@@ -18,6 +18,7 @@ use crate::config::{
     AreaRatioSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec, MaterialSpec, ModelSpec,
     PlatenSpec, SnapBackSpec, SolverModeSpec, SolverSpec,
 };
+use crate::contact::ContactScene;
 
 /// The models present in a scene (MODEL.md section 0: only what the case asks).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,6 +29,8 @@ pub struct Components {
     pub closure: bool,
     /// Initial prestress (rest lengths from the packing, equilibration).
     pub prestress: bool,
+    /// Contacts between unbonded cells ([`Scene::contact`]).
+    pub contact: bool,
 }
 
 /// Role of an element in the loading (bit flags).
@@ -294,6 +297,8 @@ pub struct Scene {
     pub adjacency: Adjacency,
     /// Global parameters.
     pub params: SceneParams,
+    /// Contacts (`model.contact`); `None`: no contact work in the step loop.
+    pub contact: Option<ContactScene>,
 }
 
 /// Largest `sqrt(k/m)` over bonds, axial and rotational (MODEL.md section 5):
@@ -326,10 +331,15 @@ pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool)
 /// Per element, the squared frequencies `sum_b k_b / m` (translation: axial
 /// or shear stiffness over the mass) and `sum_b k_b / I_min` (rotation:
 /// bending or torsion stiffness over the smallest principal inertia).
+///
+/// With contacts, each element also gets, per facet neighbour, the largest
+/// contact stiffness it can see ([`ContactScene::element_frequencies`]): the
+/// bound holds when every neighbour presses on it.
 fn element_frequencies(
     elements: &Elements,
     constant: &[BondConst],
     closure: bool,
+    contact: Option<&ContactScene>,
 ) -> Vec<(f64, f64)> {
     let mut k = vec![(0.0f64, 0.0f64); elements.len()];
     for b in constant {
@@ -346,7 +356,8 @@ fn element_frequencies(
             k[e].1 += k_r;
         }
     }
-    k.iter()
+    let mut w: Vec<(f64, f64)> = k
+        .iter()
         .enumerate()
         .map(|(e, (kt, kr))| {
             (
@@ -354,14 +365,33 @@ fn element_frequencies(
                 kr / elements.inertia[e].min_element(),
             )
         })
-        .collect()
+        .collect();
+    if let Some(c) = contact {
+        for (w, (t, r, n)) in w.iter_mut().zip(c.element_frequencies(elements)) {
+            w.0 += f64::from(n) * t;
+            w.1 += f64::from(n) * r;
+        }
+    }
+    w
+}
+
+/// Largest `sqrt(k/m)` of one contact (the explicit-mode counterpart of
+/// [`max_frequency`]): the largest contact stiffness each element can see,
+/// against its mass and, with the lever arm of its bounding radius, against
+/// its smallest principal inertia.
+pub fn contact_max_frequency(contact: &ContactScene, elements: &Elements) -> f64 {
+    contact
+        .element_frequencies(elements)
+        .iter()
+        .fold(0.0f64, |w, (t, r, _)| w.max(*t).max(*r))
+        .sqrt()
 }
 
 /// Gershgorin-type bound on the highest angular frequency of the lattice:
 /// `omega^2 <= 2 max_e sum_b k_b / m_e` (each bond puts `k` on the diagonal
 /// and `-k` off it), over translation and rotation.
 pub fn frequency_bound(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
-    (element_frequencies(elements, constant, closure)
+    (element_frequencies(elements, constant, closure, None)
         .iter()
         .fold(0.0f64, |w, (t, r)| w.max(*t).max(*r))
         * 2.0)
@@ -371,8 +401,13 @@ pub fn frequency_bound(elements: &Elements, constant: &[BondConst], closure: boo
 /// Mass scaling of the quasi-static mode: the mass and inertia of every
 /// element whose frequency exceeds the median are raised to bring it to the
 /// median. Returns the total mass over the true one.
-fn scale_masses(elements: &mut Elements, constant: &[BondConst], closure: bool) -> f64 {
-    let w = element_frequencies(elements, constant, closure);
+fn scale_masses(
+    elements: &mut Elements,
+    constant: &[BondConst],
+    closure: bool,
+    contact: Option<&ContactScene>,
+) -> f64 {
+    let w = element_frequencies(elements, constant, closure, contact);
     if w.is_empty() {
         return 1.0;
     }
@@ -406,6 +441,7 @@ impl Scene {
             damage: model.damage.is_some(),
             closure: model.closure.is_some(),
             prestress: model.prestress.is_some(),
+            contact: model.contact.is_some(),
         };
         let rest = if components.prestress {
             RestLength::Prestressed
@@ -550,20 +586,35 @@ impl Scene {
         if !errors.is_empty() {
             return Err(errors);
         }
+        let contact = match &model.contact {
+            Some(spec) => Some(ContactScene::new(specimen, spec, material, &constant)?),
+            None => None,
+        };
         let (dt, mass_scaling) = match solver.mode {
-            SolverModeSpec::Explicit => (
-                solver.time_step_safety / max_frequency(&elements, &constant, components.closure),
-                1.0,
-            ),
+            SolverModeSpec::Explicit => {
+                let mut w = max_frequency(&elements, &constant, components.closure);
+                if let Some(c) = &contact {
+                    w = w.max(contact_max_frequency(c, &elements));
+                }
+                (solver.time_step_safety / w, 1.0)
+            }
             SolverModeSpec::QuasiStatic => {
                 let q = &solver.quasi_static;
                 let scaling = if q.mass_scaling {
-                    scale_masses(&mut elements, &constant, components.closure)
+                    scale_masses(
+                        &mut elements,
+                        &constant,
+                        components.closure,
+                        contact.as_ref(),
+                    )
                 } else {
                     1.0
                 };
-                let w = frequency_bound(&elements, &constant, components.closure);
-                (q.time_step_fraction * 2.0 / w, scaling)
+                let w =
+                    element_frequencies(&elements, &constant, components.closure, contact.as_ref())
+                        .iter()
+                        .fold(0.0f64, |w, (t, r)| w.max(*t).max(*r));
+                (q.time_step_fraction * 2.0 / (2.0 * w).sqrt(), scaling)
             }
         };
         let height = specimen.domain.box_max.y - specimen.domain.box_min.y;
@@ -599,7 +650,9 @@ impl Scene {
             mass_scaling,
             critical: solver.quasi_static.critical,
         };
-        Ok(Scene::from_parts(elements, constant, law, params))
+        let mut scene = Scene::from_parts(elements, constant, law, params);
+        scene.contact = contact;
+        Ok(scene)
     }
 
     /// A scene from its parts (tests build small scenes this way): the
@@ -626,6 +679,7 @@ impl Scene {
             elements,
             adjacency,
             params,
+            contact: None,
         }
     }
 }

@@ -1,0 +1,205 @@
+//! Bond-step cost of the step loop with and without contacts: elastic and
+//! full DBM scenes, 1 and 2 threads, on a prepared prism of N elements
+//! (prepared once, cached). The loop of `step_bench` (as it was when
+//! contacts came in), with the contact options below.
+//!
+//! `cargo run --release -p dem-solver --example contact_bench -- [N] [steps] [cache_dir]`
+//! prints one JSON line per (scene, threads) with ns per bond-step (median of
+//! `STEP_BENCH_REPS` repetitions, default 5), and checks that 1 and 2 threads
+//! give bit-identical states. `STEP_BENCH_ONLY=dbm:1` runs one configuration
+//! (for callgrind).
+//!
+//! `STEP_BENCH_CONTACT=1` adds `model.contact` (defaults, friction 0.5) to
+//! both scenes (named `elastic+contact`, `dbm+contact`) and reports the time
+//! step, the contact pass alone and the active contacts per element at the
+//! end; `STEP_BENCH_STRAIN=s` first compresses the specimen uniformly by the
+//! strain `s` (e.g. 3e-3, so that unbonded neighbours press on each other
+//! past the depth tolerance). Without `STEP_BENCH_CONTACT` the scenes are
+//! those of `step_bench`: the cost with contacts off.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use dem_geometry::{Specimen, SpecimenSpec};
+use dem_solver::Simulation;
+use dem_solver::config::{
+    ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
+};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).map_or(5000, |a| a.parse().expect("N"));
+    let steps: u64 = args.get(2).map_or(200, |a| a.parse().expect("steps"));
+    let cache = PathBuf::from(args.get(3).map_or("target/bench-specimens", |s| s.as_str()));
+    std::fs::create_dir_all(&cache).unwrap();
+    let file = cache.join(format!("prism_{n}.dem"));
+    let spec = SpecimenSpec::model_prism(n);
+    let t = Instant::now();
+    let specimen = match Specimen::load(&file) {
+        Ok(s) if s.spec == spec => s,
+        _ => {
+            let s = dem_geometry::prepare(&spec).expect("prepare");
+            s.save(&file).expect("save");
+            s
+        }
+    };
+    eprintln!(
+        "specimen of {} elements, {} bonds in {:.2} s",
+        specimen.elements.len(),
+        specimen.bonds.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let material = MaterialSpec {
+        density: 2400.0,
+        e_mu: 182.29e9,
+        nu_mu: 0.3,
+        r_mu: 0.6,
+    };
+    let loading = LoadingSpec {
+        strain_rate: 0.5,
+        ramp_steps: 0,
+        platens: Default::default(),
+        path: vec![SegmentSpec::Strain { target: 0.05 }],
+    };
+    let dbm = ModelSpec {
+        damage: Some(DamageSpec {
+            g_fi: 101.0,
+            eps_ei: 7.18e-5,
+            alpha: 8.0,
+            area_ratio: Default::default(),
+            mode_ii_stiffness: Default::default(),
+            eq6_magnitudes: Default::default(),
+            snap_back: dem_solver::config::SnapBackSpec::CapStrength,
+        }),
+        closure: Some(ClosureSpec::default()),
+        prestress: None,
+        contact: None,
+    };
+    let reps: usize = std::env::var("STEP_BENCH_REPS").map_or(5, |v| v.parse().expect("reps"));
+    let only = std::env::var("STEP_BENCH_ONLY").ok();
+    let contact = std::env::var("STEP_BENCH_CONTACT").is_ok_and(|v| v == "1");
+    let strain: f64 =
+        std::env::var("STEP_BENCH_STRAIN").map_or(0.0, |v| v.parse().expect("strain"));
+    let mut scenes = vec![
+        ("elastic".to_string(), ModelSpec::default()),
+        ("dbm".into(), dbm),
+    ];
+    if contact {
+        for (name, model) in &mut scenes {
+            name.push_str("+contact");
+            model.contact = Some(dem_solver::config::ContactSpec {
+                friction_coefficient: 0.5,
+                ..Default::default()
+            });
+        }
+    }
+    let centre = specimen
+        .elements
+        .centroid
+        .iter()
+        .copied()
+        .sum::<glam::DVec3>()
+        / specimen.elements.len() as f64;
+    let compress = |sim: &mut Simulation| {
+        if strain != 0.0 {
+            for x in &mut sim.scene.elements.position {
+                *x = centre + (*x - centre) * (1.0 - strain);
+            }
+        }
+    };
+    let mut states = Vec::new();
+    for (name, model) in scenes {
+        let name = name.as_str();
+        for threads in [1usize, 2] {
+            if only
+                .as_ref()
+                .is_some_and(|o| *o != format!("{name}:{threads}"))
+            {
+                continue;
+            }
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut times = Vec::new();
+            let mut last = None;
+            let (mut contacts, mut dt) = (0, 0.0);
+            for _ in 0..reps {
+                let mut sim = Simulation::new(
+                    &specimen,
+                    &material,
+                    &model,
+                    &SolverSpec::default(),
+                    &loading,
+                )
+                .unwrap();
+                compress(&mut sim);
+                // Strain the specimen first so the damage law works past onset.
+                let t = pool.install(|| {
+                    let t = Instant::now();
+                    for _ in 0..steps {
+                        sim.step(false).unwrap();
+                    }
+                    t.elapsed().as_secs_f64()
+                });
+                times.push(t);
+                contacts = sim.active_contacts();
+                dt = sim.dt();
+                last = Some(sim.scene.elements.position.clone());
+            }
+            times.sort_by(f64::total_cmp);
+            let median = times[reps / 2];
+            // The two passes alone, on the last state.
+            let mut sim = Simulation::new(
+                &specimen,
+                &material,
+                &model,
+                &SolverSpec::default(),
+                &loading,
+            )
+            .unwrap();
+            compress(&mut sim);
+            let (mut bs, mut es) = (Vec::new(), Vec::new());
+            let (t_bond, t_contact, t_elem) = pool.install(|| {
+                let drive = dem_solver::pass::Drive {
+                    platens_active: true,
+                    top_velocity: 0.0,
+                    complete_kick: true,
+                };
+                let t = Instant::now();
+                for _ in 0..steps {
+                    dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
+                }
+                let tb = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                for _ in 0..steps {
+                    dem_solver::contact::contact_pass(&mut sim.scene, false);
+                }
+                let tc = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                for _ in 0..steps {
+                    dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
+                }
+                (tb, tc, t.elapsed().as_secs_f64())
+            });
+            let ns = median / steps as f64 / specimen.bonds.len() as f64 * 1e9;
+            println!(
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"contact_pass_ns_per_element\": {:.2}, \"dt_s\": {dt:.4e}, \"contacts_per_element\": {:.3}}}",
+                specimen.elements.len(),
+                specimen.bonds.len(),
+                steps as f64 / median,
+                t_bond / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                t_elem / steps as f64 / specimen.elements.len() as f64 * 1e9,
+                t_contact / steps as f64 / specimen.elements.len() as f64 * 1e9,
+                2.0 * contacts as f64 / specimen.elements.len() as f64,
+            );
+            states.push((name.to_string(), threads, last.unwrap()));
+        }
+    }
+    if only.is_none() {
+        for w in states.chunks(2) {
+            assert_eq!(w[0].2, w[1].2, "{}: 1 and 2 threads differ", w[0].0);
+        }
+        eprintln!("1 and 2 threads: bit-identical positions");
+    }
+}
