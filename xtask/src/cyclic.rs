@@ -11,7 +11,7 @@ use crate::analysis::linfit;
 use crate::figures::{self, Panel, Series, Style};
 use crate::fracture::EPS_EI;
 use crate::report::{Report, Verdict, table};
-use crate::runner::{Run, Runner, get, num, set};
+use crate::runner::{Run, Runner, get, num, read_bonds, set};
 use plotters::prelude::SeriesLabelPosition;
 
 /// The paper's mean internal stress (section 4).
@@ -214,6 +214,22 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
     let rc = runner.run("cyclic/elastic_control", &control);
     let r0 = runner.run_or_cap("cyclic/no_prestress", &plain);
     let r1 = runner.run_or_cap("cyclic/prestress", &pre);
+    // The unilateral effect's bound: a fully closed crack carries
+    // D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0 (eq. 10), so the
+    // compressive slope can exceed k0, at most by the mean A_vorono/A_beam.
+    let area_ratio = runner
+        .prepare("cyclic/specimen", &plain)
+        .and_then(|d| read_bonds(&d))
+        .map_or(f64::NAN, |b| {
+            b.iter().map(|b| b.a_vorono / b.a_beam).sum::<f64>() / b.len() as f64
+        });
+    // The alternative of eq. 9 read alone (`model.closure.area: beam`): the
+    // closed bond is the intact beam, on the small specimen, first cycles.
+    let beam_area = runner.case("cases/small/cyclic_tc.json").map(|mut c| {
+        set(&mut c, "model.closure.area", json!("beam"));
+        truncate_cycles(&mut c, 4);
+        runner.run_or_cap("cyclic/closure_area_beam", &c)
+    });
     let _ = writeln!(
         body,
         "`{}` and `{}` ({} elements; rate {} /s): tensile strain targets alternating with compression down to \
@@ -333,9 +349,47 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 "{lo:.3} to {hi:.3} (last cycle {:.3})",
                 ratios[ratios.len() - 1]
             ),
-            "1 (paper: the initial stiffness is recovered), PASS in [0.85, 1.15]".into(),
-            Verdict::of(lo >= 0.85 && hi <= 1.15),
+            format!(
+                "initial stiffness recovered, at most the eq. 10 bound mean A_vorono/A_beam = {area_ratio:.2}: \
+                 PASS in [0.95, {area_ratio:.2}]"
+            ),
+            Verdict::of(lo >= 0.95 && hi <= area_ratio),
         );
+        match &beam_area {
+            Ok(rb) if rb.ok() => {
+                let (_, cb) = cycles(rb);
+                let rs: Vec<f64> = cb.iter().map(|c| c.comp_ratio).collect();
+                let (lo, hi) = rs
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
+                        (a.min(r), b.max(r))
+                    });
+                report.check(
+                    "4i",
+                    "unilateral effect with `model.closure.area: beam` (eq. 9 alone), small specimen, 4 cycles",
+                    format!(
+                        "{lo:.3} to {hi:.3} over {} cycles",
+                        rs.len()
+                    ),
+                    "1 (the closed bond is the intact beam), PASS in [0.95, 1.05]".into(),
+                    Verdict::of(!rs.is_empty() && lo >= 0.95 && hi <= 1.05),
+                );
+            }
+            Ok(rb) => report.check(
+                "4i",
+                "cyclic run with `model.closure.area: beam`",
+                rb.outcome(),
+                "completed".into(),
+                Verdict::Fail,
+            ),
+            Err(e) => report.check(
+                "4i",
+                "cyclic run with `model.closure.area: beam`",
+                e.clone(),
+                String::new(),
+                Verdict::Fail,
+            ),
+        }
         let worst = cs
             .iter()
             .map(|c| (c.eps0 / c.eps_max).abs())
@@ -413,9 +467,13 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
         body,
         "Tolerances: the intact lattice is linear, so its compressive and tensile slopes agree to the \
          fitting noise (2 %). The paper reports that the compressive slope after tensile damage is the \
-         initial one; [0.85, 1.15] allows for the fit and for the stiffer closure of eq. 10 (the closed bond \
-         carries D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0, and A_vorono/A_beam is 1.57 on average, \
-         so a fully closed crack is stiffer than the intact beam). Without prestress the model has no source \
+         initial one, but eq. 10 makes a closed bond stiffer than the intact beam along its axis (it carries \
+         D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0, and A_vorono/A_beam is about 1.57 on average): the \
+         compressive slope must recover at least the initial one (0.95, the fit) and can exceed it, at most \
+         by the specimen's mean A_vorono/A_beam (a gauge section made only of closed, fully damaged bonds); \
+         a coarse specimen, whose damage band is a larger share of the gauge, reads higher. Check 4i runs the \
+         alternative `model.closure.area: beam` (eq. 9 alone: the closed bond is the intact beam), which \
+         must give the initial slope. Without prestress the model has no source \
          of permanent strain: the zero-stress strain must be below 5 % of the strain at the reversal \
          (dynamic lag of the gauge behind the platens). The prestress lines are report-only (see the note \
          on the prestress construction).\n"

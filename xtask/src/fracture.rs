@@ -374,7 +374,11 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
         set(&mut c, "loading.platens", json!(platens));
         if platens == "sliding" {
             // Far enough for the uniaxial peak (the shipped -4e-3 ends just before it at 5,000 elements).
-            set(&mut c, "loading.path", json!([{"kind": "strain", "target": SLIDING_TARGET}]));
+            set(
+                &mut c,
+                "loading.path",
+                json!([{"kind": "strain", "target": SLIDING_TARGET}]),
+            );
         }
         let r = runner.run_or_cap(&format!("compression/{platens}"), &c);
         if !r.ok() {
@@ -524,7 +528,11 @@ fn alpha_calibration(runner: &mut Runner, report: &mut Report, body: &mut String
         let mut c = compression.clone();
         set(&mut c, "model.damage.alpha", json!(alpha));
         set(&mut c, "loading.platens", json!("sliding"));
-        set(&mut c, "loading.path", json!([{"kind": "strain", "target": SLIDING_TARGET}]));
+        set(
+            &mut c,
+            "loading.path",
+            json!([{"kind": "strain", "target": SLIDING_TARGET}]),
+        );
         let rc = runner.run_or_cap(&format!("compression/alpha{alpha}/compression"), &c);
         if !rt.ok() || !rc.ok() {
             all_peaked = false;
@@ -573,7 +581,14 @@ fn alpha_calibration(runner: &mut Runner, report: &mut Report, body: &mut String
          peak) and sliding-platen compression to strain {SLIDING_TARGET:e} (`cases/small/compression_monotonic.json`) \
          at each alpha, on the ~500-element specimen in both modes (8 runs).\n\n{}",
         table(
-            &["alpha", "f_t (MPa)", "fc (MPa)", "fc/ft", "strain at fc", "run time (s)"],
+            &[
+                "alpha",
+                "f_t (MPa)",
+                "fc (MPa)",
+                "fc/ft",
+                "strain at fc",
+                "run time (s)"
+            ],
             &rows
         )
     );

@@ -131,6 +131,20 @@ pub enum ClosureMomentsSpec {
     Intact,
 }
 
+/// The area the closure force of a closed bond acts on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ClosureAreaSpec {
+    /// The shared Voronoi facet, eq. 10 as printed (`K_closure = D E0 A_vorono / L0`):
+    /// a closed bond is stiffer than the intact beam along its axis by
+    /// `A_vorono / A_beam` (1.57 on average).
+    #[default]
+    Vorono,
+    /// The beam section (`K_closure = D E0 A_beam / L0`): eq. 9 read alone,
+    /// the closed bond responds exactly as the intact beam.
+    Beam,
+}
+
 /// Crack closure, the unilateral effect (paper eq. 9-10). Absent: no closure.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +152,9 @@ pub struct ClosureSpec {
     /// Measure of the closure moments.
     #[serde(default)]
     pub moments: ClosureMomentsSpec,
+    /// The area of the closure force (eq. 10).
+    #[serde(default)]
+    pub area: ClosureAreaSpec,
     /// Coulomb friction coefficient of the closed crack lips (the paper's
     /// proposed extension); absent: no friction. Needs `locked_at_closure`.
     #[serde(default)]

@@ -143,6 +143,7 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
         // kappa = delta_m / delta_em, the normalised opening (eq. 3).
         let kappa = measure.sqrt();
         let criticality = kappa / state.kappa_max.max(1.0);
+        let kappa_before = state.kappa_max;
         state.kappa_max = state.kappa_max.max(kappa);
         st.criticality = st.criticality.max(criticality);
         st.critical_bonds += u64::from(criticality >= opts.critical);
@@ -171,8 +172,17 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
             }
             if d > d_prev {
                 // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
-                // independent of the current D when locked at closure).
-                st.w_damage += BeamEnergy::elastic(&b.section, &kin).total() * (d - d_prev);
+                // independent of the current D when locked at closure), with
+                // psi0 taken between the last step and this one: for a beam
+                // of stiffness k, the work the Verlet step books (trapezoid)
+                // minus the change of (1 - D) k u^2/2 is k u_n u_(n+1) dD/2,
+                // not k u_(n+1)^2 dD/2. A bond whose damage grows was at its
+                // largest opening so far last step, so u_n/u_(n+1) is
+                // kappa_before/kappa. Without this the balance drifts by the
+                // opening increment per step (1.6 % at 100 x the paper's rate).
+                let psi0 = BeamEnergy::elastic(&b.section, &kin).total();
+                let previous = (kappa_before / kappa).clamp(0.0, 1.0);
+                st.w_damage += psi0 * previous * (d - d_prev);
                 state.damage = d;
             }
         }
@@ -181,7 +191,7 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     let mut total = intact.scaled(1.0 - d);
     if CLOSURE {
         let model = ClosureModel {
-            a_vorono: b.a_vorono,
+            a_vorono: b.a_closure,
             moments: opts.moments,
             friction: opts.friction,
         };
@@ -219,7 +229,7 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
                 e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section, &kin).total();
                 if closure {
                     let model = ClosureModel {
-                        a_vorono: b.a_vorono,
+                        a_vorono: b.a_closure,
                         moments,
                         friction,
                     };

@@ -15,8 +15,8 @@ use dem_geometry::{InputError, Specimen};
 use glam::{DMat3, DQuat, DVec3};
 
 use crate::config::{
-    AreaRatioSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec, MaterialSpec, ModelSpec,
-    PlatenSpec, SnapBackSpec, SolverModeSpec, SolverSpec,
+    AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec,
+    MaterialSpec, ModelSpec, PlatenSpec, SnapBackSpec, SolverModeSpec, SolverSpec,
 };
 use crate::contact::ContactScene;
 
@@ -157,8 +157,9 @@ pub struct BondConst {
     pub section: BeamSection,
     /// `R_beam` (m).
     pub r_beam: f64,
-    /// Shared facet area (m^2).
-    pub a_vorono: f64,
+    /// Area the closure force acts on (m^2, eq. 10): the shared facet
+    /// `A_vorono` by default, `A_beam` with `model.closure.area: beam`.
+    pub a_closure: f64,
 }
 
 /// Damage data of one bond (present only in damage scenes).
@@ -316,7 +317,7 @@ pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool)
             .min_element()
             .min(elements.inertia[j].min_element());
         let area = if closure {
-            s.area.max(b.a_vorono)
+            s.area.max(b.a_closure)
         } else {
             s.area
         };
@@ -345,7 +346,7 @@ fn element_frequencies(
     for b in constant {
         let s = &b.section;
         let area = if closure {
-            s.area.max(b.a_vorono)
+            s.area.max(b.a_closure)
         } else {
             s.area
         };
@@ -443,6 +444,10 @@ impl Scene {
             prestress: model.prestress.is_some(),
             contact: model.contact.is_some(),
         };
+        let closure_area = model
+            .closure
+            .as_ref()
+            .map_or(ClosureAreaSpec::Vorono, |c| c.area);
         let rest = if components.prestress {
             RestLength::Prestressed
         } else {
@@ -549,7 +554,10 @@ impl Scene {
                 anchors,
                 section,
                 r_beam,
-                a_vorono: b.a_vorono[k],
+                a_closure: match closure_area {
+                    ClosureAreaSpec::Vorono => b.a_vorono[k],
+                    ClosureAreaSpec::Beam => section.area,
+                },
             });
             if let Some(m) = &material_law {
                 let geometry = BondGeometry {

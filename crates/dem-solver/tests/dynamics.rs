@@ -48,7 +48,7 @@ fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
         anchors: BondAnchors::new(p[0], q1, p[1], q2),
         section,
         r_beam: R_BEAM,
-        a_vorono: 1.5 * section.area,
+        a_closure: 1.5 * section.area,
     }];
     let law = if damage {
         let (law, mode_ii) = BondMaterial::paper_table3(E, NU)
@@ -323,9 +323,67 @@ fn an_elastic_scene_evaluates_no_damage_law() {
         if damage {
             // A strain of 4e-4 is past the onset 7.18e-5: the law damaged the bond.
             assert!(scene.bonds.state[0].damage > 0.0);
-            assert!(stats.w_damage > 0.0);
+            // From rest in one step the trapezoid books the whole work as
+            // elastic energy; a further opening dissipates.
+            scene.elements.position[1] += DVec3::new(1e-8, 0.0, 0.0);
+            bond_pass(&mut scene, &mut bs);
+            assert!(sum_bond_stats(&bs).w_damage > 0.0);
         } else {
             assert_eq!(scene.bonds.state[0].damage, 0.0);
         }
     }
+}
+
+/// A damaging pair torn apart by an initial velocity, no damping: the
+/// largest relative drift of `E_el + E_kin + W_damage` over the run.
+fn tearing_drift(safety: f64) -> (f64, f64) {
+    let axis = DVec3::new(0.3, 1.0, 0.2).normalize();
+    let mut scene = pair(axis, DVec3::new(1.0, 1.3, 0.8), true);
+    let w = max_frequency(&scene.elements, &scene.bonds.constant, false);
+    scene.params.dt = safety / w;
+    // Relative speed whose kinetic energy, if all stored axially, would open
+    // the intact beam to 30 x its onset: the bond tears well into softening.
+    let s = &scene.bonds.constant[0].section;
+    let k = s.e * s.area / s.l0;
+    let m = scene.elements.mass[0] / 2.0;
+    let v = 30.0 * 7.18e-5 * L0 * (k / m).sqrt();
+    scene.elements.velocity[0] = -axis * v / 2.0;
+    scene.elements.velocity[1] = axis * v / 2.0;
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let mut w_damage = 0.0;
+    let mut start = None;
+    let mut drift = 0.0f64;
+    let steps = (200.0 / safety) as usize;
+    for k in 0..steps {
+        bond_pass(&mut scene, &mut bs);
+        w_damage += sum_bond_stats(&bs).w_damage;
+        let e_el = pass::elastic_energy(&scene);
+        let drive = Drive {
+            platens_active: false,
+            top_velocity: 0.0,
+            complete_kick: k > 0,
+        };
+        element_pass(&mut scene, drive, &mut es);
+        if k == 0 {
+            continue;
+        }
+        // Kinetic energy at the full step (after the complete kick of step k).
+        let total = e_el + sum_element_stats(&es).kinetic + w_damage;
+        let t0 = *start.get_or_insert(total);
+        drift = drift.max((total - t0).abs() / t0);
+    }
+    (drift, scene.bonds.state[0].damage)
+}
+
+#[test]
+fn damage_dissipation_balances_the_work_of_a_fast_tearing() {
+    let (coarse, d) = tearing_drift(0.3);
+    let (fine, _) = tearing_drift(0.075);
+    eprintln!("drift {coarse:.3e} (safety 0.3), {fine:.3e} (0.075), final damage {d:.3}");
+    assert!(d > 0.5, "the bond must be well into softening, D = {d}");
+    assert!(coarse < 1e-3, "energy drift {coarse:.3e}");
+    assert!(
+        fine < coarse,
+        "drift must shrink with dt: {fine:.3e} vs {coarse:.3e}"
+    );
 }
