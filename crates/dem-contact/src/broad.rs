@@ -151,12 +151,32 @@ impl BroadPhase {
     ///
     /// Panics if `position` does not have one entry per cell.
     pub fn rebuild(&mut self, shapes: &CellShapes, position: &[DVec3]) {
+        self.rebuild_spheres(shapes.bounding_radii(), position);
+    }
+
+    /// [`BroadPhase::update`] for bodies given as bounding spheres: centre
+    /// `position[e]` and radius `radius[e]` (e.g. the contact spheres of
+    /// [`crate::ContactSpheres`], centred on their sphere centres). The
+    /// rebuild test is on these centres. Returns whether it rebuilt.
+    pub fn update_spheres(&mut self, radius: &[f64], position: &[DVec3]) -> bool {
+        if self.needs_rebuild(position) {
+            self.rebuild_spheres(radius, position);
+            true
+        } else {
+            false
+        }
+    }
+
+    /// [`BroadPhase::rebuild`] for bounding spheres `(position, radius)`.
+    ///
+    /// Panics if `radius` and `position` differ in length.
+    pub fn rebuild_spheres(&mut self, radius: &[f64], position: &[DVec3]) {
         assert_eq!(
             position.len(),
-            shapes.len(),
+            radius.len(),
             "one position per cell in the broad phase"
         );
-        self.near = near_pairs(shapes.bounding_radii(), position, self.margin);
+        self.near = near_pairs(radius, position, self.margin);
         self.reference = position.to_vec();
         self.built = true;
         self.rebuilds += 1;

@@ -20,7 +20,8 @@ pub const DEFAULT_DEPTH_TOLERANCE: f64 = 1e-9;
 /// ```
 ///
 /// `r` the cells' stiffness radii (by default the equivalent radii
-/// `(3 V / 4 pi)^(1/3)`, [`crate::CellShapes::equivalent_radius`]) and `E` the
+/// `(3 V / 4 pi)^(1/3)`, [`crate::CellShapes::equivalent_radius`]; the sphere
+/// radii with [`crate::evaluate_spheres`]) and `E` the
 /// lattice Young modulus `E_mu`. This is the axial stiffness `E A / L` of a
 /// prism as long as the two cells (`L_c`, the centre distance of two touching
 /// cells) with a section of the cells' size (`pi r^2` for equal cells, the

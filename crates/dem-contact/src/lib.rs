@@ -23,18 +23,29 @@
 //!   on both elements, world frame) and energies ([`ContactEnergy`]) of each
 //!   active contact, and the friction history ([`ContactHistory`]) for the
 //!   next step;
+//! * [`ContactSpheres`] and [`evaluate_spheres`]: the **sphere geometry**,
+//!   each element's contact body a sphere fixed in it (e.g. its packing
+//!   sphere), normal force at the sphere centres: the exact gradient of the
+//!   contact potential ([`sphere_potential`]), hence energy-consistent
+//!   whatever the rotations; no parry3d query. The polyhedral contact
+//!   ([`evaluate`]) is not: between nearly parallel faces its depth has kinks
+//!   in the rotations and its point of application jumps, and its torques
+//!   create energy on a compressed lattice (experimental);
 //! * [`ContactLaw`]: normal force `k_n (d - d_0)` for a penetration depth `d`
 //!   above a tolerance `d_0`, `k_n = E A_c / L_c` with `A_c = pi r_i r_j`,
 //!   `L_c = r_i + r_j`; `k_t = k_n / (2 (1 + nu))`; Coulomb coefficient `mu`;
 //!   [`coulomb`] and [`transport_spring`] are the friction update, usable
 //!   alone (e.g. for the crack-lip friction of a closed bond);
-//! * [`ContactModel`]: the three together for a step loop.
+//! * [`ContactModel`]: the three together for a step loop
+//!   ([`ContactModel::step`] on polyhedra, [`ContactModel::step_spheres`] on
+//!   spheres).
 //!
 //! Conventions: the normal points from `i` to `j` (`i < j`); [`Contact::force`]
-//! is the force on `j`, `-force` the one on `i`, both applied at the contact
-//! point (the midpoint of the two witness points), so the torques are
-//! `r x F` about each element's centre and the pair's loads have zero
-//! resultant and zero moment about any point. Cells that share a facet touch
+//! is the force on `j`, `-force` the one on `i`, applied at the contact
+//! point (polyhedra: the midpoint of the two witness points; spheres: the
+//! normal part at the sphere centres, the tangential part at the midpoint of
+//! the two surfaces), so the torques are `r x F` about each element's centre
+//! and the pair's loads have zero resultant and zero moment about any point. Cells that share a facet touch
 //! at round-off depth and exert nothing: a contact needs a depth above
 //! `d_0 = depth_tolerance (r_i + r_j)` (1e-9 by default).
 //!
@@ -89,6 +100,7 @@ mod error;
 mod law;
 mod narrow;
 mod shapes;
+mod sphere;
 
 pub use broad::BroadPhase;
 pub use error::ContactError;
@@ -98,6 +110,7 @@ pub use narrow::{
     evaluate,
 };
 pub use shapes::CellShapes;
+pub use sphere::{ContactSpheres, evaluate_spheres, sphere_potential};
 
 use glam::{DQuat, DVec3};
 
@@ -110,6 +123,8 @@ pub struct ContactModel {
     pub broad: BroadPhase,
     /// Friction history of the active contacts (what a checkpoint stores).
     pub history: ContactHistory,
+    /// Sphere centres of the last [`ContactModel::step_spheres`] (a buffer).
+    centres: Vec<DVec3>,
 }
 
 impl ContactModel {
@@ -121,6 +136,7 @@ impl ContactModel {
             law,
             broad: BroadPhase::new(margin)?,
             history: ContactHistory::new(),
+            centres: Vec::new(),
         })
     }
 
@@ -139,6 +155,31 @@ impl ContactModel {
             self.broad.candidates(),
             position,
             orientation,
+            &self.history,
+        );
+        self.history = history;
+        step
+    }
+
+    /// One step with the sphere geometry: computes the sphere centres
+    /// ([`ContactSpheres::centres`]), updates the broad phase on them
+    /// ([`BroadPhase::update_spheres`], radii the sphere radii), evaluates
+    /// the contacts ([`evaluate_spheres`]) and keeps the new history.
+    pub fn step_spheres(
+        &mut self,
+        spheres: &ContactSpheres,
+        position: &[DVec3],
+        orientation: &[DQuat],
+    ) -> ContactStep {
+        spheres.centres(position, orientation, &mut self.centres);
+        self.broad.update_spheres(spheres.radii(), &self.centres);
+        let (step, history) = evaluate_spheres(
+            spheres,
+            &self.law,
+            self.broad.candidates(),
+            position,
+            orientation,
+            &self.centres,
             &self.history,
         );
         self.history = history;

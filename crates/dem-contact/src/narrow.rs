@@ -88,7 +88,10 @@ pub struct Contact {
     pub i: u32,
     /// Second element.
     pub j: u32,
-    /// Contact point: midpoint of the two witness points (m).
+    /// Contact point (m): midpoint of the two witness points (polyhedra), or
+    /// of the two sphere surfaces along the normal (spheres, where only the
+    /// tangential force acts here; the normal force acts at the sphere
+    /// centres).
     pub point: DVec3,
     /// Unit contact normal, from `i` to `j`.
     pub normal: DVec3,
@@ -103,9 +106,11 @@ pub struct Contact {
     /// Total force on `j` (N): `normal_force normal + tangential_force`. The
     /// force on `i` is its opposite.
     pub force: DVec3,
-    /// Torque on `i` about its centre: `(point - x_i) x (-force)` (N m).
+    /// Torque on `i` about its centre (N m): `(point - x_i) x (-force)`
+    /// (polyhedra); `(s_i - x_i) x (-F_n) + (point - x_i) x (-F_t)` (spheres).
     pub torque_i: DVec3,
-    /// Torque on `j` about its centre: `(point - x_j) x force` (N m).
+    /// Torque on `j` about its centre (N m): `(point - x_j) x force`
+    /// (polyhedra); `(s_j - x_j) x F_n + (point - x_j) x F_t` (spheres).
     pub torque_j: DVec3,
     /// Elastic energy of the normal spring, `k_n (d - d_0)^2 / 2` (J).
     pub normal_energy: f64,
@@ -259,6 +264,33 @@ pub fn evaluate(
         position.len() == n && orientation.len() == n,
         "one position and one orientation per cell"
     );
+    evaluate_pairs(
+        n,
+        law,
+        candidates,
+        history,
+        |c| shapes.equivalent_radius(c),
+        |i, j, stats| pair(shapes, law, i, j, position, orientation, history, stats),
+    )
+}
+
+/// The common part of [`evaluate`] and [`crate::evaluate_spheres`]: checks
+/// the candidates, runs `pair` on each (parallel over fixed chunks of
+/// [`CONTACT_CHUNK`], gathered in chunk order), sums the energies in the
+/// contacts' order and books the spring energy of the contacts that ended
+/// (`radius`: the stiffness radius of an element).
+pub(crate) fn evaluate_pairs<R, P>(
+    n: usize,
+    law: &ContactLaw,
+    candidates: &[[u32; 2]],
+    history: &ContactHistory,
+    radius: R,
+    pair: P,
+) -> (ContactStep, ContactHistory)
+where
+    R: Fn(usize) -> f64,
+    P: Fn(u32, u32, &mut NarrowStats) -> Option<(Contact, FrictionState)> + Sync,
+{
     assert!(
         candidates
             .iter()
@@ -272,16 +304,7 @@ pub fn evaluate(
             let mut out = ChunkOut::default();
             for &[i, j] in chunk {
                 out.stats.candidates += 1;
-                if let Some((c, s)) = pair(
-                    shapes,
-                    law,
-                    i,
-                    j,
-                    position,
-                    orientation,
-                    history,
-                    &mut out.stats,
-                ) {
+                if let Some((c, s)) = pair(i, j, &mut out.stats) {
                     out.contacts.push(c);
                     out.states.push(s);
                 }
@@ -325,13 +348,87 @@ pub fn evaluate(
             if i >= n || j >= n {
                 continue;
             }
-            let kt =
-                law.tangential_stiffness(shapes.equivalent_radius(i), shapes.equivalent_radius(j));
+            let kt = law.tangential_stiffness(radius(i), radius(j));
             let l = 0.5 * (s.spring_i.length() + s.spring_j.length());
             e.released += 0.5 * kt * l * l;
         }
     }
     (step, next)
+}
+
+/// The tangential (friction) part of a contact: force, energies and the
+/// history to keep.
+pub(crate) struct Friction {
+    /// Tangential force on `j` (N).
+    pub force: DVec3,
+    /// Elastic energy of the spring (J).
+    pub energy: f64,
+    /// Slip work of the step (J).
+    pub work: f64,
+    /// Slip of the step (m).
+    pub slip: f64,
+    /// Whether it slipped.
+    pub slipping: bool,
+    /// History for the next step.
+    pub state: FrictionState,
+}
+
+/// The friction update of a contact at `point` with unit `normal` (from `i`
+/// to `j`), normal stiffness `k_n` and normal force `f_n`: the previous spring
+/// (`previous`, `None` for a new contact) carried to the current tangent plane
+/// ([`transport_spring`]) plus the tangential part of the displacement of `j`
+/// relative to `i` of the material points at the previous contact point (the
+/// anchors), capped by [`coulomb`] at `friction f_n`; zero without friction.
+/// The new anchors are `point` in both bodies' frames.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn friction(
+    law: &ContactLaw,
+    k_n: f64,
+    f_n: f64,
+    normal: DVec3,
+    point: DVec3,
+    (xi, xj): (DVec3, DVec3),
+    (rot_i, rot_j): (&DMat3, &DMat3),
+    previous: Option<&FrictionState>,
+) -> Friction {
+    let mut f = Friction {
+        force: DVec3::ZERO,
+        energy: 0.0,
+        work: 0.0,
+        slip: 0.0,
+        slipping: false,
+        state: FrictionState::default(),
+    };
+    let mut spring = DVec3::ZERO;
+    if law.has_friction() {
+        let k_t = law.tangential_ratio * k_n;
+        let trial = match previous {
+            Some(h) => {
+                let carried = transport_spring(h.spring_i, h.spring_j, rot_i, rot_j, normal);
+                // Relative displacement of j w.r.t. i of the material points
+                // that were at the previous contact point.
+                let du = (xj + *rot_j * h.anchor_j) - (xi + *rot_i * h.anchor_i);
+                carried + (du - du.dot(normal) * normal)
+            }
+            None => DVec3::ZERO,
+        };
+        let s = coulomb(trial, k_t, law.friction * f_n);
+        spring = s.spring;
+        f.force = -k_t * s.spring;
+        f.energy = 0.5 * k_t * s.spring.length_squared();
+        f.work = s.work;
+        f.slip = s.slip;
+        f.slipping = s.slipping;
+    }
+    let (ti, tj) = (rot_i.transpose(), rot_j.transpose());
+    f.state = FrictionState {
+        anchor_i: ti * (point - xi),
+        anchor_j: tj * (point - xj),
+        spring_i: ti * spring,
+        spring_j: tj * spring,
+    };
+    f
 }
 
 #[derive(Default)]
@@ -430,36 +527,18 @@ fn pair(
     let k_n = law.normal_stiffness(ri, rj);
     let f_n = k_n * (depth - tol);
 
-    let mut spring = DVec3::ZERO;
-    let mut step = None;
-    if law.has_friction() {
-        let k_t = law.tangential_ratio * k_n;
-        let trial = match history.get(i, j) {
-            Some(h) => {
-                let carried = transport_spring(h.spring_i, h.spring_j, &rot_i, &rot_j, normal);
-                // Relative displacement of j w.r.t. i of the material points
-                // that were at the previous contact point.
-                let du = (xj + rot_j * h.anchor_j) - (xi + rot_i * h.anchor_i);
-                carried + (du - du.dot(normal) * normal)
-            }
-            None => DVec3::ZERO,
-        };
-        let s = coulomb(trial, k_t, law.friction * f_n);
-        spring = s.spring;
-        step = Some((s, k_t));
-    }
-    let (tangential_force, tangential_energy, work, slip, slipping) = match step {
-        Some((s, k_t)) => (
-            -k_t * s.spring,
-            0.5 * k_t * s.spring.length_squared(),
-            s.work,
-            s.slip,
-            s.slipping,
-        ),
-        None => (DVec3::ZERO, 0.0, 0.0, 0.0, false),
-    };
-    let force = f_n * normal + tangential_force;
-    if slipping {
+    let fr = friction(
+        law,
+        k_n,
+        f_n,
+        normal,
+        point,
+        (xi, xj),
+        (&rot_i, &rot_j),
+        history.get(i, j),
+    );
+    let force = f_n * normal + fr.force;
+    if fr.slipping {
         stats.slipping += 1;
     }
     stats.contacts += 1;
@@ -471,22 +550,15 @@ fn pair(
         depth,
         normal_stiffness: k_n,
         normal_force: f_n,
-        tangential_force,
+        tangential_force: fr.force,
         force,
         torque_i: (point - xi).cross(-force),
         torque_j: (point - xj).cross(force),
         normal_energy: 0.5 * f_n * (depth - tol),
-        tangential_energy,
-        friction_work: work,
-        slip,
-        slipping,
+        tangential_energy: fr.energy,
+        friction_work: fr.work,
+        slip: fr.slip,
+        slipping: fr.slipping,
     };
-    let (ti, tj) = (rot_i.transpose(), rot_j.transpose());
-    let state = FrictionState {
-        anchor_i: ti * (point - xi),
-        anchor_j: tj * (point - xj),
-        spring_i: ti * spring,
-        spring_j: tj * spring,
-    };
-    Some((contact, state))
+    Some((contact, fr.state))
 }

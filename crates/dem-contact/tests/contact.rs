@@ -5,8 +5,8 @@ mod common;
 
 use common::{cuboid, truncated_octahedron};
 use dem_contact::{
-    CellShapes, Contact, ContactHistory, ContactLaw, ContactModel, ContactStep, coulomb, evaluate,
-    transport_spring,
+    CellShapes, Contact, ContactHistory, ContactLaw, ContactModel, ContactSpheres, ContactStep,
+    coulomb, evaluate, transport_spring,
 };
 use glam::{DMat3, DQuat, DVec3};
 
@@ -454,4 +454,89 @@ fn spring_transport_follows_rigid_rotations() {
     let t = transport_spring(s, s, &DMat3::IDENTITY, &r2, n);
     assert!(t.dot(n).abs() < 1e-15);
     assert!(close(t.length(), s.length(), 1e-14));
+}
+
+/// The sphere geometry: a sphere spun in place on another (its centre fixed,
+/// so the normal and the depth, hence `N`, are exactly constant) slides at
+/// its contact point by `rho dtheta` per step; the friction force reaches
+/// `mu N` and the dissipated work is `mu N` times the slip, through
+/// [`ContactModel::step_spheres`] (broad phase included).
+#[test]
+fn sliding_spheres_give_the_coulomb_force_and_the_dissipated_work() {
+    let (r0, r1, depth) = (1.0, 0.5, 1e-3);
+    let spheres = ContactSpheres::new(
+        vec![DVec3::new(0.1, 0.0, -0.05), DVec3::new(0.05, -0.02, 0.1)],
+        vec![r0, r1],
+    )
+    .unwrap();
+    let mut law = ContactLaw::new(1e9, 0.25, 0.4).unwrap();
+    law.depth_tolerance = 1e-4;
+    let mut model = ContactModel::new(law, 0.05).unwrap();
+    let q0 = [
+        DQuat::from_axis_angle(DVec3::X, 0.3),
+        DQuat::from_axis_angle(DVec3::new(1.0, 1.0, 0.0).normalize(), -0.4),
+    ];
+    let s0 = DVec3::ZERO;
+    let s1 = DVec3::new(0.0, 0.0, r0 + r1 - depth);
+    let pose = |theta: f64| {
+        let q1 = DQuat::from_axis_angle(DVec3::Y, theta) * q0[1];
+        (
+            [s0 - q0[0] * spheres.offset(0), s1 - q1 * spheres.offset(1)],
+            [q0[0], q1],
+        )
+    };
+    let (x, q) = pose(0.0);
+    let step = model.step_spheres(&spheres, &x, &q);
+    let c = step.contacts[0];
+    let (k_n, d_0) = (
+        law.normal_stiffness(r0, r1),
+        law.depth_tolerance * (r0 + r1),
+    );
+    let n_force = k_n * (depth - d_0);
+    assert!(close(c.normal_force, n_force, 1e-9));
+    assert!(vclose(c.normal, DVec3::Z, 1e-15));
+    assert_eq!(
+        step.stats.queried, 0,
+        "no polyhedral query on the sphere path"
+    );
+    let k_t = law.tangential_stiffness(r0, r1);
+    let limit = law.friction * n_force;
+    let u_y = limit / k_t;
+    // The contact point is at rho = r1 - depth / 2 from the spinning centre.
+    let rho = r1 - 0.5 * depth;
+    let dtheta = ((u_y / 16.0) / rho).asin();
+    let du = rho * dtheta.sin();
+    let (mut work_friction, mut slip_total, mut work_ext, mut f_prev) = (0.0, 0.0, 0.0, 0.0);
+    for k in 1..=64 {
+        let (x, q) = pose(k as f64 * dtheta);
+        let step = model.step_spheres(&spheres, &x, &q);
+        let c = step.contacts[0];
+        assert!(close(c.normal_force, n_force, 1e-9), "N constant");
+        assert!(vclose(c.normal, DVec3::Z, 1e-12));
+        // The surface of sphere 1 moves along -x at the contact point: the
+        // friction force on it is along +x.
+        let f_t = c.tangential_force.x;
+        assert!(c.tangential_force.y.abs() + c.tangential_force.z.abs() <= 1e-9 * limit);
+        work_friction += c.friction_work;
+        slip_total += c.slip;
+        work_ext += 0.5 * (f_prev + f_t) * du;
+        f_prev = f_t;
+        let u = k as f64 * du;
+        if k < 16 {
+            assert!(!c.slipping, "stick at step {k}");
+            assert!(close(f_t, k_t * u, 1e-9), "F_t = k_t u at step {k}");
+        } else if k > 16 {
+            assert!(c.slipping, "slip at step {k}");
+            assert!(close(f_t, limit, 1e-12), "|F_t| = mu N at step {k}");
+            let slip = u - u_y;
+            assert!(close(slip_total, slip, 1e-9), "slip {slip_total} vs {slip}");
+            assert!(close(work_friction, limit * slip, 1e-9), "W = mu N slip");
+            assert!(close(c.tangential_energy, 0.5 * k_t * u_y * u_y, 1e-9));
+            assert!(close(work_ext, c.tangential_energy + work_friction, 1e-9));
+        }
+        // The friction torque on the spinning body about its sphere centre
+        // opposes the spin (about +y): (p - s1) x F_t = -rho z x f_t x.
+        let t_about_centre = c.torque_j - (s1 - x[1]).cross(c.force);
+        assert!(vclose(t_about_centre, -rho * f_t * DVec3::Y, 1e-9 * limit));
+    }
 }
