@@ -22,14 +22,64 @@ fn resumable_case() -> serde_json::Value {
 
 #[test]
 fn a_killed_run_resumes_to_the_same_series_bit_for_bit() {
+    kill_and_resume(
+        &resumable_case(),
+        6000,
+        &[
+            "steps",
+            "peak_stress_pa",
+            "rows",
+            "w_damage_j",
+            "law_evaluations",
+        ],
+    );
+}
+
+/// With contacts on (spheres, friction: the friction history is in the
+/// checkpoint): the elastic lattice compressed until its unbonded
+/// neighbours press on each other.
+#[test]
+fn a_killed_run_with_contacts_resumes_to_the_same_series_bit_for_bit() {
+    let mut c = case("small/compression_monotonic.json");
+    c["model"] = serde_json::json!({
+        "contact": {"friction_coefficient": 0.5, "depth_tolerance": 1e-9}
+    });
+    c["loading"] = serde_json::json!({
+        "strain_rate": 4.0,
+        "path": [{"kind": "strain", "target": -3.0e-3}]
+    });
+    c["output"] = serde_json::json!({"max_steps_between_rows": 100, "plot": false});
+    let (a, _) = kill_and_resume(
+        &c,
+        5000,
+        &[
+            "steps",
+            "min_stress_pa",
+            "rows",
+            "contact_evaluations",
+            "contacts_at_end",
+        ],
+    );
+    assert!(a["contacts_at_end"].as_u64().unwrap() > 0);
+}
+
+/// Runs `case` uninterrupted (at least `min_steps` steps), then again with
+/// checkpoints every tenth of the run, kills it (`kill -9`) after the third
+/// checkpoint, resumes it and asserts that the series is the same bit for
+/// bit and the summaries agree on `keys`. Returns both summaries.
+fn kill_and_resume(
+    case: &serde_json::Value,
+    min_steps: u64,
+    keys: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
-    let p = write_case(dir.path(), "c.json", &resumable_case());
+    let p = write_case(dir.path(), "c.json", case);
     // The uninterrupted reference.
     let reference = dir.path().join("reference");
     run_case(&p, &reference, None);
     let steps = summary(&reference)["steps"].as_u64().unwrap();
     assert!(
-        steps > 6000,
+        steps > min_steps,
         "{steps} steps: too short to kill in the middle"
     );
 
@@ -78,15 +128,10 @@ fn a_killed_run_resumes_to_the_same_series_bit_for_bit() {
         "the resumed series differs from the uninterrupted one"
     );
     let (a, b) = (summary(&out), summary(&reference));
-    for k in [
-        "steps",
-        "peak_stress_pa",
-        "rows",
-        "w_damage_j",
-        "law_evaluations",
-    ] {
-        assert_eq!(a[k], b[k], "{k}");
+    for k in keys {
+        assert_eq!(a[*k], b[*k], "{k}");
     }
+    (a, b)
 }
 
 #[test]

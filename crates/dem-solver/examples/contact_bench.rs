@@ -14,8 +14,10 @@
 //! step, the contact pass alone and the active contacts per element at the
 //! end; `STEP_BENCH_STRAIN=s` first compresses the specimen uniformly by the
 //! strain `s` (e.g. 3e-3, so that unbonded neighbours press on each other
-//! past the depth tolerance). Without `STEP_BENCH_CONTACT` the scenes are
-//! those of `step_bench`: the cost with contacts off.
+//! past the depth tolerance). `STEP_BENCH_GEOMETRY=polyhedra` uses the
+//! polyhedral contacts instead of the default spheres. Without
+//! `STEP_BENCH_CONTACT` the scenes are those of `step_bench`: the cost with
+//! contacts off.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -84,10 +86,16 @@ fn main() {
         ("elastic".to_string(), ModelSpec::default()),
         ("dbm".into(), dbm),
     ];
+    let geometry = match std::env::var("STEP_BENCH_GEOMETRY").as_deref() {
+        Ok("polyhedra") => dem_solver::config::ContactGeometrySpec::Polyhedra,
+        Ok("spheres") | Err(_) => dem_solver::config::ContactGeometrySpec::Spheres,
+        Ok(g) => panic!("STEP_BENCH_GEOMETRY={g}: spheres or polyhedra"),
+    };
     if contact {
         for (name, model) in &mut scenes {
             name.push_str("+contact");
             model.contact = Some(dem_solver::config::ContactSpec {
+                geometry,
                 friction_coefficient: 0.5,
                 ..Default::default()
             });

@@ -161,10 +161,29 @@ pub struct ClosureSpec {
     pub friction_coefficient: Option<f64>,
 }
 
-/// Contacts between cells that are not (or no longer) bonded: detection over
-/// the cells' convex polyhedra (`dem-contact`), a penalty normal force and
-/// Coulomb friction with an elastic tangential spring (docs/model.md,
-/// "Contacts"). Absent: no contact detection at all.
+/// The contact body of each element (`model.contact.geometry`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactGeometrySpec {
+    /// The element's packing sphere, fixed in the body (centre and radius
+    /// from the specimen): depth `R_i + R_j - |s_j - s_i|`, normal force at
+    /// the sphere centres, the exact gradient of the contact potential, so
+    /// the contacts are energy-consistent (docs/model.md, "Contacts"). Cheap:
+    /// no polyhedral query.
+    #[default]
+    Spheres,
+    /// The convex Voronoi cells (parry3d contact query, force at the
+    /// midpoint of the witness points). **Experimental**: not
+    /// energy-consistent between nearly parallel faces (the usual case on a
+    /// compressed lattice), where the contact torques create energy.
+    Polyhedra,
+}
+
+/// Contacts between cells that are not (or no longer) bonded: a penalty
+/// normal force and Coulomb friction with an elastic tangential spring
+/// (`dem-contact`), between the elements' packing spheres (default) or their
+/// convex cells (docs/model.md, "Contacts"). Absent: no contact detection at
+/// all.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
@@ -173,36 +192,52 @@ pub struct ContactSpec {
     #[serde(default = "default_contact_friction")]
     pub friction_coefficient: f64,
     /// Factor on the normal stiffness `k_n = E0 pi r_i r_j / (r_i + r_j)`
-    /// (`r` the cells' equivalent radii): `A_c = stiffness_factor pi r_i r_j`
-    /// (> 0). The tangential stiffness is `k_n / (2 (1 + nu))`.
+    /// (`r` the sphere radii, or the cells' equivalent radii with
+    /// `polyhedra`): `A_c = stiffness_factor pi r_i r_j` (> 0). The
+    /// tangential stiffness is `k_n / (2 (1 + nu))`.
     #[serde(default = "one")]
     pub stiffness_factor: f64,
     /// Penetration a contact ignores, relative to `r_i + r_j` (>= 0, < 0.1):
-    /// the force is `k_n (d - d_0)`, `d_0 = depth_tolerance (r_i + r_j)`. Cells
-    /// that share a facet without a bond touch at round-off depth; below this
-    /// compressive strain across the facet they exert nothing, so an intact
-    /// lattice in compression is not stiffened by its unbonded neighbours.
+    /// the force is `k_n (d - d_0)`, `d_0 = depth_tolerance (r_i + r_j)`.
+    /// With `polyhedra`, cells that share a facet without a bond touch at
+    /// round-off depth; below this compressive strain across the facet they
+    /// exert nothing, so an intact lattice in compression is not stiffened by
+    /// its unbonded neighbours.
     #[serde(default = "default_depth_tolerance")]
     pub depth_tolerance: f64,
-    /// Broad-phase margin, relative to the mean equivalent cell radius
-    /// (>= 0): candidate pairs are rebuilt when an element has moved more
-    /// than half of it.
+    /// Broad-phase margin, relative to the mean contact radius (>= 0):
+    /// candidate pairs are rebuilt when an element has moved more than half
+    /// of it.
     #[serde(default = "default_contact_margin")]
     pub margin: f64,
     /// Whether the pair of a broken bond (`D = 1`) becomes a contact
-    /// candidate; intact and damaged bonds never are.
-    #[serde(default = "yes")]
-    pub broken_bonds: bool,
+    /// candidate; intact and damaged bonds never are. Absent: true without
+    /// `model.closure`, false with it (the closure of eq. 10 already carries
+    /// a broken bond in compression; both together would count it twice).
+    #[serde(default)]
+    pub broken_bonds: Option<bool>,
+    /// The contact body of each element.
+    #[serde(default)]
+    pub geometry: ContactGeometrySpec,
+}
+
+impl ContactSpec {
+    /// The effective `broken_bonds` in a scene with (`closure`) or without
+    /// crack closure.
+    pub fn broken_bonds(&self, closure: bool) -> bool {
+        self.broken_bonds.unwrap_or(!closure)
+    }
 }
 
 impl Default for ContactSpec {
     fn default() -> Self {
         Self {
+            geometry: ContactGeometrySpec::default(),
             friction_coefficient: default_contact_friction(),
             stiffness_factor: 1.0,
             depth_tolerance: default_depth_tolerance(),
             margin: default_contact_margin(),
-            broken_bonds: true,
+            broken_bonds: None,
         }
     }
 }
@@ -848,7 +883,7 @@ mod tests {
                 stiffness_factor: 0.0,
                 depth_tolerance: 0.5,
                 margin: f64::NAN,
-                broken_bonds: true,
+                ..Default::default()
             }),
             ..Default::default()
         };
@@ -864,5 +899,17 @@ mod tests {
         );
         let r: Result<ContactSpec, _> = serde_json::from_str(r#"{"mu": 0.5}"#);
         assert!(r.unwrap_err().to_string().contains("mu"));
+        // Geometry: spheres by default, polyhedra on request.
+        assert_eq!(c.geometry, ContactGeometrySpec::Spheres);
+        let p: ContactSpec = serde_json::from_str(r#"{"geometry": "polyhedra"}"#).unwrap();
+        assert_eq!(p.geometry, ContactGeometrySpec::Polyhedra);
+        let r: Result<ContactSpec, _> = serde_json::from_str(r#"{"geometry": "boxes"}"#);
+        assert!(r.unwrap_err().to_string().contains("spheres"));
+        // broken_bonds: off with closure, on without, unless given.
+        assert!(c.broken_bonds(false) && !c.broken_bonds(true));
+        let on: ContactSpec = serde_json::from_str(r#"{"broken_bonds": true}"#).unwrap();
+        assert!(on.broken_bonds(true));
+        let off: ContactSpec = serde_json::from_str(r#"{"broken_bonds": false}"#).unwrap();
+        assert!(!off.broken_bonds(false));
     }
 }

@@ -5,31 +5,82 @@
 //! contact work at all: [`contact_pass`] returns at once and the element
 //! pass is the one monomorphised without contact loads.
 //!
+//! The contact body of an element is its packing sphere (`geometry:
+//! spheres`, the default: [`dem_contact::evaluate_spheres`], conservative) or
+//! its convex cell (`geometry: polyhedra`: [`dem_contact::evaluate`],
+//! experimental, not energy-consistent between nearly parallel faces).
+//!
 //! With it, every step, after the bond pass and at the same element state:
 //!
 //! 1. the pairs of bonds that broke in that pass join the contact candidates
 //!    (option `broken_bonds`);
-//! 2. [`ContactModel::step`]: broad phase (rebuilt only when an element moved
-//!    more than half the margin), narrow phase on the candidates, normal and
-//!    friction loads, friction history;
+//! 2. [`ContactModel::step_spheres`] or [`ContactModel::step`]: broad phase
+//!    (rebuilt only when a contact body moved more than half the margin),
+//!    narrow phase on the candidates, normal and friction loads, friction
+//!    history;
 //! 3. the loads are summed per element in the contacts' order (sorted pairs),
 //!    so the result does not depend on the thread count; the element pass adds
 //!    them to the bonds' loads.
 
-use dem_contact::{CellShapes, ContactEnergy, ContactHistory, ContactLaw, ContactModel};
+use dem_contact::{
+    CellShapes, ContactEnergy, ContactHistory, ContactLaw, ContactModel, ContactSpheres,
+};
 use dem_damage::BROKEN_DAMAGE;
 use dem_geometry::{InputError, Specimen};
 use glam::{DQuat, DVec3};
 
-use crate::config::{ContactSpec, MaterialSpec};
+use crate::config::{ContactGeometrySpec, ContactSpec, MaterialSpec};
 use crate::scene::{BondConst, BondState, Elements, Scene};
 
-/// Contacts of a scene: the cells' shapes, the law, the broad phase and the
+/// The contact bodies of the elements, in each element's body frame.
+#[derive(Clone, Debug)]
+pub enum ContactBodies {
+    /// Packing spheres fixed in the bodies (`geometry: spheres`).
+    Spheres(ContactSpheres),
+    /// Convex cells (`geometry: polyhedra`).
+    Polyhedra(CellShapes),
+}
+
+impl ContactBodies {
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        match self {
+            ContactBodies::Spheres(s) => s.len(),
+            ContactBodies::Polyhedra(p) => p.len(),
+        }
+    }
+
+    /// Whether there is none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The stiffness radius of element `c` (sphere radius, or the cell's
+    /// equivalent radius).
+    pub fn stiffness_radius(&self, c: usize) -> f64 {
+        match self {
+            ContactBodies::Spheres(s) => s.radius(c),
+            ContactBodies::Polyhedra(p) => p.equivalent_radius(c),
+        }
+    }
+
+    /// The largest lever arm of a contact force on element `c` about its
+    /// centre of mass ([`ContactSpheres::lever_arm`], or the cell's bounding
+    /// radius).
+    pub fn lever_arm(&self, c: usize) -> f64 {
+        match self {
+            ContactBodies::Spheres(s) => s.lever_arm(c),
+            ContactBodies::Polyhedra(p) => p.bounding_radius(c),
+        }
+    }
+}
+
+/// Contacts of a scene: the contact bodies, the law, the broad phase and the
 /// friction history, and the per-element loads of the last evaluation.
 #[derive(Clone, Debug)]
 pub struct ContactScene {
-    /// The cells, in each element's body frame.
-    pub shapes: CellShapes,
+    /// The contact bodies, in each element's body frame.
+    pub bodies: ContactBodies,
     /// Law, broad phase and friction history.
     pub model: ContactModel,
     /// Whether broken bonds' pairs become candidates.
@@ -51,28 +102,42 @@ pub struct ContactScene {
 }
 
 impl ContactScene {
-    /// Builds the component from the specimen's cell polyhedra (world frame at
-    /// preparation, brought to each element's body frame), with every bond's
-    /// pair excluded. Errors carry the JSON path `model.contact` (or
-    /// `specimen` for a cell that is not a convex polyhedron).
+    /// Builds the component from the specimen's packing spheres or cell
+    /// polyhedra (world frame at preparation, brought to each element's body
+    /// frame: a sphere centre `s` is stored as `o_b = R^T (s - x)`), with every
+    /// bond's pair excluded; `closure`: whether the scene has crack closure
+    /// (the default of `broken_bonds`). Errors carry the JSON path
+    /// `model.contact` (or `specimen` for a cell that is not a convex
+    /// polyhedron, or an invalid sphere).
     pub fn new(
         specimen: &Specimen,
         spec: &ContactSpec,
         material: &MaterialSpec,
         constant: &[BondConst],
+        closure: bool,
     ) -> Result<Self, Vec<InputError>> {
         let el = &specimen.elements;
         let cells = &specimen.cells;
-        let shapes = CellShapes::from_world_vertices(
-            &cells.vertices,
-            &cells.vertex_start,
-            &el.centroid,
-            &el.orientation,
-        )
+        let bodies = match spec.geometry {
+            ContactGeometrySpec::Spheres => ContactSpheres::from_world(
+                &el.sphere_centre,
+                &el.radius,
+                &el.centroid,
+                &el.orientation,
+            )
+            .map(ContactBodies::Spheres),
+            ContactGeometrySpec::Polyhedra => CellShapes::from_world_vertices(
+                &cells.vertices,
+                &cells.vertex_start,
+                &el.centroid,
+                &el.orientation,
+            )
+            .map(ContactBodies::Polyhedra),
+        }
         .map_err(|e| {
             vec![InputError {
                 path: "specimen".into(),
-                reason: format!("contacts need convex cells: {e}"),
+                reason: format!("contact bodies: {e}"),
             }]
         })?;
         let param = |e: dem_contact::ContactError| {
@@ -85,11 +150,11 @@ impl ContactScene {
             .map_err(param)?;
         law.area_factor = spec.stiffness_factor;
         law.depth_tolerance = spec.depth_tolerance;
-        let n = shapes.len();
+        let n = bodies.len();
         let mean_r = if n == 0 {
             0.0
         } else {
-            (0..n).map(|c| shapes.equivalent_radius(c)).sum::<f64>() / n as f64
+            (0..n).map(|c| bodies.stiffness_radius(c)).sum::<f64>() / n as f64
         };
         let mut model = ContactModel::new(law, spec.margin * mean_r).map_err(param)?;
         model
@@ -103,9 +168,9 @@ impl ContactScene {
                 .count() as u32;
         }
         Ok(ContactScene {
-            shapes,
+            bodies,
             model,
-            broken_bonds: spec.broken_bonds,
+            broken_bonds: spec.broken_bonds(closure),
             released: vec![false; constant.len()],
             facet_neighbours,
             force: vec![DVec3::ZERO; n],
@@ -136,7 +201,10 @@ impl ContactScene {
     /// Evaluates the contacts at the given element state and sums their
     /// loads per element (contacts' order: deterministic).
     pub fn evaluate(&mut self, position: &[DVec3], orientation: &[DQuat]) -> ContactEnergy {
-        let step = self.model.step(&self.shapes, position, orientation);
+        let step = match &self.bodies {
+            ContactBodies::Spheres(s) => self.model.step_spheres(s, position, orientation),
+            ContactBodies::Polyhedra(p) => self.model.step(p, position, orientation),
+        };
         self.force.iter_mut().for_each(|f| *f = DVec3::ZERO);
         self.torque.iter_mut().for_each(|t| *t = DVec3::ZERO);
         step.accumulate(&mut self.force, &mut self.torque);
@@ -173,21 +241,21 @@ impl ContactScene {
     /// Per element, the largest contact stiffness it can see:
     /// `k_e = k_n(r_e, r_max)` (`k_n` grows with both radii), with its
     /// squared frequencies against the mass (translation; `k_t < k_n`) and
-    /// against the smallest principal inertia with the lever arm of the
-    /// bounding radius `rho_e` (`k_e rho_e^2` bounds the rotational stiffness
-    /// of one contact, normal and tangential springs together), and the
+    /// against the smallest principal inertia with the largest lever arm
+    /// `rho_e` ([`ContactBodies::lever_arm`]; `k_e rho_e^2` bounds the
+    /// rotational stiffness of one contact, normal and tangential springs
+    /// together), and the
     /// number of facet neighbours (the contacts an element of a broken
     /// lattice may have at once).
     pub fn element_frequencies(&self, elements: &Elements) -> Vec<(f64, f64, u32)> {
         let law = &self.model.law;
-        let n = self.shapes.len();
-        let r_max = (0..n)
-            .map(|c| self.shapes.equivalent_radius(c))
-            .fold(0.0, f64::max);
+        let b = &self.bodies;
+        let n = b.len();
+        let r_max = (0..n).map(|c| b.stiffness_radius(c)).fold(0.0, f64::max);
         (0..n)
             .map(|e| {
-                let k = law.normal_stiffness(self.shapes.equivalent_radius(e), r_max);
-                let rho = self.shapes.bounding_radius(e);
+                let k = law.normal_stiffness(b.stiffness_radius(e), r_max);
+                let rho = b.lever_arm(e);
                 (
                     k / elements.mass[e],
                     k * rho * rho / elements.inertia[e].min_element(),

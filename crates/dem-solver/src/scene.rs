@@ -595,7 +595,13 @@ impl Scene {
             return Err(errors);
         }
         let contact = match &model.contact {
-            Some(spec) => Some(ContactScene::new(specimen, spec, material, &constant)?),
+            Some(spec) => Some(ContactScene::new(
+                specimen,
+                spec,
+                material,
+                &constant,
+                components.closure,
+            )?),
             None => None,
         };
         let (dt, mass_scaling) = match solver.mode {
