@@ -8,6 +8,7 @@
 
 mod analysis;
 mod bench;
+mod contact;
 mod cyclic;
 mod elastic;
 mod figures;
@@ -46,13 +47,14 @@ enum Cmd {
 }
 
 /// The checks, in the order they run.
-const CHECKS: [&str; 6] = [
+const CHECKS: [&str; 7] = [
     "elastic",
     "tension",
     "compression",
     "cyclic",
     "sweep",
     "stability",
+    "contact",
 ];
 
 #[derive(clap::Args)]
@@ -67,7 +69,7 @@ struct ValidateArgs {
     #[arg(long)]
     sweep_small: bool,
     /// Run only these checks (comma-separated): elastic, tension,
-    /// compression, cyclic, sweep, stability.
+    /// compression, cyclic, sweep, stability, contact.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
     /// The report (default: docs/validation.md for --full,
@@ -271,6 +273,7 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             "cyclic" => cyclic::run(&mut runner, &mut report, &plan),
             "sweep" => sweep::run(&mut runner, &mut report, &plan.sweep),
             "stability" => stability::run(&mut runner, &mut report),
+            "contact" => contact::run(&mut runner, &mut report),
             _ => unreachable!(),
         }
         timings.push((c.to_string(), t.elapsed().as_secs_f64()));

@@ -1,0 +1,299 @@
+//! Check 7: contacts and friction (issue 8). A sliding block on a plane
+//! (in-process, `dem-contact` alone), the cyclic test without friction, with
+//! crack-lip friction and with contacts and friction (Figure 5: inelastic
+//! strain and energy per cycle against damage), and the compression test
+//! with contacts on. The specimen runs use the ~500-element cases of
+//! `cases/small` in both modes (a few minutes).
+
+use std::fmt::Write as _;
+
+use dem_contact::{ContactLaw, ContactModel, ContactSpheres};
+use glam::{DQuat, DVec3};
+use serde_json::json;
+
+use crate::cyclic::{cycles, truncate_cycles};
+use crate::report::{Report, Verdict, table};
+use crate::runner::{Run, Runner, set};
+
+/// Friction coefficient of the friction runs (concrete on concrete ~0.5-0.7).
+const MU: f64 = 0.5;
+
+/// Cycles of the cyclic runs (the small case has 7; the last ones carry D > 0.6).
+const CYCLES: usize = 7;
+
+/// The sliding block: a small sphere pressed on a large one (the plane) and
+/// dragged tangentially. Returns (steady F_t / (mu N), W_friction / (mu N
+/// slip), external work / (spring energy + friction work)), all 1 when exact.
+fn sliding_block() -> Result<(f64, f64, f64), String> {
+    // The plane is a sphere of radius 100 m: over the drive (~1e-4 m) the
+    // normal tilts by 1e-6 and N changes by ~5e-6 (depth u^2/2r of 1e-5).
+    let (r_plane, r_block, depth) = (100.0, 1e-2, 1e-5);
+    let spheres = ContactSpheres::new(vec![DVec3::ZERO; 2], vec![r_plane, r_block])
+        .map_err(|e| e.to_string())?;
+    let mut law = ContactLaw::new(30e9, 0.2, MU).map_err(|e| e.to_string())?;
+    law.depth_tolerance = 0.0;
+    let mut model = ContactModel::new(law, 0.1).map_err(|e| e.to_string())?;
+    let q = [DQuat::IDENTITY; 2];
+    let base = DVec3::new(0.0, 0.0, r_plane + r_block - depth);
+    // The tangential spring runs between the sphere surfaces; over a drive
+    // small against the radii, the normal stays along z to O(u/r).
+    let step0 = model.step_spheres(&spheres, &[DVec3::ZERO, base], &q);
+    let c0 = step0
+        .contacts
+        .first()
+        .ok_or("the block does not touch the plane")?;
+    let n_force = c0.normal_force;
+    let limit = MU * n_force;
+    let k_t = law.tangential_stiffness(r_plane, r_block);
+    let u_y = limit / k_t;
+    let du = u_y / 32.0;
+    let (mut w_fric, mut w_ext, mut f_prev, mut f_t, mut e_t) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let steps = 256;
+    for k in 1..=steps {
+        let x = base + DVec3::X * (k as f64 * du);
+        let step = model.step_spheres(&spheres, &[DVec3::ZERO, x], &q);
+        let c = step.contacts.first().ok_or("contact lost while sliding")?;
+        f_t = -c.tangential_force.x;
+        w_fric += c.friction_work;
+        w_ext += 0.5 * (f_prev + f_t) * du;
+        f_prev = f_t;
+        e_t = c.tangential_energy;
+    }
+    let slip = steps as f64 * du - u_y;
+    Ok((f_t / limit, w_fric / (limit * slip), w_ext / (e_t + w_fric)))
+}
+
+/// What a run dissipated by friction and its balance.
+fn friction_and_balance(r: &Run) -> (f64, f64) {
+    let s = &r.series;
+    (
+        s.last().map_or(f64::NAN, |x| x.w_friction_j),
+        s.iter().map(|x| x.balance_error.abs()).fold(0.0, f64::max),
+    )
+}
+
+/// Check 7.
+pub fn run(runner: &mut Runner, report: &mut Report) {
+    let mut body = String::new();
+    match sliding_block() {
+        Ok((force, work, balance)) => {
+            let _ = writeln!(
+                body,
+                "**Sliding block.** A sphere of radius 10 mm pressed 10 um into one of 100 m (the plane: \
+                 `dem-contact`, sphere geometry, E 30 GPa, nu 0.2, mu {MU}) and dragged 8 x its stick \
+                 displacement in 256 steps: steady tangential force / (mu N) = {force:.12}, friction work / \
+                 (mu N x slip) = {work:.12}, external work / (tangential spring energy + friction work) = \
+                 {balance:.12}.\n"
+            );
+            let ok = [force, work, balance]
+                .iter()
+                .all(|v| (v - 1.0).abs() < 1e-5);
+            report.check(
+                "7a",
+                "sliding block: F_t/(mu N), W_friction/(mu N slip), W_ext/(E_spring + W_friction)",
+                format!("{force:.10}, {work:.10}, {balance:.10}"),
+                "1, 1, 1 (Coulomb law with an elastic spring), PASS within 1e-5 (the curvature of the 100 m plane moves N by ~5e-6)".into(),
+                Verdict::of(ok),
+            );
+        }
+        Err(e) => report.check("7a", "sliding block", e, String::new(), Verdict::Fail),
+    }
+
+    // Cyclic test: no friction, crack-lip friction, contacts with friction.
+    let base = match runner.case("cases/small/cyclic_tc.json") {
+        Ok(c) => c,
+        Err(e) => {
+            report.check(
+                "7b",
+                "cyclic with friction",
+                e,
+                String::new(),
+                Verdict::Fail,
+            );
+            report.section("7. Contacts and friction", body);
+            return;
+        }
+    };
+    let mut base = base;
+    truncate_cycles(&mut base, CYCLES);
+    let mut lips = base.clone();
+    set(&mut lips, "model.closure.friction_coefficient", json!(MU));
+    let mut contacts = lips.clone();
+    set(
+        &mut contacts,
+        "model.contact",
+        json!({"friction_coefficient": MU}),
+    );
+    let variants = [
+        (
+            "no friction",
+            runner.run_or_cap("contact/cyclic_plain", &base),
+        ),
+        (
+            "crack-lip friction",
+            runner.run_or_cap("contact/cyclic_lip_friction", &lips),
+        ),
+        (
+            "crack-lip friction + contacts",
+            runner.run_or_cap("contact/cyclic_contacts", &contacts),
+        ),
+    ];
+    let mut rows = Vec::new();
+    let mut high_damage = Vec::new();
+    for (label, r) in &variants {
+        if !r.ok() {
+            rows.push(vec![label.to_string(), r.outcome()]);
+            continue;
+        }
+        let (_, cs) = cycles(r);
+        let (w_f, bal) = friction_and_balance(r);
+        let s = &r.series;
+        // Energy dissipated per cycle (damage + friction), from the series.
+        let seg_end = |seg: usize| {
+            s.iter()
+                .rev()
+                .find(|x| x.segment == seg)
+                .map_or(f64::NAN, |x| x.w_damage_j + x.w_friction_j)
+        };
+        let mut prev = 0.0;
+        let per_cycle: Vec<String> = cs
+            .iter()
+            .map(|c| {
+                let e = seg_end(2 * c.index - 1);
+                let d = e - prev;
+                prev = e;
+                format!(
+                    "{}: D {:.2}, eps0 {:.2e}, {:.1} mJ",
+                    c.index,
+                    1.0 - c.unload_ratio,
+                    c.eps0,
+                    d * 1e3
+                )
+            })
+            .collect();
+        let worst_high = cs
+            .iter()
+            .filter(|c| 1.0 - c.unload_ratio > 0.6)
+            .map(|c| c.eps0)
+            .fold(0.0, f64::max);
+        high_damage.push((label.to_string(), worst_high));
+        rows.push(vec![
+            label.to_string(),
+            format!("{:.1}", r.runtime()),
+            format!("{:.3e}", s.last().map_or(f64::NAN, |x| x.w_damage_j)),
+            format!("{w_f:.3e}"),
+            format!("{bal:.2e}"),
+            format!("{worst_high:.2e}"),
+            per_cycle.join("; "),
+        ]);
+        report.check(
+            match *label {
+                "no friction" => "7b",
+                "crack-lip friction" => "7c",
+                _ => "7d",
+            },
+            &format!("cyclic (small), {label}: completed, balance error, friction work booked"),
+            format!(
+                "{}, max balance error {bal:.2e}, W_friction {w_f:.3e} J",
+                r.outcome()
+            ),
+            if *label == "no friction" {
+                "completes, balance < 1 %, W_friction = 0".into()
+            } else {
+                "completes, balance < 1 %, W_friction > 0".into()
+            },
+            Verdict::of(
+                bal < 0.01
+                    && if *label == "no friction" {
+                        w_f == 0.0
+                    } else {
+                        w_f > 0.0
+                    },
+            ),
+        );
+    }
+    let _ = writeln!(
+        body,
+        "**Cyclic test with friction** (`cases/small/cyclic_tc.json`, {CYCLES} cycles, mu = {MU}): as shipped; with \
+         the crack-lip friction of closed bonds (`model.closure.friction_coefficient`); with that and contacts \
+         between unbonded cells (`model.contact`, spheres, same mu). Per cycle: the macroscopic damage \
+         D = 1 - k_unload/k0, the strain at zero stress on unloading (eps0, the inelastic strain) and the \
+         energy dissipated in the cycle (damage + friction). The paper (Figure 5) finds the inelastic strain \
+         too small at D > 0.6 without friction.\n\n{}",
+        table(
+            &[
+                "variant",
+                "run time (s)",
+                "W_damage (J)",
+                "W_friction (J)",
+                "max balance error",
+                "largest eps0 at D > 0.6",
+                "per cycle",
+            ],
+            &rows
+        )
+    );
+    if let (Some(plain), Some(best)) = (
+        high_damage.first().map(|h| h.1),
+        high_damage.iter().skip(1).map(|h| h.1).reduce(f64::max),
+    ) {
+        report.check(
+            "7e",
+            "inelastic strain at D > 0.6: with friction / without",
+            format!("{:.2e} / {:.2e}", best, plain),
+            "report-only: does friction close the paper's gap at D > 0.6?".into(),
+            Verdict::Info,
+        );
+    }
+
+    // Compression with contacts.
+    match (
+        runner.case("cases/small/compression_contact.json"),
+        runner.case("cases/small/compression_monotonic.json"),
+    ) {
+        (Ok(with), Ok(without)) => {
+            let rw = runner.run_or_cap("contact/compression_contacts", &with);
+            let ro = runner.run_or_cap("contact/compression_plain", &without);
+            let fc = |r: &Run| -r.s("min_stress_pa");
+            let (_, bal) = friction_and_balance(&rw);
+            let _ = writeln!(
+                body,
+                "**Compression with contacts** (`cases/small/compression_contact.json` against \
+                 `cases/small/compression_monotonic.json`, glued platens, to strain -4e-3): min stress {:.1} MPa \
+                 with contacts ({} contacts at the end, {} broken bonds, {:.1} s), {:.1} MPa without ({:.1} s); \
+                 max balance error with contacts {bal:.2e}.\n",
+                fc(&rw) * 1e-6,
+                rw.s("contacts_at_end"),
+                rw.series.last().map_or(0, |x| x.broken_bonds),
+                rw.runtime(),
+                fc(&ro) * 1e-6,
+                ro.runtime(),
+            );
+            report.check(
+                "7f",
+                "compression (small) with contacts: completed, balance error",
+                format!(
+                    "{}, max balance error {bal:.2e}, fc {:.1} MPa (without contacts {:.1})",
+                    rw.outcome(),
+                    fc(&rw) * 1e-6,
+                    fc(&ro) * 1e-6
+                ),
+                "completes, balance < 1 %".into(),
+                Verdict::of(rw.ok() && bal < 0.01),
+            );
+        }
+        (Err(e), _) | (_, Err(e)) => report.check(
+            "7f",
+            "compression with contacts",
+            e,
+            String::new(),
+            Verdict::Fail,
+        ),
+    }
+    let _ = writeln!(
+        body,
+        "`{}` reproduces this section.\n",
+        report.command_for("contact")
+    );
+    report.section("7. Contacts and friction", body);
+}
