@@ -64,13 +64,31 @@ impl ContactBodies {
         }
     }
 
-    /// The largest lever arm of a contact force on element `c` about its
-    /// centre of mass ([`ContactSpheres::lever_arm`], or the cell's bounding
-    /// radius).
-    pub fn lever_arm(&self, c: usize) -> f64 {
+    /// A bound on the rotational stiffness (N m / rad) of one contact of
+    /// normal stiffness `k_n` on element `c` about its centre of mass, under
+    /// `law`. Polyhedra: `k_n rho^2`, `rho` the bounding radius (normal and
+    /// tangential forces at a point up to `rho` away). Spheres: the normal
+    /// force acts at the sphere centre, lever `|o|` (the centre's offset,
+    /// [`ContactSpheres::offset`]), the tangential one at the surface, lever
+    /// `|o| + R`: `k_n |o|^2 + k_t (|o| + R)^2` (`k_t = 0` without friction;
+    /// the geometric term `F_n (|o| + |o|^2 / L)` is smaller by the contact
+    /// strain `(d - d_0) / L`).
+    pub fn rotational_stiffness(&self, c: usize, k_n: f64, law: &ContactLaw) -> f64 {
         match self {
-            ContactBodies::Spheres(s) => s.lever_arm(c),
-            ContactBodies::Polyhedra(p) => p.bounding_radius(c),
+            ContactBodies::Spheres(s) => {
+                let o = s.offset(c).length();
+                let rho = s.lever_arm(c);
+                let kt = if law.has_friction() {
+                    law.tangential_ratio * k_n
+                } else {
+                    0.0
+                };
+                k_n * o * o + kt * rho * rho
+            }
+            ContactBodies::Polyhedra(p) => {
+                let rho = p.bounding_radius(c);
+                k_n * rho * rho
+            }
         }
     }
 }
@@ -241,11 +259,9 @@ impl ContactScene {
     /// Per element, the largest contact stiffness it can see:
     /// `k_e = k_n(r_e, r_max)` (`k_n` grows with both radii), with its
     /// squared frequencies against the mass (translation; `k_t < k_n`) and
-    /// against the smallest principal inertia with the largest lever arm
-    /// `rho_e` ([`ContactBodies::lever_arm`]; `k_e rho_e^2` bounds the
-    /// rotational stiffness of one contact, normal and tangential springs
-    /// together), and the
-    /// number of facet neighbours (the contacts an element of a broken
+    /// against the smallest principal inertia with the rotational stiffness
+    /// bound of one contact ([`ContactBodies::rotational_stiffness`]), and
+    /// the number of facet neighbours (the contacts an element of a broken
     /// lattice may have at once).
     pub fn element_frequencies(&self, elements: &Elements) -> Vec<(f64, f64, u32)> {
         let law = &self.model.law;
@@ -255,10 +271,9 @@ impl ContactScene {
         (0..n)
             .map(|e| {
                 let k = law.normal_stiffness(b.stiffness_radius(e), r_max);
-                let rho = b.lever_arm(e);
                 (
                     k / elements.mass[e],
-                    k * rho * rho / elements.inertia[e].min_element(),
+                    b.rotational_stiffness(e, k, law) / elements.inertia[e].min_element(),
                     self.facet_neighbours[e].max(1),
                 )
             })
