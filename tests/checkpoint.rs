@@ -45,13 +45,13 @@ fn a_killed_run_with_contacts_resumes_to_the_same_series_bit_for_bit() {
         "contact": {"friction_coefficient": 0.5, "depth_tolerance": 1e-9}
     });
     c["loading"] = serde_json::json!({
-        "strain_rate": 4.0,
+        "strain_rate": 2.0,
         "path": [{"kind": "strain", "target": -3.0e-3}]
     });
     c["output"] = serde_json::json!({"max_steps_between_rows": 100, "plot": false});
     let (a, _) = kill_and_resume(
         &c,
-        5000,
+        6000,
         &[
             "steps",
             "min_stress_pa",
