@@ -55,6 +55,10 @@ pub struct BenchArgs {
     /// Prepare the specimens again even when cached.
     #[arg(long)]
     fresh: bool,
+    /// Packing relaxation of the benchmark specimens: dynamic (the default of
+    /// the cases) or uniform_shrink (closed form, much cheaper at 1M).
+    #[arg(long, default_value = "dynamic")]
+    relaxation: String,
     /// Repetitions of each kernel measurement (median; default 5).
     #[arg(long, default_value_t = 5)]
     reps: usize,
@@ -131,9 +135,14 @@ pub fn provenance(root: &Path, command: &str) -> String {
         .ok()
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_default();
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|t| t.split_whitespace().take(3).collect::<Vec<_>>().join(" / "))
+        .unwrap_or_else(|| "?".into());
     format!(
         "Command: `{command}`. Machine: {cores} cores ({cpu}), {mem}, {}, shared with other work \
-         (timings are noisy: medians, and ratios taken within one run). Commit `{commit}`{}. {date}.\n",
+         (timings are noisy: medians, and ratios taken within one run); load average at the end of \
+         the run {load} (1 / 5 / 15 min). Commit `{commit}`{}. {date}.\n",
         std::env::consts::OS,
         if dirty.is_empty() || dirty == "unknown" {
             String::new()
@@ -271,10 +280,17 @@ fn measure(
     steps: u64,
     reps: usize,
     fresh: bool,
+    relaxation: &str,
 ) -> Result<Size, String> {
     let t = Instant::now();
-    let dem = cache.join(format!("prism_{n}.dem"));
-    let record = cache.join(format!("prism_{n}.prep.json"));
+    let tag = if relaxation == "dynamic" {
+        String::new()
+    } else {
+        format!("_{relaxation}")
+    };
+    let dem = cache.join(format!("prism_{n}{tag}.dem"));
+    let record = cache.join(format!("prism_{n}{tag}.prep.json"));
+    let relax = ("STEP_BENCH_RELAXATION", relaxation);
     let mut prepared_now = false;
     if fresh || !dem.exists() || !record.exists() {
         eprintln!("== {n} elements: preparing (child process)");
@@ -284,12 +300,16 @@ fn measure(
             n,
             steps,
             reps,
-            &[("STEP_BENCH_PREPARE_ONLY", "1"), ("STEP_BENCH_FRESH", "1")],
+            &[
+                ("STEP_BENCH_PREPARE_ONLY", "1"),
+                ("STEP_BENCH_FRESH", "1"),
+                relax,
+            ],
         )?;
         prepared_now = true;
     }
     eprintln!("== {n} elements: {steps} steps x {reps} repetitions per configuration");
-    let lines = step_bench(bin, cache, n, steps, reps, &[])?;
+    let lines = step_bench(bin, cache, n, steps, reps, &[relax])?;
     let pick = |key: &str| {
         lines
             .iter()
@@ -338,6 +358,16 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 s.prep_s(),
                 if s.prepared_now { "" } else { " (cached)" }
             ),
+            format!(
+                "{:.1} / {:.1} / {:.1}",
+                num(prep, "packing_s"),
+                num(prep, "tessellation_s"),
+                num(prep, "bonds_s")
+            ),
+            prep["relaxation"]
+                .as_str()
+                .unwrap_or("dynamic")
+                .to_lowercase(),
             mib(num(prep, "prep_peak_kib")),
             mib(peak),
             format!("{:.0}", peak * 1024.0 / s.elements),
@@ -412,6 +442,8 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 "elements",
                 "bonds",
                 "preparation (s)",
+                "packing / Voronoi / bonds (s)",
+                "packing relaxation",
                 "preparation peak (MiB)",
                 "stepping peak (MiB)",
                 "bytes / element",
@@ -730,11 +762,14 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             command.push_str(flag);
         }
     }
+    if args.relaxation != "dynamic" {
+        let _ = write!(command, " --relaxation {}", args.relaxation);
+    }
     if !args.sizes.is_empty() {
         let s: Vec<String> = args.sizes.iter().map(usize::to_string).collect();
         let _ = write!(command, " --sizes {}", s.join(","));
     }
-    let mut sections: Vec<(&str, &str, String)> = Vec::new();
+    let mut sections: Vec<(String, String)> = Vec::new();
 
     if !args.no_kernel && !args.million {
         let sizes = if !args.sizes.is_empty() {
@@ -745,25 +780,41 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             vec![5000, 50_000, 500_000]
         };
         let mut measured = Vec::new();
+        let mut failed = String::new();
         for &n in &sizes {
-            measured.push(measure(
+            match measure(
                 &bin,
                 &cache,
                 n,
                 steps_for(n),
                 args.reps,
                 args.fresh,
-            )?);
+                &args.relaxation,
+            ) {
+                Ok(s) => measured.push(s),
+                // Keep the sizes measured so far.
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    let _ = writeln!(failed, "\n{n} elements: not measured ({e}).");
+                }
+            }
         }
-        let tables = kernel_tables(&measured);
+        let tables = kernel_tables(&measured) + &failed;
         println!("\n{tables}");
         let mut goals = Vec::new();
         kernel_goals(&measured, &mut goals);
+        let (name, title) = if args.relaxation == "dynamic" {
+            ("bench-kernel".to_string(), "Step kernel".to_string())
+        } else {
+            (
+                format!("bench-kernel-{}", args.relaxation),
+                format!("Step kernel, `{}` packing relaxation", args.relaxation),
+            )
+        };
         sections.push((
-            "bench-kernel",
-            "Step kernel",
+            name,
             format!(
-                "## Step kernel\n\n{}\n{tables}\n{}",
+                "## {title}\n\n{}\n{tables}\n{}",
                 provenance(&root, &command),
                 goals_table(&goals)
             ),
@@ -772,7 +823,17 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
 
     if args.million {
         let n = 1_000_000;
-        let s = measure(&bin, &cache, n, 3, 1, args.fresh)?;
+        let s = measure(&bin, &cache, n, 3, 1, args.fresh, &args.relaxation)?;
+        let relaxation = format!(
+            "Packing relaxation `{}`{}.",
+            args.relaxation,
+            if args.relaxation == "dynamic" {
+                ""
+            } else {
+                " (the cases' default is `dynamic`, whose preparation at 500,000 elements did not end in \
+                 43 min on this machine)"
+            }
+        );
         let tables = kernel_tables(std::slice::from_ref(&s));
         println!("\n{tables}");
         let mut goals = Vec::new();
@@ -791,10 +852,9 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         );
         kernel_goals(std::slice::from_ref(&s), &mut goals);
         sections.push((
-            "bench-million",
-            "One million elements",
+            "bench-million".into(),
             format!(
-                "## One million elements\n\n{}\nThree steps per configuration, one repetition.\n\n{tables}\n{}",
+                "## One million elements\n\n{}\nThree steps per configuration, one repetition. {relaxation}\n\n{tables}\n{}",
                 provenance(&root, &command),
                 goals_table(&goals)
             ),
@@ -812,8 +872,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             ("bench-cyclic", "Cyclic case")
         };
         sections.push((
-            name,
-            title,
+            name.into(),
             format!(
                 "## {title}\n\n{}\n{body}\n{}",
                 provenance(&root, &command),
@@ -823,7 +882,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
     }
 
     if let Some(path) = &args.report {
-        for (name, _, body) in &sections {
+        for (name, body) in &sections {
             update_section(path, "Performance", name, body)?;
         }
         eprintln!("== report: {}", path.display());

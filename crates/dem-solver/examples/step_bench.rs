@@ -15,6 +15,9 @@
 //! * `STEP_BENCH_PREPARE_ONLY=1`: prepare (or load) the specimen and stop, so
 //!   a later process's peak memory is that of the stepping alone.
 //! * `STEP_BENCH_FRESH=1`: prepare again even when the cache holds the specimen.
+//! * `STEP_BENCH_RELAXATION=uniform_shrink`: prepare with the closed-form
+//!   relaxation of the packing instead of the default dynamic one (cached
+//!   as `prism_N_uniform_shrink.dem`).
 //!
 //! A fresh preparation writes `prism_N.prep.json` next to the cached
 //! specimen (its wall time and the preparing process's peak memory); every
@@ -26,7 +29,7 @@
 use std::path::PathBuf;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
-use dem_geometry::{Specimen, SpecimenSpec};
+use dem_geometry::{Relaxation, Specimen, SpecimenSpec};
 use dem_solver::Simulation;
 use dem_solver::config::{
     ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
@@ -56,9 +59,19 @@ fn main() {
     let steps: u64 = args.get(2).map_or(200, |a| a.parse().expect("steps"));
     let cache = PathBuf::from(args.get(3).map_or("target/bench-specimens", |s| s.as_str()));
     std::fs::create_dir_all(&cache).unwrap();
-    let file = cache.join(format!("prism_{n}.dem"));
-    let sidecar = cache.join(format!("prism_{n}.prep.json"));
-    let spec = SpecimenSpec::model_prism(n);
+    let mut spec = SpecimenSpec::model_prism(n);
+    // `STEP_BENCH_RELAXATION=uniform_shrink`: the closed-form relaxation
+    // instead of the default dynamic one (much cheaper at large N).
+    let tag = match std::env::var("STEP_BENCH_RELAXATION").as_deref() {
+        Ok("uniform_shrink") => {
+            spec.packing.relaxation = Relaxation::UniformShrink;
+            "_uniform_shrink"
+        }
+        Ok("dynamic") | Err(_) => "",
+        Ok(other) => panic!("STEP_BENCH_RELAXATION={other}: dynamic or uniform_shrink"),
+    };
+    let file = cache.join(format!("prism_{n}{tag}.dem"));
+    let sidecar = cache.join(format!("prism_{n}{tag}.prep.json"));
     let fresh = std::env::var_os("STEP_BENCH_FRESH").is_some_and(|v| v == "1");
     let rss_start = status_kib("VmRSS:");
     let t = Instant::now();
@@ -70,7 +83,7 @@ fn main() {
     let (specimen, source) = match cached {
         Some(s) => (s, "cache"),
         None => {
-            let s = dem_geometry::prepare(&spec).expect("prepare");
+            let (s, stages) = dem_geometry::prepare_timed(&spec).expect("prepare");
             let prep_s = t.elapsed().as_secs_f64();
             s.save(&file).expect("save");
             let now = SystemTime::now()
@@ -79,7 +92,11 @@ fn main() {
             std::fs::write(
                 &sidecar,
                 format!(
-                    "{{\"prep_s\": {prep_s:.3}, \"prep_peak_kib\": {}, \"threads\": {}, \"unix_time\": {now}}}\n",
+                    "{{\"prep_s\": {prep_s:.3}, \"packing_s\": {:.3}, \"tessellation_s\": {:.3}, \"bonds_s\": {:.3}, \"relaxation\": \"{:?}\", \"prep_peak_kib\": {}, \"threads\": {}, \"unix_time\": {now}}}\n",
+                    stages.packing,
+                    stages.tessellation,
+                    stages.bonds,
+                    spec.packing.relaxation,
                     status_kib("VmHWM:"),
                     rayon::current_num_threads()
                 ),
