@@ -45,7 +45,8 @@ pub struct BenchArgs {
     /// Skip the kernel table.
     #[arg(long)]
     no_kernel: bool,
-    /// Prepare and step 1,000,000 elements (~20 min on two cores).
+    /// Prepare and step 1,000,000 elements (the preparation alone takes
+    /// hours on two cores: see docs/performance.md).
     #[arg(long)]
     million: bool,
     /// The paper's cyclic case (cases/cyclic_tc.json) in each solver mode
@@ -358,12 +359,16 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 s.prep_s(),
                 if s.prepared_now { "" } else { " (cached)" }
             ),
-            format!(
-                "{:.1} / {:.1} / {:.1}",
-                num(prep, "packing_s"),
-                num(prep, "tessellation_s"),
-                num(prep, "bonds_s")
-            ),
+            if num(prep, "packing_s").is_finite() {
+                format!(
+                    "{:.1} / {:.1} / {:.1}",
+                    num(prep, "packing_s"),
+                    num(prep, "tessellation_s"),
+                    num(prep, "bonds_s")
+                )
+            } else {
+                "– (not recorded)".into()
+            },
             prep["relaxation"]
                 .as_str()
                 .unwrap_or("dynamic")

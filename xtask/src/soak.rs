@@ -258,6 +258,25 @@ pub fn run(args: SoakArgs) -> Result<(), String> {
             c => format!("exit {c:?}"),
         }
     };
+    // Where along the path the run got: the last row of series.csv.
+    let reached = dem_run::output::read_series(&out.join("series.csv"))
+        .ok()
+        .and_then(|v| v.last().cloned())
+        .map_or_else(
+            || "?".into(),
+            |r| {
+                format!(
+                    "segment {} of {} (0-based), gauge strain {:.3e}, stress {:.2} MPa, mean bond damage {:.3}",
+                    r.segment,
+                    crate::runner::get(&case, "loading.path")
+                        .and_then(|p| p.as_array())
+                        .map_or(0, Vec::len),
+                    r.strain,
+                    r.stress_pa * 1e-6,
+                    r.damage_mean
+                )
+            },
+        );
     let rows = vec![
         vec!["elements (packing)".into(), args.elements.to_string()],
         vec!["solver mode".into(), args.mode.clone()],
@@ -272,6 +291,7 @@ pub fn run(args: SoakArgs) -> Result<(), String> {
                 last.step, last.rows
             ),
         ],
+        vec!["last row of series.csv".into(), reached],
         vec![
             "RSS peak before stepping (loading, scene)".into(),
             format!("{:.1} MiB", mib(setup_max)),
