@@ -280,15 +280,7 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
     }
     let wall = t0.elapsed().as_secs_f64();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpu = report::cpu_model();
     // Run-time appendix.
     let mut rows = Vec::new();
     for r in &runner.records {

@@ -196,3 +196,16 @@ pub fn write(path: &Path, header: &Header, report: &Report) -> std::io::Result<(
     }
     std::fs::write(path, s)
 }
+
+/// The CPU model from `/proc/cpuinfo` (for the machine line of a report).
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
