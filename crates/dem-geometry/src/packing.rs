@@ -450,7 +450,9 @@ impl Sim {
                             f.x += if i < j { sr } else { -sr };
                             continue;
                         }
-                        // Branch-free: non-overlapping neighbours contribute zero.
+                        // Branch-free: non-overlapping neighbours contribute
+                        // zero (a skip of them ran 1.6x slower at 5,000 spheres:
+                        // branch mispredictions).
                         let dist = dist2.sqrt();
                         let delta = (sr - dist).max(0.0);
                         f += d * (delta / dist);
