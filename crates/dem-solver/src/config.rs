@@ -412,8 +412,12 @@ fn default_qs_fraction() -> f64 {
     0.8
 }
 
+/// 2, not 4: on the paper's cyclic case (5,000 elements) the relative L2 of
+/// the stress path against the converged explicit reference is 0.77 % at 1
+/// (74,913 steps), 1.71 % at 2 (47,876 steps) and 4.89 % at 4 (33,280
+/// steps): the unloading and reloading at 4 x the rate lag dynamically.
 fn default_speedup() -> f64 {
-    4.0
+    2.0
 }
 
 fn default_critical() -> f64 {
