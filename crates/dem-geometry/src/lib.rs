@@ -29,6 +29,8 @@
 //!    radius (`R_beam = r_mu r_mean`) and `A_vorono`, the shared facet area.
 //!    A contact pair without a shared facet is an error.
 //! 5. **Sets** (MODEL.md 5, 6): bottom/top platen layers and the two gauge planes.
+//! 6. **Edits** ([`edit`], optional, for stability studies): e.g. a few
+//!    bonds made very short without prestrain.
 //!
 //! The result, a [`Specimen`], is saved and loaded as a versioned, checksummed
 //! binary file ([`Specimen::save`], [`Specimen::load`], format in [`io`]) and
@@ -40,6 +42,7 @@
 //! chunks in a fixed order.
 #![deny(missing_docs)]
 
+pub mod edit;
 pub mod error;
 mod grid;
 pub mod io;
@@ -48,6 +51,7 @@ pub mod spec;
 pub mod specimen;
 pub mod voronoi;
 
+pub use edit::{EditsSpec, ShortBondsSpec};
 pub use error::{GeometryError, InputError};
 pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};

@@ -4,6 +4,7 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::edit::EditsSpec;
 use crate::error::{InputError, join_path};
 
 /// Smallest number of spheres accepted by [`SpecimenSpec::validate`]. With
@@ -27,6 +28,10 @@ pub struct SpecimenSpec {
     /// The element sets a test needs (platens, gauge planes; MODEL.md 5).
     #[serde(default)]
     pub sets: SetsSpec,
+    /// Edits of the prepared specimen, for stability studies (absent: none;
+    /// see [`crate::edit`]).
+    #[serde(default, skip_serializing_if = "EditsSpec::is_empty")]
+    pub edits: EditsSpec,
 }
 
 /// The specimen's shape. The box is `[0, size_x] x [0, size_y] x [0, size_z]`;
@@ -239,6 +244,7 @@ impl SpecimenSpec {
             domain: DomainSpec::model_prism(),
             packing: PackingSpec::with_elements(elements),
             sets: SetsSpec::default(),
+            edits: EditsSpec::default(),
         }
     }
 
@@ -408,6 +414,7 @@ impl SpecimenSpec {
                 }
             }
         }
+        errors.extend(self.edits.validate(&join_path(path, "edits")));
         errors
     }
 }

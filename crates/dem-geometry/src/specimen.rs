@@ -406,7 +406,7 @@ pub struct StageTimes {
 }
 
 /// Prepares a specimen (MODEL.md 1): packing -> tessellation -> notches ->
-/// bonds -> sets. Deterministic for `spec.packing.seed`, independent of the
+/// bonds -> sets, then the edits of `spec.edits` ([`crate::edit`]). Deterministic for `spec.packing.seed`, independent of the
 /// rayon thread count.
 pub fn prepare(spec: &SpecimenSpec) -> Result<Specimen, GeometryError> {
     prepare_timed(spec).map(|(s, _)| s)
@@ -430,7 +430,8 @@ pub fn prepare_timed(spec: &SpecimenSpec) -> Result<(Specimen, StageTimes), Geom
         domain.box_max,
     )?;
     let t2 = std::time::Instant::now();
-    let specimen = assemble(spec, domain, &packing, &tess)?;
+    let mut specimen = assemble(spec, domain, &packing, &tess)?;
+    crate::edit::apply(&spec.edits, &mut specimen, "specimen.edits")?;
     let t3 = std::time::Instant::now();
     let times = StageTimes {
         packing: (t1 - t0).as_secs_f64(),
