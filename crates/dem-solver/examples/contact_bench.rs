@@ -56,6 +56,7 @@ fn main() {
         e_mu: 182.29e9,
         nu_mu: 0.3,
         r_mu: 0.6,
+        stiff_bonds: None,
     };
     let loading = LoadingSpec {
         strain_rate: 0.5,

@@ -22,10 +22,62 @@ pub struct MaterialSpec {
     pub nu_mu: f64,
     /// Beam radius ratio, `r_mu`: `R_beam = r_mu (R_i + R_j) / 2`. Paper: 0.6.
     pub r_mu: f64,
+    /// A subset of bonds with a larger Young modulus, for stability studies
+    /// (absent: every bond has `e_mu`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiff_bonds: Option<StiffBondsSpec>,
 }
 
 fn default_density() -> f64 {
     2400.0
+}
+
+/// Some bonds much stiffer than their neighbours (issue 5, check 6e): the
+/// Young modulus of `round(fraction x bonds)` bonds (at least one), chosen
+/// from `seed`, is `factor x e_mu`.
+///
+/// The factor scales `E` only: the shear modulus follows through `nu_mu`
+/// (`G = factor E / (2 (1 + nu_mu))`), the section (`R_beam`, hence `A`, `I`,
+/// `J`) is unchanged, so all six stiffnesses of the beam grow by `factor`. The
+/// damage law of such a bond sees the same `E0 = factor e_mu` (`K_I = E0/L0`,
+/// `K_shear`, `K_bending`, `K_torsion` grow by `factor`) with `G_fI` and
+/// `eps_eI` unchanged: its strength grows by `factor`, its fracture energy
+/// does not, so it may snap back (`2 G <= K delta_e^2`), which
+/// `model.damage.snap_back` decides (refuse, or cap its strength). Closure
+/// (eq. 9-10) scales with the bond's `E0` too. The time step sees the
+/// stiffer bonds (scene frequency bound). Contacts between unbonded cells
+/// and the estimate of the macroscopic modulus (viscous damping, wave
+/// transit time) keep `e_mu`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StiffBondsSpec {
+    /// Fraction of the bonds made stiffer, in (0, 1].
+    pub fraction: f64,
+    /// Factor on `e_mu` of those bonds (finite, > 0; < 1 makes them softer).
+    pub factor: f64,
+    /// Seed of the ChaCha8 stream that chooses them (default 0).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl StiffBondsSpec {
+    /// How many of `bonds` bonds are made stiffer: `round(fraction x bonds)`,
+    /// at least one (and at most `bonds`).
+    pub fn count(&self, bonds: usize) -> usize {
+        ((self.fraction * bonds as f64).round() as usize)
+            .max(1)
+            .min(bonds)
+    }
+
+    /// Per bond, the factor on `e_mu` (1 or `factor`): the bonds are chosen
+    /// by [`dem_geometry::edit::choose`], so deterministically from `seed`.
+    pub fn factors(&self, bonds: usize) -> Vec<f64> {
+        let mut f = vec![1.0; bonds];
+        for k in dem_geometry::edit::choose(bonds, self.count(bonds), self.seed) {
+            f[k] = self.factor;
+        }
+        f
+    }
 }
 
 /// Which area ratio turns `G_fI` into the bond's `G_I` (paper eq. 4, MODEL.md "Paper issues").
@@ -548,7 +600,8 @@ fn finite_positive(errors: &mut Vec<InputError>, path: &str, name: &str, v: f64)
 }
 
 impl MaterialSpec {
-    /// Physical validation: positive moduli and density, `0 < nu < 0.5`, `0 < r_mu <= 1`.
+    /// Physical validation: positive moduli and density, `0 < nu < 0.5`,
+    /// `0 < r_mu <= 1`; stiff bonds: fraction in (0, 1], factor finite and > 0.
     pub fn validate(&self, path: &str) -> Vec<InputError> {
         let mut e = Vec::new();
         finite_positive(&mut e, path, "density", self.density);
@@ -567,6 +620,28 @@ impl MaterialSpec {
                     self.r_mu
                 ),
             });
+        }
+        if let Some(s) = &self.stiff_bonds {
+            let p = format!("{path}.stiff_bonds");
+            if !(s.fraction > 0.0 && s.fraction <= 1.0) {
+                e.push(InputError {
+                    path: format!("{p}.fraction"),
+                    reason: format!(
+                        "must be in (0, 1] (a fraction of the bonds), got {}",
+                        s.fraction
+                    ),
+                });
+            }
+            finite_positive(&mut e, &p, "factor", s.factor);
+            if s.factor.is_finite() && s.factor > 0.0 && !(s.factor * self.e_mu).is_finite() {
+                e.push(InputError {
+                    path: format!("{p}.factor"),
+                    reason: format!(
+                        "factor x e_mu = {:e} x {:e} is not a finite modulus",
+                        s.factor, self.e_mu
+                    ),
+                });
+            }
         }
         e
     }
@@ -832,6 +907,7 @@ mod tests {
             e_mu: -1.0,
             nu_mu: 0.5,
             r_mu: 0.6,
+            stiff_bonds: None,
         };
         let e = m.validate("material");
         assert_eq!(e.len(), 2);

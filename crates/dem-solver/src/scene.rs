@@ -529,9 +529,13 @@ impl Scene {
 
         let b = &specimen.bonds;
         let nb = b.len();
+        // `material.stiff_bonds`: the factor on E0 is folded into each bond's
+        // section and law here, so the step loop is the same with or without.
+        let e_factor = material.stiff_bonds.as_ref().map(|s| s.factors(nb));
         let mut constant = Vec::with_capacity(nb);
         let mut law = Vec::with_capacity(if components.damage { nb } else { 0 });
         let mut law_errors = 0usize;
+        let mut stiff_law_errors = 0usize;
         let mut capped_bonds = 0usize;
         let snap_back = match model.damage.as_ref().map(|d| d.snap_back) {
             Some(SnapBackSpec::CapStrength) => SnapBack::CapStrength,
@@ -541,7 +545,9 @@ impl Scene {
             let (i, j) = (b.i[k] as usize, b.j[k] as usize);
             let l0 = rest.of(b.l0[k], b.l0_free[k]);
             let r_beam = b.r_beam(k, material.r_mu);
-            let section = BeamSection::circular(material.e_mu, material.nu_mu, r_beam, l0);
+            let factor = e_factor.as_ref().map_or(1.0, |f| f[k]);
+            let e0 = factor * material.e_mu;
+            let section = BeamSection::circular(e0, material.nu_mu, r_beam, l0);
             let anchors = BondAnchors::new(
                 el.centroid[i],
                 el.orientation[i],
@@ -565,6 +571,7 @@ impl Scene {
                     a_beam: section.area,
                     a_vorono: b.a_vorono[k],
                 };
+                let m = BondMaterial { e0, ..*m };
                 match m.bond_law_with(&geometry, snap_back) {
                     Ok((l, mode_ii, capped)) => {
                         capped_bonds += usize::from(capped);
@@ -572,13 +579,26 @@ impl Scene {
                     }
                     Err(e) => {
                         law_errors += 1;
+                        stiff_law_errors += usize::from(factor != 1.0);
                         if law_errors <= 5 {
                             errors.push(InputError {
-                                path: "model.damage.g_fi".into(),
-                                reason: format!(
-                                    "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)",
-                                    b.a_vorono[k] / section.area
-                                ),
+                                // A stiff bond's law fails because of its factor.
+                                path: if factor == 1.0 {
+                                    "model.damage.g_fi".into()
+                                } else {
+                                    "material.stiff_bonds.factor".into()
+                                },
+                                reason: if factor == 1.0 {
+                                    format!(
+                                        "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)",
+                                        b.a_vorono[k] / section.area
+                                    )
+                                } else {
+                                    format!(
+                                        "stiff bond {k} (elements {i}-{j}, E0 = {factor} x e_mu, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (its K = E0/L0 grew with the factor, its fracture energy did not; `model.damage.snap_back: cap_strength` lowers the strength of such bonds instead)",
+                                        b.a_vorono[k] / section.area
+                                    )
+                                },
                             });
                         }
                     }
@@ -587,8 +607,18 @@ impl Scene {
         }
         if law_errors > 5 {
             errors.push(InputError {
-                path: "model.damage.g_fi".into(),
-                reason: format!("{law_errors} bonds in all have an invalid law"),
+                path: if stiff_law_errors == law_errors {
+                    "material.stiff_bonds.factor".into()
+                } else {
+                    "model.damage.g_fi".into()
+                },
+                reason: if stiff_law_errors > 0 {
+                    format!(
+                        "{law_errors} bonds in all have an invalid law ({stiff_law_errors} of them stiff bonds)"
+                    )
+                } else {
+                    format!("{law_errors} bonds in all have an invalid law")
+                },
             });
         }
         if !errors.is_empty() {
