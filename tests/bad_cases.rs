@@ -13,7 +13,11 @@
 //! before the output directory is created):
 //! * a bond whose fracture energy is below its elastic energy at onset
 //!   (`model.damage`, checked per bond in `Scene::assemble`);
+//! * a stiff bond (`material.stiff_bonds`) whose law snaps back with
+//!   `snap_back: refuse` (`material.stiff_bonds.factor`, also per bond);
 //! * an empty element set (`specimen.sets`, known once the centroids are);
+//! * more short bonds than the specimen has eligible ones
+//!   (`specimen.edits.short_bonds.count`, known once the bonds are);
 //! * a `specimen_file` that exists but is not a specimen file, or was
 //!   prepared from another `specimen` (`specimen_file`, read by `run` only).
 

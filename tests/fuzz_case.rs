@@ -81,10 +81,17 @@ const KEYS: &[&str] = &[
     "platen_layer",
     "gauge_length",
     "gauge_layer",
+    "edits",
+    "short_bonds",
+    "count",
+    "length_factor",
     "density",
     "e_mu",
     "nu_mu",
     "r_mu",
+    "stiff_bonds",
+    "fraction",
+    "factor",
     "damage",
     "g_fi",
     "eps_ei",
@@ -442,6 +449,10 @@ fn bases() -> Vec<Value> {
     });
     full["specimen"]["sets"] =
         serde_json::json!({"platen_layer": 1.0, "gauge_length": 0.035, "gauge_layer": 1.0});
+    full["specimen"]["edits"] =
+        serde_json::json!({"short_bonds": {"count": 5, "length_factor": 1e-3, "seed": 1}});
+    full["material"]["stiff_bonds"] =
+        serde_json::json!({"fraction": 0.01, "factor": 1000.0, "seed": 1});
     full["model"] = serde_json::json!({
         "damage": {
             "g_fi": 101.0, "eps_ei": 7.18e-5, "alpha": 8.0,

@@ -129,11 +129,13 @@ fn specimen_for(case: &Case, case_path: &Path) -> Result<Specimen, Vec<InputErro
     if let Some(s) = saved_specimen(case, case_path).map_err(|e| vec![e])? {
         return Ok(s);
     }
-    let s = dem_geometry::prepare(&case.specimen).map_err(|e| {
-        vec![InputError {
+    let s = dem_geometry::prepare(&case.specimen).map_err(|e| match e {
+        // Problems with their own paths (e.g. an edit the specimen cannot take).
+        dem_geometry::GeometryError::Invalid(v) => v,
+        e => vec![InputError {
             path: "specimen".into(),
             reason: e.to_string(),
-        }]
+        }],
     })?;
     if let Some(file) = specimen_path(case, case_path)
         && let Err(e) = s.save(&file)

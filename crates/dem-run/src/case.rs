@@ -182,6 +182,14 @@ impl Case {
         e.extend(self.model.validate("model"));
         e.extend(self.solver.validate("solver"));
         e.extend(self.loading.validate("loading"));
+        if self.specimen.edits.short_bonds.is_some() && self.model.contact.is_some() {
+            // The moved element's sphere overlaps its partner's unbonded
+            // neighbours: the contacts would start loaded.
+            e.push(InputError {
+                path: "specimen.edits.short_bonds".into(),
+                reason: "a shortened bond's moved element overlaps its partner's neighbours, which are not bonded to it: with model.contact the contacts would start prestressed".into(),
+            });
+        }
         if !(self.output.strain_increment.is_finite() && self.output.strain_increment > 0.0) {
             e.push(InputError {
                 path: "output.strain_increment".into(),
