@@ -13,18 +13,12 @@ use crate::runner::{Run, Runner, num, read_bonds, set};
 /// The base of every scenario: the small notched prism in tension.
 const BASE: &str = "cases/small/tension_monotonic.json";
 
-enum Scenario {
-    Run {
-        id: &'static str,
-        what: String,
-        expect: &'static str,
-        case: Value,
-    },
-    NotCovered {
-        id: &'static str,
-        what: &'static str,
-        hook: &'static str,
-    },
+/// One scenario: a change to the base case and what it should do.
+struct Scenario {
+    id: &'static str,
+    what: String,
+    expect: &'static str,
+    case: Value,
 }
 
 struct Assessed {
@@ -195,14 +189,16 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     });
     let sq = 1000f64.sqrt();
     let refuse = ("model.damage.snap_back", json!("refuse"));
+    let stiff = json!({"fraction": 0.01, "factor": 1000.0, "seed": 1});
+    let short = json!({"count": 5, "length_factor": 1e-3, "seed": 1});
     let scenarios = vec![
-        Scenario::Run {
+        Scenario {
             id: "6a",
             what: "baseline (the small tension case)".into(),
             expect: "runs",
             case: base.clone(),
         },
-        Scenario::Run {
+        Scenario {
             id: "6b",
             what: "stiff: E_mu x 1e3, elastic (no damage model), to strain 5e-5".into(),
             expect: "runs (time step 31.6 x smaller)",
@@ -212,13 +208,13 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 ("loading.path", json!([{"kind": "strain", "target": 5e-5}])),
             ]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6c",
             what: "stiff: E_mu x 1e3 with damage, G_f and eps_e unchanged, `snap_back: refuse`".into(),
             expect: "refused (every bond snaps back)",
             case: edit(&[("material.e_mu", json!(e_mu * 1e3)), refuse.clone()]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6d",
             what: format!(
                 "stiff: E_mu x 1e3 and G_f x 1e3 (the same problem in other units), rate x {sq:.1} (same steps per strain)"
@@ -230,25 +226,47 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 ("loading.strain_rate", json!(rate * sq)),
             ]),
         },
-        Scenario::NotCovered {
+        Scenario {
             id: "6e",
-            what: "stiff: some bonds 1e3 x stiffer than their neighbours",
-            hook: "a per-bond stiffness factor (e.g. `material.stiff_bonds: {fraction, factor, seed}` or a bond \
-                   list in the specimen file): the case format sets one E_mu for every bond",
+            what: "stiff: 1 % of the bonds x 1e3 (`material.stiff_bonds`), elastic (no damage model), to strain 5e-5".into(),
+            expect: "runs (smaller time step)",
+            case: edit(&[
+                ("material.stiff_bonds", stiff.clone()),
+                ("model", json!({})),
+                ("loading.path", json!([{"kind": "strain", "target": 5e-5}])),
+            ]),
         },
-        Scenario::Run {
+        Scenario {
+            id: "6e2",
+            what: "stiff: 1 % of the bonds x 1e3 with damage, G_f and eps_e unchanged (they snap back), the case's \
+                   `snap_back: cap_strength`, to strain 6e-4 (past the peak; the whole softening path needs more \
+                   than 600,000 steps at this time step)"
+                .into(),
+            expect: "runs with the stiff bonds capped",
+            case: edit(&[
+                ("material.stiff_bonds", stiff.clone()),
+                ("loading.path", json!([{"kind": "strain", "target": 6e-4}])),
+            ]),
+        },
+        Scenario {
+            id: "6e3",
+            what: "stiff: the same with `snap_back: refuse`".into(),
+            expect: "refused, naming a stiff bond",
+            case: edit(&[("material.stiff_bonds", stiff), refuse.clone()]),
+        },
+        Scenario {
             id: "6f",
             what: "extreme: alpha = 1".into(),
             expect: "runs",
             case: edit(&[("model.damage.alpha", json!(1.0))]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6g",
             what: "extreme: alpha = 100 (the case's `snap_back: cap_strength`)".into(),
             expect: "runs with capped bonds, or refused",
             case: edit(&[("model.damage.alpha", json!(100.0))]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6h",
             what: "extreme: eps_eI / 100, to strain 2e-3 (its softening to 0.15 x peak would need ~100 x the strain)".into(),
             expect: "runs",
@@ -257,7 +275,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 ("loading.path", json!([{"kind": "strain", "target": 2e-3}])),
             ]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6i",
             what: format!(
                 "extreme: G_f = 1.02 x the elastic-energy limit of the specimen's worst bond ({g_lim:.2} J/m^2), `snap_back: refuse`"
@@ -265,13 +283,13 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             expect: "runs (or refused if a mixed mode is stricter)",
             case: edit(&[("model.damage.g_fi", json!(1.02 * g_lim)), refuse.clone()]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6j",
             what: "extreme: G_f = 0.98 x that limit, `snap_back: refuse`".into(),
             expect: "refused, naming the bond",
             case: edit(&[("model.damage.g_fi", json!(0.98 * g_lim)), refuse]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6k",
             what: format!(
                 "short bonds: `radius_spread` {spread} (shortest bond {} of the mean, against {} at the default 0.25)",
@@ -281,20 +299,34 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             expect: "runs (smaller time step)",
             case: short_case,
         },
-        Scenario::NotCovered {
+        Scenario {
             id: "6l",
-            what: "very short bonds (L0 -> 0, far below the packing's shortest)",
-            hook: "a way to place two elements very close (e.g. a specimen edit hook that moves one element \
-                   towards a neighbour, or elements given explicitly in the case): the packing does not make \
-                   bonds much shorter than the radius spread allows",
+            what: "very short bonds: 5 bonds with L0 x 1e-3 (`specimen.edits.short_bonds`: one element moved \
+                   towards its partner, nothing prestrained), to strain 2e-6 (a third of a wave transit: at \
+                   this time step a longer path needs more than 600,000 steps)"
+                .into(),
+            expect: "runs (time step ~1e4 x smaller)",
+            case: edit(&[
+                ("specimen.edits.short_bonds", short.clone()),
+                ("loading.path", json!([{"kind": "strain", "target": 2e-6}])),
+            ]),
         },
-        Scenario::Run {
+        Scenario {
+            id: "6l2",
+            what: "very short bonds: the same in `solver.mode: quasi_static` (mass scaling), the whole path".into(),
+            expect: "runs (mass scaling keeps the time step)",
+            case: edit(&[
+                ("specimen.edits.short_bonds", short),
+                ("solver.mode", json!("quasi_static")),
+            ]),
+        },
+        Scenario {
             id: "6m",
             what: format!("loading 100 x faster (rate {} /s)", rate * 100.0),
             expect: "runs (dynamic)",
             case: edit(&[("loading.strain_rate", json!(rate * 100.0))]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6n",
             what: format!(
                 "D -> 1 in many bonds at once: tension to strain 1e-2 (~40 x the peak strain) at rate {} /s",
@@ -306,7 +338,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 ("loading.path", json!([{"kind": "strain", "target": 1e-2}])),
             ]),
         },
-        Scenario::Run {
+        Scenario {
             id: "6o",
             what: "no damping (`solver.damping: none`)".into(),
             expect: "runs (dynamic; the balance holds without damping work)",
@@ -315,84 +347,106 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     ];
     let mut rows = Vec::new();
     let mut base_peak = f64::NAN;
-    let mut not_covered = Vec::new();
-    for sc in scenarios {
-        match sc {
-            Scenario::NotCovered { id, what, hook } => {
-                rows.push(vec![
-                    id.into(),
-                    what.into(),
-                    "–".into(),
-                    "**NOT COVERED**".into(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ]);
-                not_covered.push(format!("* **{id} {what}**: needs {hook}."));
-                println!("[{id}] {what}: NOT COVERED (needs a code hook)");
+    let mut base_dt = f64::NAN;
+    // The time step of the base specimen without closure (whose axial bound
+    // uses A_beam, not the larger A_vorono): the reference of the scenarios
+    // without closure. A short elastic run; not a check.
+    let elastic_dt = runner
+        .run(
+            "stability/reference_elastic",
+            &edit(&[
+                ("model", json!({})),
+                ("loading.path", json!([{"kind": "strain", "target": 5e-6}])),
+            ]),
+        )
+        .s("dt_s");
+    for Scenario {
+        id,
+        what,
+        expect,
+        case,
+    } in scenarios
+    {
+        let with_closure = case.pointer("/model/closure").is_some();
+        let r = runner.run(&format!("stability/{id}"), &case);
+        let a = assess(&r);
+        if id == "6a" && r.ok() {
+            base_peak = r.s("peak_stress_pa");
+            base_dt = r.s("dt_s");
+        }
+        let mut extra = r.notes.clone();
+        if r.ok() {
+            let dt = r.s("dt_s");
+            let (reference, name) = if with_closure {
+                (base_dt, "6a's")
+            } else {
+                (elastic_dt, "6a's without closure")
+            };
+            if id == "6a" {
+                extra.push(format!(
+                    "dt {dt:.3e} s ({elastic_dt:.3e} s without closure)"
+                ));
+            } else if (dt / reference - 1.0).abs() > 0.01 {
+                extra.push(format!(
+                    "dt {dt:.3e} s = {name} / {}",
+                    sig(reference / dt, 3)
+                ));
             }
-            Scenario::Run {
-                id,
-                what,
-                expect,
-                case,
-            } => {
-                let r = runner.run(&format!("stability/{id}"), &case);
-                let a = assess(&r);
-                if id == "6a" && r.ok() {
-                    base_peak = r.s("peak_stress_pa");
-                }
-                let mut extra = r.notes.clone();
-                if r.ok() {
-                    let capped = r.s("capped_bonds");
-                    if capped > 0.0 {
-                        extra.push(format!("{capped} bonds capped"));
-                    }
-                    let broken = r.series.last().map_or(0, |x| x.broken_bonds);
-                    if broken > 0 {
-                        extra.push(format!("{broken} of {} bonds broken", r.s("n_bonds")));
-                    }
-                    if id == "6d" && base_peak.is_finite() {
-                        extra.push(format!(
-                            "peak / 1e3 = {:.4} x the baseline's",
-                            r.s("peak_stress_pa") / 1e3 / base_peak
-                        ));
-                    }
-                }
-                rows.push(vec![
-                    id.into(),
-                    what.clone(),
-                    expect.into(),
-                    a.outcome.clone(),
-                    if r.ok() {
-                        format!("{:.3}", r.s("peak_stress_pa") * 1e-6)
-                    } else {
-                        String::new()
-                    },
-                    if a.balance.is_finite() {
-                        format!("{:.1e}", a.balance)
-                    } else {
-                        String::new()
-                    },
-                    if a.kin_max.is_finite() {
-                        format!("{:.2e}", a.kin_max)
-                    } else {
-                        String::new()
-                    },
-                    format!("{:.1}", r.runtime()),
-                    extra.join("; "),
-                ]);
-                report.check(
-                    id,
-                    &format!("stability: {what}"),
-                    a.outcome,
-                    "runs cleanly or refused with a message".into(),
-                    a.verdict,
-                );
+            let scaling = r.s("mass_scaling");
+            if scaling > 1.0 {
+                extra.push(format!("mass scaling {}", sig(scaling, 3)));
+            }
+            let capped = r.s("capped_bonds");
+            if capped > 0.0 {
+                extra.push(format!("{capped} bonds capped"));
+            }
+            let broken = r.series.last().map_or(0, |x| x.broken_bonds);
+            if broken > 0 {
+                extra.push(format!("{broken} of {} bonds broken", r.s("n_bonds")));
+            }
+            if id == "6d" && base_peak.is_finite() {
+                extra.push(format!(
+                    "peak / 1e3 = {:.4} x the baseline's",
+                    r.s("peak_stress_pa") / 1e3 / base_peak
+                ));
+            }
+            if id == "6l2" && base_peak.is_finite() {
+                extra.push(format!(
+                    "peak {:.3} x the baseline's (explicit)",
+                    r.s("peak_stress_pa") / base_peak
+                ));
             }
         }
+        rows.push(vec![
+            id.into(),
+            what.clone(),
+            expect.into(),
+            a.outcome.clone(),
+            if r.ok() {
+                format!("{:.3}", r.s("peak_stress_pa") * 1e-6)
+            } else {
+                String::new()
+            },
+            if a.balance.is_finite() {
+                format!("{:.1e}", a.balance)
+            } else {
+                String::new()
+            },
+            if a.kin_max.is_finite() {
+                format!("{:.2e}", a.kin_max)
+            } else {
+                String::new()
+            },
+            format!("{:.1}", r.runtime()),
+            extra.join("; "),
+        ]);
+        report.check(
+            id,
+            &format!("stability: {what}"),
+            a.outcome,
+            "runs cleanly or refused with a message".into(),
+            a.verdict,
+        );
     }
     let _ = writeln!(
         body,
@@ -422,8 +476,15 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         body,
         "The elastic-energy limit of 6i/6j is max over bonds of alpha E_mu eps_eI^2 L0 A_beam / (2 A_vorono) \
          (mode II*, whose stiffness is at most E_mu/L0 with the default factors; bonds.csv of `dem-run \
-         prepare`).\n\n**Not covered** (a code hook is needed):\n\n{}\n",
-        not_covered.join("\n")
+         prepare`).\n\n\
+         6e-6e3: `material.stiff_bonds` {{fraction 0.01, factor 1000, seed 1}} multiplies E (and G through \
+         nu_mu) of 1 % of the bonds, chosen from the seed; their damage law has K = E0/L0 x 1000 with G_f \
+         and eps_e unchanged, so they snap back and `snap_back` decides. 6l, 6l2: \
+         `specimen.edits.short_bonds` {{count 5, length_factor 1e-3, seed 1}} moves one element of each of 5 \
+         bonds towards its partner and resets the rest lengths of the moved elements' bonds to the new \
+         centroid distances; a short bond's shear stiffness 12 E I / L0^3 sets the explicit time step. In \
+         6l2 the quasi-static mode scales the masses of the short bonds' elements up to the median \
+         frequency: the pairs then lag the loading (see the peak in the note).\n"
     );
     report.section("6. Stability", body);
 }
