@@ -302,13 +302,14 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         Scenario {
             id: "6l",
             what: "very short bonds: 5 bonds with L0 x 1e-3 (`specimen.edits.short_bonds`: one element moved \
-                   towards its partner, nothing prestrained), to strain 2e-6 (a third of a wave transit: at \
-                   this time step a longer path needs more than 600,000 steps)"
+                   towards its partner, nothing prestrained), to strain 5e-7: about 60,000 steps, some 3,000 \
+                   periods of the short bonds' axial mode (the whole path would need ~2.5e8 steps at this \
+                   time step; 6l2 runs it quasi-static)"
                 .into(),
             expect: "runs (time step ~1e4 x smaller)",
             case: edit(&[
                 ("specimen.edits.short_bonds", short.clone()),
-                ("loading.path", json!([{"kind": "strain", "target": 2e-6}])),
+                ("loading.path", json!([{"kind": "strain", "target": 5e-7}])),
             ]),
         },
         Scenario {
