@@ -45,8 +45,8 @@ pub struct BenchArgs {
     /// Skip the kernel table.
     #[arg(long)]
     no_kernel: bool,
-    /// Prepare and step 1,000,000 elements (the preparation alone takes
-    /// hours on two cores: see docs/performance.md).
+    /// Prepare and step 1,000,000 elements (the packing alone needs about
+    /// 45 min of CPU: see docs/performance.md).
     #[arg(long)]
     million: bool,
     /// The paper's cyclic case (cases/cyclic_tc.json) in each solver mode
@@ -827,8 +827,8 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             if args.relaxation == "dynamic" {
                 ""
             } else {
-                " (the cases' default is `dynamic`, whose preparation at 500,000 elements did not end in \
-                 43 min on this machine)"
+                " (the cases' default is `dynamic`; the compaction, not the relaxation, is the cost of \
+                 the packing, so `uniform_shrink` is no cheaper: 57 s against 34 s at 50,000 elements)"
             }
         );
         let tables = kernel_tables(std::slice::from_ref(&s));
