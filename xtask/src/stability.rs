@@ -302,7 +302,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         Scenario {
             id: "6l",
             what: "very short bonds: 5 bonds with L0 x 1e-3 (`specimen.edits.short_bonds`: one element moved \
-                   towards its partner, nothing prestrained), to strain 5e-7: about 60,000 steps, some 3,000 \
+                   towards its partner, nothing prestrained), to strain 5e-7: about 120,000 steps, some 5,000 \
                    periods of the short bonds' axial mode (the whole path would need ~2.5e8 steps at this \
                    time step; 6l2 runs it quasi-static)"
                 .into(),
