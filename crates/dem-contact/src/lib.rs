@@ -98,6 +98,7 @@
 mod broad;
 mod error;
 mod law;
+mod manifold;
 mod narrow;
 mod shapes;
 mod sphere;
@@ -107,14 +108,17 @@ pub use error::ContactError;
 pub use law::{ContactLaw, CoulombStep, DEFAULT_DEPTH_TOLERANCE, coulomb, transport_spring};
 pub use narrow::{
     CONTACT_CHUNK, Contact, ContactEnergy, ContactHistory, ContactStep, FrictionState, NarrowStats,
-    evaluate,
+    evaluate, evaluate_single_point, polyhedron_potential,
 };
 pub use shapes::CellShapes;
 pub use sphere::{ContactSpheres, evaluate_spheres, sphere_potential};
 
 use glam::{DQuat, DVec3};
+use narrow::{PolyhedralContact, Workspace, evaluate_polyhedra_into};
+use sphere::evaluate_spheres_into;
 
-/// The contact component of a scene: law, broad phase and friction history.
+/// The contact component of a scene: law, broad phase and friction history,
+/// and the buffers of a step.
 #[derive(Clone, Debug)]
 pub struct ContactModel {
     /// The contact law.
@@ -125,6 +129,12 @@ pub struct ContactModel {
     pub history: ContactHistory,
     /// Sphere centres of the last [`ContactModel::step_spheres`] (a buffer).
     centres: Vec<DVec3>,
+    /// The last step (its contact list is reused by the next one).
+    last: ContactStep,
+    /// The history being built by a step, swapped with `history` after it.
+    next: ContactHistory,
+    /// Per-chunk buffers of the narrow phase.
+    workspace: Workspace,
 }
 
 impl ContactModel {
@@ -137,52 +147,68 @@ impl ContactModel {
             broad: BroadPhase::new(margin)?,
             history: ContactHistory::new(),
             centres: Vec::new(),
+            last: ContactStep::default(),
+            next: ContactHistory::new(),
+            workspace: Workspace::default(),
         })
     }
 
     /// One step: updates the broad phase (rebuilt only if needed), evaluates
-    /// the contacts ([`evaluate`]) and keeps the new history.
+    /// the contacts ([`evaluate`], manifolds) and keeps the new history. The
+    /// step is written into buffers the model keeps (contact list, next
+    /// history, per-chunk lists): once they have grown to the number of
+    /// contacts, a step allocates nothing.
     pub fn step(
         &mut self,
         shapes: &CellShapes,
         position: &[DVec3],
         orientation: &[DQuat],
-    ) -> ContactStep {
+    ) -> &ContactStep {
         self.broad.update(shapes, position);
-        let (step, history) = evaluate(
+        evaluate_polyhedra_into(
             shapes,
             &self.law,
-            self.broad.candidates(),
-            position,
-            orientation,
-            &self.history,
+            PolyhedralContact::Manifold,
+            (
+                self.broad.candidates(),
+                position,
+                orientation,
+                &self.history,
+            ),
+            &mut self.workspace,
+            (&mut self.last, &mut self.next),
         );
-        self.history = history;
-        step
+        std::mem::swap(&mut self.history, &mut self.next);
+        &self.last
     }
 
     /// One step with the sphere geometry: computes the sphere centres
     /// ([`ContactSpheres::centres`]), updates the broad phase on them
     /// ([`BroadPhase::update_spheres`], radii the sphere radii), evaluates
-    /// the contacts ([`evaluate_spheres`]) and keeps the new history.
+    /// the contacts ([`evaluate_spheres`]) and keeps the new history (into
+    /// the model's buffers, as [`ContactModel::step`]).
     pub fn step_spheres(
         &mut self,
         spheres: &ContactSpheres,
         position: &[DVec3],
         orientation: &[DQuat],
-    ) -> ContactStep {
+    ) -> &ContactStep {
         spheres.centres(position, orientation, &mut self.centres);
         self.broad.update_spheres(spheres.radii(), &self.centres);
-        let (step, history) = evaluate_spheres(
+        evaluate_spheres_into(
             spheres,
             &self.law,
-            self.broad.candidates(),
-            position,
-            orientation,
-            &self.centres,
-            &self.history,
+            (
+                self.broad.candidates(),
+                position,
+                orientation,
+                &self.centres,
+                &self.history,
+            ),
+            &mut self.workspace,
+            (&mut self.last, &mut self.next),
         );
-        self.history = history;
-        step
+        std::mem::swap(&mut self.history, &mut self.next);
+        &self.last
     }
 }

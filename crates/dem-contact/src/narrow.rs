@@ -1,11 +1,13 @@
-//! Narrow phase and contact forces: parry3d contact queries on the candidate
-//! pairs, penalty normal force, Coulomb friction with history.
+//! Narrow phase and contact forces: contact manifolds between the candidate
+//! cells (or parry3d's single contact point), penalty normal loads, Coulomb
+//! friction with history.
 
 use glam::{DMat3, DQuat, DVec3};
 use parry3d_f64::math::Pose;
 use rayon::prelude::*;
 
 use crate::law::{ContactLaw, coulomb, transport_spring};
+use crate::manifold::{Manifold, NormalLoads, Scratch, manifold};
 use crate::shapes::CellShapes;
 
 /// Candidate pairs per parallel chunk of the narrow phase.
@@ -88,31 +90,40 @@ pub struct Contact {
     pub i: u32,
     /// Second element.
     pub j: u32,
-    /// Contact point (m): midpoint of the two witness points (polyhedra), or
-    /// of the two sphere surfaces along the normal (spheres, where only the
-    /// tangential force acts here; the normal force acts at the sphere
-    /// centres).
+    /// Contact point (m), where the friction force acts: the centroid of
+    /// the penetration over the manifold (polyhedra, [`evaluate`]), the
+    /// midpoint of the two witness points ([`evaluate_single_point`]), or of
+    /// the two sphere surfaces along the normal (spheres). The normal loads
+    /// act at the manifold points (polyhedra) or at the sphere centres
+    /// (spheres).
     pub point: DVec3,
     /// Unit contact normal, from `i` to `j`.
     pub normal: DVec3,
-    /// Penetration depth `d` (m, > `d_0`, [`ContactLaw::depth_tolerance`]).
+    /// Penetration depth `d` (m, > `d_0`, [`ContactLaw::depth_tolerance`]):
+    /// the largest over the manifold (polyhedra).
     pub depth: f64,
     /// Normal stiffness `k_n` of the pair (N/m).
     pub normal_stiffness: f64,
-    /// Normal force magnitude `k_n (d - d_0)` (N).
+    /// Normal force on `j` along [`Contact::normal`] (N, >= 0): `k_n (d -
+    /// d_0)` (spheres, single point), the normal component of the
+    /// manifold's loads (polyhedra; `k_n (d - d_0)` for a uniform
+    /// penetration). The Coulomb limit is `friction` times it.
     pub normal_force: f64,
     /// Tangential (friction) force on `j` (N), in the tangent plane; `-k_t spring`.
     pub tangential_force: DVec3,
     /// Total force on `j` (N): `normal_force normal + tangential_force`. The
     /// force on `i` is its opposite.
     pub force: DVec3,
-    /// Torque on `i` about its centre (N m): `(point - x_i) x (-force)`
-    /// (polyhedra); `(s_i - x_i) x (-F_n) + (point - x_i) x (-F_t)` (spheres).
+    /// Torque on `i` about its centre (N m): the moments of the normal loads
+    /// on `i` (at the manifold points, polyhedra; `(s_i - x_i) x (-F_n)`,
+    /// spheres; `(point - x_i) x (-F_n)`, single point) plus `(point - x_i)
+    /// x (-F_t)`.
     pub torque_i: DVec3,
-    /// Torque on `j` about its centre (N m): `(point - x_j) x force`
-    /// (polyhedra); `(s_j - x_j) x F_n + (point - x_j) x F_t` (spheres).
+    /// Torque on `j` about its centre (N m), likewise.
     pub torque_j: DVec3,
-    /// Elastic energy of the normal spring, `k_n (d - d_0)^2 / 2` (J).
+    /// Elastic energy of the normal loads (J): the manifold's potential
+    /// `(k_n / 2) int f^3 dA / int f dA` (polyhedra, [`evaluate`]), `k_n (d -
+    /// d_0)^2 / 2` (spheres, single point).
     pub normal_energy: f64,
     /// Elastic energy of the tangential spring, `k_t |spring|^2 / 2` (J).
     pub tangential_energy: f64,
@@ -122,9 +133,44 @@ pub struct Contact {
     pub slip: f64,
     /// Whether the contact slipped (Coulomb limit reached) in this step.
     pub slipping: bool,
+    /// Points the normal loads act at: the manifold's polygon vertices
+    /// (polyhedra, >= 3), 1 otherwise.
+    pub points: u32,
 }
 
 impl Contact {
+    /// The contact of pair `(i, j)` (`i < j`) from its normal loads and its
+    /// friction update: the friction force acts at the contact point, on
+    /// top of the normal loads (the one constructor of every geometry).
+    #[inline]
+    pub(crate) fn new(
+        (i, j): (u32, u32),
+        (xi, xj): (DVec3, DVec3),
+        k_n: f64,
+        n: &NormalLoads,
+        fr: &Friction,
+    ) -> Contact {
+        Contact {
+            i,
+            j,
+            point: n.point,
+            normal: n.normal,
+            depth: n.depth,
+            normal_stiffness: k_n,
+            normal_force: n.normal_force,
+            tangential_force: fr.force,
+            force: n.force_j + fr.force,
+            torque_i: n.torque_i + (n.point - xi).cross(-fr.force),
+            torque_j: n.torque_j + (n.point - xj).cross(fr.force),
+            normal_energy: n.energy,
+            tangential_energy: fr.energy,
+            friction_work: fr.work,
+            slip: fr.slip,
+            slipping: fr.slipping,
+            points: n.points,
+        }
+    }
+
     /// Force on element `i` (the opposite of [`Contact::force`]).
     #[inline]
     pub fn force_i(&self) -> DVec3 {
@@ -170,7 +216,9 @@ pub struct NarrowStats {
     /// Rejected by a face plane of either cell (overlap along it at most the
     /// tolerance, so the depth is too).
     pub plane_rejected: u64,
-    /// Pairs sent to parry3d's contact query.
+    /// Pairs past the separation tests whose contact was computed: a
+    /// manifold ([`evaluate`]) or a parry3d contact query
+    /// ([`evaluate_single_point`]); 0 with spheres.
     pub queried: u64,
     /// Active contacts (depth above the tolerance).
     pub contacts: u64,
@@ -215,7 +263,8 @@ impl ContactStep {
     }
 }
 
-/// Detects the contacts among `candidates` and evaluates their loads.
+/// Detects the contacts among `candidates` and evaluates their loads, with
+/// a **contact manifold** per contact.
 ///
 /// * `shapes`: the cells (body frame);
 /// * `law`: the contact law (assumed valid, [`ContactLaw::validate`]);
@@ -230,24 +279,61 @@ impl ContactStep {
 /// Per candidate, in parallel over fixed chunks of [`CONTACT_CHUNK`]:
 ///
 /// 1. skip if the bounding spheres are apart now;
-/// 2. skip if a face plane of either cell (the one best facing the other
-///    cell's centre) separates the cells up to the tolerance: the overlap of
-///    the two cells' projections on any direction bounds the penetration
-///    depth, so the pair cannot be in contact (cells sharing a facet end
-///    here; a pure speed-up: it never skips a contact);
-/// 3. `parry3d_f64::query::contact(pose_i, cell_i, pose_j, cell_j, 0)`; a
-///    contact when the depth `d = -dist` exceeds `d_0 = depth_tolerance (r_i + r_j)`;
-/// 4. normal force `k_n (d - d_0)` along the normal (from `i` to `j`) at
-///    the midpoint of the witness points;
-/// 5. friction ([`coulomb`]): the previous spring, carried to the current
-///    tangent plane ([`transport_spring`]), plus the tangential part of the
-///    displacement of `j` relative to `i` of the two material points that
-///    were at the previous contact point (the history's anchors);
-///    `|F_t| <= friction F_n`.
+/// 2. skip if a face plane of either cell separates the cells up to the
+///    tolerance `d_0 = depth_tolerance (r_i + r_j)`: first the face best
+///    facing the other cell's centre (cells sharing a facet end here), then
+///    every face of both cells (the separating-axis test over the face
+///    normals); the overlap of the two cells' projections on any direction
+///    bounds the penetration depth, so the pair cannot be in contact;
+/// 3. the **manifold**: the face of least overlap is the *reference face*
+///    `r` (outward normal `n_r`) of its cell `R`; the other cell's face most
+///    opposed to `n_r` is the *incident face*, clipped (Sutherland-Hodgman)
+///    by `R`'s other face planes and by the plane where the penetration
+///    `f = g - d_0` vanishes (`g` the depth below `r`'s plane): a convex
+///    polygon inside both cells, whose vertices are the manifold points. No
+///    polygon, no contact (e.g. two edges crossing: not face-to-face);
+/// 4. normal loads: minus the gradient of the potential
+///    `U = (k_n / 2) int f^3 dA / int f dA` over the polygon (the mean of
+///    `f^2` weighted by `f`) with respect to the two rigid motions, lumped
+///    exactly to the manifold points: a pressure `(k_n / (2 int f dA)) (3 f^2 -
+///    U / (k_n / 2))` along `n_r` and, where a face plane of `R` cuts the
+///    polygon, a line load along that plane's normal (see below). A uniform
+///    penetration `d - d_0` gives the single-point law, `U = k_n (d -
+///    d_0)^2 / 2` and a force `k_n (d - d_0)`; a tilted face a distributed
+///    spring bed (rocking stiffness `k_n` times the polygon's second moment
+///    of area over its area); a corner (triangular polygon) `U = 0.15 k_n
+///    (d - d_0)^2`, an edge `0.25 k_n (d - d_0)^2`;
+/// 5. friction ([`coulomb`]) at the centroid of the penetration (`int f y dA
+///    / int f dA`, one history per pair) with the normal force the normal
+///    component of the manifold's loads: the previous spring, carried to
+///    the current tangent plane ([`transport_spring`]), plus the tangential
+///    part of the displacement of `j` relative to `i` of the two material
+///    points that were at the previous contact point (the history's
+///    anchors); `|F_t| <= friction F_n`.
+///
+/// **Why the manifold is energy-consistent.** For a fixed pair of faces,
+/// `U` is a continuously differentiable function of the two poses and the
+/// normal loads are exactly minus its gradient (the pressure is the
+/// variation of the integrals at fixed polygon, the line loads that of the
+/// polygon's boundary where a face plane of `R` cuts it; the boundary where
+/// `f = 0` contributes nothing, the integrands vanish there, and the
+/// incident face's own edges are material lines of its cell): the work of
+/// the normal loads along any path is `-dU`, and a symplectic integrator
+/// conserves `E_kin + U` to `O(dt^2)`. `U` may jump where the pair of faces
+/// changes (reference face or incident face), which takes a finite relative
+/// rotation or sliding across a face's edge: between two faces that are
+/// nearly parallel (crack lips, neighbours pressed together) the jump is of
+/// the order of the square of the angle between them times `U`; between
+/// the faces of a corner or of an edge, `U` is the same (`0.15`, `0.25`
+/// `k_n (d - d_0)^2`). The single point of [`evaluate_single_point`] is
+/// not energy-consistent (its point jumps between vertices of nearly
+/// parallel faces). The loads' resultant is zero and so is their moment
+/// about any point (both cells' loads act at the same points).
 ///
 /// Returns the step (contacts in candidate order, energies, counters) and the
 /// history for the next call. The result is a function of the inputs only
-/// and does not depend on the rayon thread count.
+/// and does not depend on the rayon thread count. [`crate::ContactModel::step`]
+/// does the same into buffers it keeps.
 ///
 /// Panics if the arrays do not have one entry per cell, or if the candidates
 /// are not strictly increasing pairs `i < j` of valid indices.
@@ -259,37 +345,156 @@ pub fn evaluate(
     orientation: &[DQuat],
     history: &ContactHistory,
 ) -> (ContactStep, ContactHistory) {
+    let mut out = (ContactStep::default(), ContactHistory::new());
+    evaluate_polyhedra_into(
+        shapes,
+        law,
+        PolyhedralContact::Manifold,
+        (candidates, position, orientation, history),
+        &mut Workspace::default(),
+        (&mut out.0, &mut out.1),
+    );
+    out
+}
+
+/// [`evaluate`] with the previous polyhedral contact: parry3d's contact
+/// query (minimum translational distance, GJK/EPA) and one contact point,
+/// the midpoint of the two witness points, where the whole normal force
+/// `k_n (d - d_0)` acts (and the friction force). **Not energy-consistent**
+/// between nearly parallel faces: the deepest point jumps between vertices
+/// and the depth has kinks in the rotations, so the contact torques create
+/// energy on a compressed lattice. Kept as the reference the manifold is
+/// measured against (docs/validation-contacts.md); the solver does not use
+/// it.
+pub fn evaluate_single_point(
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    candidates: &[[u32; 2]],
+    position: &[DVec3],
+    orientation: &[DQuat],
+    history: &ContactHistory,
+) -> (ContactStep, ContactHistory) {
+    let mut out = (ContactStep::default(), ContactHistory::new());
+    evaluate_polyhedra_into(
+        shapes,
+        law,
+        PolyhedralContact::SinglePoint,
+        (candidates, position, orientation, history),
+        &mut Workspace::default(),
+        (&mut out.0, &mut out.1),
+    );
+    out
+}
+
+/// The potential `U` of the normal loads of [`evaluate`] between cells
+/// `pair = [i, j]` at the poses (`position`, body -> world `orientation`)
+/// of the two (J): `(k_n / 2) int f^3 dA / int f dA` over their manifold,
+/// 0 without contact. The normal loads of [`evaluate`] are minus its
+/// gradient (for a fixed pair of faces); friction aside, [`Contact::normal_energy`]
+/// is this value.
+///
+/// Panics if `i == j` or an index is out of range.
+pub fn polyhedron_potential(
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    pair: [usize; 2],
+    position: [DVec3; 2],
+    orientation: [DQuat; 2],
+) -> f64 {
+    let [i, j] = pair;
+    assert!(i != j, "a pair of two cells");
+    let (ri, rj) = (shapes.equivalent_radius(i), shapes.equivalent_radius(j));
+    match manifold(
+        shapes,
+        law.normal_stiffness(ri, rj),
+        law.depth_tolerance * (ri + rj),
+        (i, j),
+        (position[0], position[1]),
+        (
+            &DMat3::from_quat(orientation[0]),
+            &DMat3::from_quat(orientation[1]),
+        ),
+        &mut Scratch::default(),
+    ) {
+        Manifold::Contact(n) => n.energy,
+        Manifold::Separated | Manifold::Empty => 0.0,
+    }
+}
+
+/// Which polyhedral contact [`evaluate_polyhedra_into`] computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum PolyhedralContact {
+    /// The manifold ([`evaluate`]).
+    Manifold,
+    /// parry3d's single point ([`evaluate_single_point`]).
+    SinglePoint,
+}
+
+/// [`evaluate`] or [`evaluate_single_point`] into `out` (step, next
+/// history), with the buffers of `workspace`.
+pub(crate) fn evaluate_polyhedra_into(
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    kind: PolyhedralContact,
+    (candidates, position, orientation, history): (
+        &[[u32; 2]],
+        &[DVec3],
+        &[DQuat],
+        &ContactHistory,
+    ),
+    workspace: &mut Workspace,
+    out: (&mut ContactStep, &mut ContactHistory),
+) {
     let n = shapes.len();
     assert!(
         position.len() == n && orientation.len() == n,
         "one position and one orientation per cell"
     );
-    evaluate_pairs(
+    let geometry = (shapes, position, orientation);
+    evaluate_pairs_into(
         n,
         law,
         candidates,
         history,
         |c| shapes.equivalent_radius(c),
-        |i, j, stats| pair(shapes, law, i, j, position, orientation, history, stats),
-    )
+        |i, j, stats, scratch| match kind {
+            PolyhedralContact::Manifold => pair(law, i, j, geometry, history, stats, scratch),
+            PolyhedralContact::SinglePoint => {
+                pair_single_point(law, i, j, geometry, history, stats)
+            }
+        },
+        workspace,
+        out,
+    );
 }
 
-/// The common part of [`evaluate`] and [`crate::evaluate_spheres`]: checks
-/// the candidates, runs `pair` on each (parallel over fixed chunks of
+/// Buffers of the narrow phase kept between steps (per parallel chunk: its
+/// contacts, histories, counters and the manifold's scratch), so that a step
+/// loop does not allocate once they have grown.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Workspace {
+    chunks: Vec<ChunkOut>,
+}
+
+/// The common part of the polyhedral and the sphere contacts: checks the
+/// candidates, runs `pair` on each (parallel over fixed chunks of
 /// [`CONTACT_CHUNK`], gathered in chunk order), sums the energies in the
 /// contacts' order and books the spring energy of the contacts that ended
-/// (`radius`: the stiffness radius of an element).
-pub(crate) fn evaluate_pairs<R, P>(
+/// (`radius`: the stiffness radius of an element). Writes the step and the
+/// next history into `out` (cleared first; their buffers are reused).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn evaluate_pairs_into<R, P>(
     n: usize,
     law: &ContactLaw,
     candidates: &[[u32; 2]],
     history: &ContactHistory,
     radius: R,
     pair: P,
-) -> (ContactStep, ContactHistory)
-where
+    workspace: &mut Workspace,
+    (step, next): (&mut ContactStep, &mut ContactHistory),
+) where
     R: Fn(usize) -> f64,
-    P: Fn(u32, u32, &mut NarrowStats) -> Option<(Contact, FrictionState)> + Sync,
+    P: Fn(u32, u32, &mut NarrowStats, &mut Scratch) -> Option<(Contact, FrictionState)> + Sync,
 {
     assert!(
         candidates
@@ -298,35 +503,37 @@ where
             && candidates.windows(2).all(|w| w[0] < w[1]),
         "candidates must be strictly increasing pairs i < j of cell indices"
     );
-    let chunks: Vec<ChunkOut> = candidates
+    let n_chunks = candidates.len().div_ceil(CONTACT_CHUNK);
+    if workspace.chunks.len() < n_chunks {
+        workspace.chunks.resize_with(n_chunks, ChunkOut::default);
+    }
+    let chunks = &mut workspace.chunks[..n_chunks];
+    candidates
         .par_chunks(CONTACT_CHUNK)
-        .map(|chunk| {
-            let mut out = ChunkOut::default();
+        .zip(chunks.par_iter_mut())
+        .for_each(|(chunk, out)| {
+            out.contacts.clear();
+            out.states.clear();
+            out.stats = NarrowStats::default();
             for &[i, j] in chunk {
                 out.stats.candidates += 1;
-                if let Some((c, s)) = pair(i, j, &mut out.stats) {
+                if let Some((c, s)) = pair(i, j, &mut out.stats, &mut out.scratch) {
                     out.contacts.push(c);
                     out.states.push(s);
                 }
             }
-            out
-        })
-        .collect();
+        });
 
-    let total: usize = chunks.iter().map(|c| c.contacts.len()).sum();
-    let mut step = ContactStep {
-        contacts: Vec::with_capacity(total),
-        ..Default::default()
-    };
-    let mut next = ContactHistory {
-        pairs: Vec::with_capacity(total),
-        states: Vec::with_capacity(total),
-    };
-    for ch in chunks {
+    step.contacts.clear();
+    step.energy = ContactEnergy::default();
+    step.stats = NarrowStats::default();
+    next.pairs.clear();
+    next.states.clear();
+    for ch in chunks.iter() {
         step.stats.add(&ch.stats);
         next.pairs.extend(ch.contacts.iter().map(|c| [c.i, c.j]));
-        step.contacts.extend(ch.contacts);
-        next.states.extend(ch.states);
+        step.contacts.extend_from_slice(&ch.contacts);
+        next.states.extend_from_slice(&ch.states);
     }
     let e = &mut step.energy;
     for c in &step.contacts {
@@ -353,7 +560,6 @@ where
             e.released += 0.5 * kt * l * l;
         }
     }
-    (step, next)
 }
 
 /// The tangential (friction) part of a contact: force, energies and the
@@ -431,13 +637,6 @@ pub(crate) fn friction(
     f
 }
 
-#[derive(Default)]
-struct ChunkOut {
-    contacts: Vec<Contact>,
-    states: Vec<FrictionState>,
-    stats: NarrowStats,
-}
-
 /// Whether a face plane of `a` (the one best facing `d`, the vector from
 /// `a`'s centre to `b`'s, in `a`'s body frame) separates the two cells up to
 /// `tol`: the overlap of the projections on its normal is at most `tol`.
@@ -474,22 +673,29 @@ fn plane_separates(
         .fold(f64::NEG_INFINITY, f64::max);
     offsets[best] + support_b - best_dot <= tol
 }
+#[derive(Clone, Debug, Default)]
+struct ChunkOut {
+    contacts: Vec<Contact>,
+    states: Vec<FrictionState>,
+    stats: NarrowStats,
+    scratch: Scratch,
+}
 
-#[allow(clippy::too_many_arguments)]
+/// The cells, their centres and orientations.
+type Geometry<'a> = (&'a CellShapes, &'a [DVec3], &'a [DQuat]);
+
+/// The tests common to both polyhedral contacts: bounding spheres, then the
+/// face plane of each cell best facing the other. `None` when they separate
+/// the pair (counted); otherwise the rotations and the depth tolerance.
 #[inline]
-fn pair(
-    shapes: &CellShapes,
+fn polyhedra_apart(
     law: &ContactLaw,
-    i: u32,
-    j: u32,
-    position: &[DVec3],
-    orientation: &[DQuat],
-    history: &ContactHistory,
+    iu: usize,
+    ju: usize,
+    (shapes, position, orientation): Geometry,
     stats: &mut NarrowStats,
-) -> Option<(Contact, FrictionState)> {
-    let (iu, ju) = (i as usize, j as usize);
-    let (xi, xj) = (position[iu], position[ju]);
-    let d = xj - xi;
+) -> Option<(DMat3, DMat3, f64)> {
+    let d = position[ju] - position[iu];
     let rb = shapes.bounding_radius(iu) + shapes.bounding_radius(ju);
     if d.length_squared() >= rb * rb {
         stats.sphere_rejected += 1;
@@ -497,8 +703,10 @@ fn pair(
     }
     let (ri, rj) = (shapes.equivalent_radius(iu), shapes.equivalent_radius(ju));
     let tol = law.depth_tolerance * (ri + rj);
-    let (qi, qj) = (orientation[iu], orientation[ju]);
-    let (rot_i, rot_j) = (DMat3::from_quat(qi), DMat3::from_quat(qj));
+    let (rot_i, rot_j) = (
+        DMat3::from_quat(orientation[iu]),
+        DMat3::from_quat(orientation[ju]),
+    );
     let rot_ij = rot_i.transpose() * rot_j;
     if plane_separates(shapes, iu, ju, rot_i.transpose() * d, &rot_ij, tol)
         || plane_separates(
@@ -513,9 +721,107 @@ fn pair(
         stats.plane_rejected += 1;
         return None;
     }
+    Some((rot_i, rot_j, tol))
+}
+
+/// The manifold contact of pair `(i, j)` ([`evaluate`]).
+#[inline]
+fn pair(
+    law: &ContactLaw,
+    i: u32,
+    j: u32,
+    geometry: Geometry,
+    history: &ContactHistory,
+    stats: &mut NarrowStats,
+    scratch: &mut Scratch,
+) -> Option<(Contact, FrictionState)> {
+    let (iu, ju) = (i as usize, j as usize);
+    let (rot_i, rot_j, tol) = polyhedra_apart(law, iu, ju, geometry, stats)?;
+    let (shapes, position, _) = geometry;
+    let (xi, xj) = (position[iu], position[ju]);
+    let k_n = law.normal_stiffness(shapes.equivalent_radius(iu), shapes.equivalent_radius(ju));
+    let loads = match manifold(
+        shapes,
+        k_n,
+        tol,
+        (iu, ju),
+        (xi, xj),
+        (&rot_i, &rot_j),
+        scratch,
+    ) {
+        Manifold::Separated => {
+            stats.plane_rejected += 1;
+            return None;
+        }
+        Manifold::Empty => {
+            stats.queried += 1;
+            return None;
+        }
+        Manifold::Contact(l) => {
+            stats.queried += 1;
+            l
+        }
+    };
+    Some(finish(
+        law,
+        (i, j),
+        (xi, xj),
+        (&rot_i, &rot_j),
+        k_n,
+        &loads,
+        history,
+        stats,
+    ))
+}
+
+/// The friction update on top of the normal loads, the contact and its
+/// history (shared by every geometry).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn finish(
+    law: &ContactLaw,
+    (i, j): (u32, u32),
+    (xi, xj): (DVec3, DVec3),
+    (rot_i, rot_j): (&DMat3, &DMat3),
+    k_n: f64,
+    loads: &NormalLoads,
+    history: &ContactHistory,
+    stats: &mut NarrowStats,
+) -> (Contact, FrictionState) {
+    let fr = friction(
+        law,
+        k_n,
+        loads.normal_force,
+        loads.normal,
+        loads.point,
+        (xi, xj),
+        (rot_i, rot_j),
+        history.get(i, j),
+    );
+    if fr.slipping {
+        stats.slipping += 1;
+    }
+    stats.contacts += 1;
+    (Contact::new((i, j), (xi, xj), k_n, loads, &fr), fr.state)
+}
+
+/// The single-point contact of pair `(i, j)` ([`evaluate_single_point`]).
+#[inline]
+fn pair_single_point(
+    law: &ContactLaw,
+    i: u32,
+    j: u32,
+    geometry: Geometry,
+    history: &ContactHistory,
+    stats: &mut NarrowStats,
+) -> Option<(Contact, FrictionState)> {
+    let (iu, ju) = (i as usize, j as usize);
+    let (rot_i, rot_j, tol) = polyhedra_apart(law, iu, ju, geometry, stats)?;
+    let (shapes, position, orientation) = geometry;
+    let (xi, xj) = (position[iu], position[ju]);
     stats.queried += 1;
-    let pose_i = Pose::from_parts(xi, qi);
-    let pose_j = Pose::from_parts(xj, qj);
+    let pose_i = Pose::from_parts(xi, orientation[iu]);
+    let pose_j = Pose::from_parts(xj, orientation[ju]);
     let c = parry3d_f64::query::contact(&pose_i, shapes.shape(iu), &pose_j, shapes.shape(ju), 0.0)
         .expect("parry3d supports convex polyhedron pairs")?;
     let depth = -c.dist;
@@ -524,41 +830,28 @@ fn pair(
     }
     let normal = c.normal1;
     let point = 0.5 * (c.point1 + c.point2);
-    let k_n = law.normal_stiffness(ri, rj);
+    let k_n = law.normal_stiffness(shapes.equivalent_radius(iu), shapes.equivalent_radius(ju));
     let f_n = k_n * (depth - tol);
-
-    let fr = friction(
-        law,
-        k_n,
-        f_n,
-        normal,
-        point,
-        (xi, xj),
-        (&rot_i, &rot_j),
-        history.get(i, j),
-    );
-    let force = f_n * normal + fr.force;
-    if fr.slipping {
-        stats.slipping += 1;
-    }
-    stats.contacts += 1;
-    let contact = Contact {
-        i,
-        j,
+    let f = f_n * normal;
+    let loads = NormalLoads {
         point,
         normal,
         depth,
-        normal_stiffness: k_n,
         normal_force: f_n,
-        tangential_force: fr.force,
-        force,
-        torque_i: (point - xi).cross(-force),
-        torque_j: (point - xj).cross(force),
-        normal_energy: 0.5 * f_n * (depth - tol),
-        tangential_energy: fr.energy,
-        friction_work: fr.work,
-        slip: fr.slip,
-        slipping: fr.slipping,
+        force_j: f,
+        torque_i: (point - xi).cross(-f),
+        torque_j: (point - xj).cross(f),
+        energy: 0.5 * f_n * (depth - tol),
+        points: 1,
     };
-    Some((contact, fr.state))
+    Some(finish(
+        law,
+        (i, j),
+        (xi, xj),
+        (&rot_i, &rot_j),
+        k_n,
+        &loads,
+        history,
+        stats,
+    ))
 }

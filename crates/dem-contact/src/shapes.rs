@@ -30,6 +30,22 @@ pub struct CellShapes {
     /// Support value of each face normal: `max over the cell's vertices of n . v`.
     plane_offset: Vec<f64>,
     plane_start: Vec<u32>,
+    /// Vertices of each face (all cells' faces in order, the ranges of
+    /// `plane_start`), as indices into the cell's own vertices, in order
+    /// around the face: `face_vertex[face_vertex_start[f]..face_vertex_start[f + 1]]`.
+    face_vertex: Vec<u32>,
+    face_vertex_start: Vec<u32>,
+    /// The side planes of each face's prism, one per face edge (aligned with
+    /// `face_vertex`: the edge from that vertex to the next): outward unit
+    /// normal, in the face's plane and normal to the edge, and its support
+    /// value on the edge.
+    side_normal: Vec<DVec3>,
+    side_offset: Vec<f64>,
+    /// Faces around each vertex (all cells' vertices in order, the ranges
+    /// of `vertex_start`), as indices into the cell's faces:
+    /// `vertex_face[vertex_face_start[v]..vertex_face_start[v + 1]]`.
+    vertex_face: Vec<u32>,
+    vertex_face_start: Vec<u32>,
 }
 
 impl CellShapes {
@@ -105,6 +121,12 @@ impl CellShapes {
             plane_normal: Vec::new(),
             plane_offset: Vec::new(),
             plane_start: vec![0],
+            face_vertex: Vec::new(),
+            face_vertex_start: vec![0],
+            side_normal: Vec::new(),
+            side_offset: Vec::new(),
+            vertex_face: Vec::new(),
+            vertex_face_start: vec![0],
         };
         for cell in built {
             let cell = cell?;
@@ -113,6 +135,33 @@ impl CellShapes {
             for (n, h) in cell.planes {
                 out.plane_normal.push(n);
                 out.plane_offset.push(h);
+            }
+            let points = cell.shape.points();
+            for f in cell.shape.faces() {
+                let r = f.first_vertex_or_edge as usize
+                    ..(f.first_vertex_or_edge + f.num_vertices_or_edges) as usize;
+                let ids = &cell.shape.vertices_adj_to_face()[r];
+                out.face_vertex.extend_from_slice(ids);
+                out.face_vertex_start.push(out.face_vertex.len() as u32);
+                let centre =
+                    ids.iter().map(|&v| points[v as usize]).sum::<DVec3>() / ids.len() as f64;
+                for (k, &a) in ids.iter().enumerate() {
+                    let (a, b) = (
+                        points[a as usize],
+                        points[ids[(k + 1) % ids.len()] as usize],
+                    );
+                    let m = (b - a).cross(f.normal).normalize_or_zero();
+                    let m = if m.dot(a - centre) < 0.0 { -m } else { m };
+                    out.side_normal.push(m);
+                    out.side_offset.push(m.dot(a));
+                }
+            }
+            for v in cell.shape.vertices() {
+                let r = v.first_adj_face_or_edge as usize
+                    ..(v.first_adj_face_or_edge + v.num_adj_faces_or_edge) as usize;
+                out.vertex_face
+                    .extend_from_slice(&cell.shape.faces_adj_to_vertex()[r]);
+                out.vertex_face_start.push(out.vertex_face.len() as u32);
             }
             out.plane_start.push(out.plane_normal.len() as u32);
             out.bounding_radius.push(cell.bounding_radius);
@@ -189,6 +238,31 @@ impl CellShapes {
     pub(crate) fn planes(&self, c: usize) -> (&[DVec3], &[f64]) {
         let r = self.plane_start[c] as usize..self.plane_start[c + 1] as usize;
         (&self.plane_normal[r.clone()], &self.plane_offset[r])
+    }
+
+    /// The vertices of face `f` of cell `c` (`f` indexes [`CellShapes::planes`]),
+    /// as indices into [`CellShapes::vertices`], in order around the face.
+    pub(crate) fn face(&self, c: usize, f: usize) -> &[u32] {
+        let g = self.plane_start[c] as usize + f;
+        &self.face_vertex
+            [self.face_vertex_start[g] as usize..self.face_vertex_start[g + 1] as usize]
+    }
+
+    /// The side planes of the prism over face `f` of cell `c` (outward unit
+    /// normals in the face's plane, support values), one per edge of
+    /// [`CellShapes::face`].
+    pub(crate) fn face_sides(&self, c: usize, f: usize) -> (&[DVec3], &[f64]) {
+        let g = self.plane_start[c] as usize + f;
+        let r = self.face_vertex_start[g] as usize..self.face_vertex_start[g + 1] as usize;
+        (&self.side_normal[r.clone()], &self.side_offset[r])
+    }
+
+    /// The faces around vertex `v` of cell `c` (`v` indexes
+    /// [`CellShapes::vertices`]), as indices into [`CellShapes::planes`].
+    pub(crate) fn vertex_faces(&self, c: usize, v: usize) -> &[u32] {
+        let g = self.vertex_start[c] as usize + v;
+        &self.vertex_face
+            [self.vertex_face_start[g] as usize..self.vertex_face_start[g + 1] as usize]
     }
 }
 

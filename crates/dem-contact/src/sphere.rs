@@ -6,8 +6,10 @@ use rayon::prelude::*;
 
 use crate::error::ContactError;
 use crate::law::ContactLaw;
+use crate::manifold::NormalLoads;
 use crate::narrow::{
-    Contact, ContactHistory, ContactStep, FrictionState, NarrowStats, evaluate_pairs, friction,
+    Contact, ContactHistory, ContactStep, FrictionState, NarrowStats, Workspace,
+    evaluate_pairs_into, finish,
 };
 
 /// Elements per parallel chunk of [`ContactSpheres::centres`].
@@ -211,18 +213,45 @@ pub fn evaluate_spheres(
     centres: &[DVec3],
     history: &ContactHistory,
 ) -> (ContactStep, ContactHistory) {
+    let mut out = (ContactStep::default(), ContactHistory::new());
+    evaluate_spheres_into(
+        spheres,
+        law,
+        (candidates, position, orientation, centres, history),
+        &mut Workspace::default(),
+        (&mut out.0, &mut out.1),
+    );
+    out
+}
+
+/// [`evaluate_spheres`] into `out` (step, next history), with the buffers of
+/// `workspace`.
+#[allow(clippy::type_complexity)]
+pub(crate) fn evaluate_spheres_into(
+    spheres: &ContactSpheres,
+    law: &ContactLaw,
+    (candidates, position, orientation, centres, history): (
+        &[[u32; 2]],
+        &[DVec3],
+        &[DQuat],
+        &[DVec3],
+        &ContactHistory,
+    ),
+    workspace: &mut Workspace,
+    out: (&mut ContactStep, &mut ContactHistory),
+) {
     let n = spheres.len();
     assert!(
         position.len() == n && orientation.len() == n && centres.len() == n,
         "one position, orientation and sphere centre per element"
     );
-    evaluate_pairs(
+    evaluate_pairs_into(
         n,
         law,
         candidates,
         history,
         |c| spheres.radius[c],
-        |i, j, stats| {
+        |i, j, stats, _| {
             sphere_pair(
                 spheres,
                 law,
@@ -233,7 +262,9 @@ pub fn evaluate_spheres(
                 stats,
             )
         },
-    )
+        workspace,
+        out,
+    );
 }
 
 #[inline]
@@ -278,40 +309,29 @@ fn sphere_pair(
         // Only the anchors use them (unused without friction).
         (DMat3::IDENTITY, DMat3::IDENTITY)
     };
-    let fr = friction(
-        law,
-        k_n,
-        f_n,
-        normal,
-        point,
-        (xi, xj),
-        (&rot_i, &rot_j),
-        history.get(i, j),
-    );
+    // The normal force acts at the sphere centres.
     let f_normal = f_n * normal;
-    if fr.slipping {
-        stats.slipping += 1;
-    }
-    stats.contacts += 1;
-    let contact = Contact {
-        i,
-        j,
+    let loads = NormalLoads {
         point,
         normal,
         depth,
-        normal_stiffness: k_n,
         normal_force: f_n,
-        tangential_force: fr.force,
-        force: f_normal + fr.force,
-        torque_i: (si - xi).cross(-f_normal) + (point - xi).cross(-fr.force),
-        torque_j: (sj - xj).cross(f_normal) + (point - xj).cross(fr.force),
-        normal_energy: 0.5 * f_n * (depth - tol),
-        tangential_energy: fr.energy,
-        friction_work: fr.work,
-        slip: fr.slip,
-        slipping: fr.slipping,
+        force_j: f_normal,
+        torque_i: (si - xi).cross(-f_normal),
+        torque_j: (sj - xj).cross(f_normal),
+        energy: 0.5 * f_n * (depth - tol),
+        points: 1,
     };
-    Some((contact, fr.state))
+    Some(finish(
+        law,
+        (i, j),
+        (xi, xj),
+        (&rot_i, &rot_j),
+        k_n,
+        &loads,
+        history,
+        stats,
+    ))
 }
 
 #[cfg(test)]

@@ -55,9 +55,19 @@ fn brute_force_spheres(s: &Scene, margin: f64) -> Vec<[u32; 2]> {
     out
 }
 
-/// Every pair whose cells interpenetrate by more than the law's tolerance,
-/// by parry3d on all pairs.
+/// Every pair in contact by the narrow phase run on all pairs (no broad
+/// phase): what the broad phase must find.
 fn brute_force_contacts(s: &Scene, law: &ContactLaw) -> Vec<[u32; 2]> {
+    let n = s.x.len() as u32;
+    let all: Vec<[u32; 2]> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| [i, j]))
+        .collect();
+    contact_pairs(s, law, &all)
+}
+
+/// parry3d's minimum translational distance of every pair (negative:
+/// interpenetration).
+fn parry_distances(s: &Scene) -> Vec<([u32; 2], f64)> {
     let n = s.x.len();
     let mut out = Vec::new();
     for i in 0..n {
@@ -67,12 +77,8 @@ fn brute_force_contacts(s: &Scene, law: &ContactLaw) -> Vec<[u32; 2]> {
             let c =
                 parry3d_f64::query::contact(&pi, s.shapes.shape(i), &pj, s.shapes.shape(j), 0.0)
                     .unwrap();
-            let tol = law.depth_tolerance
-                * (s.shapes.equivalent_radius(i) + s.shapes.equivalent_radius(j));
-            if let Some(c) = c
-                && -c.dist > tol
-            {
-                out.push([i as u32, j as u32]);
+            if let Some(c) = c {
+                out.push(([i as u32, j as u32], c.dist));
             }
         }
     }
@@ -97,6 +103,50 @@ fn broad_phase_finds_every_overlapping_pair() {
     let truth = brute_force_contacts(&s, &law);
     assert!(truth.len() > 100, "a dense scene: {} contacts", truth.len());
     assert_eq!(contact_pairs(&s, &law, bp.candidates()), truth);
+}
+
+/// The manifold's contacts against parry3d's penetration depth on a dense
+/// scene of random cells: every contact is a pair that interpenetrates
+/// (the manifold lies inside both cells); the pairs that interpenetrate
+/// without a manifold (crossing edges, no face penetrated) are few.
+#[test]
+fn manifold_contacts_are_interpenetrating_pairs() {
+    let s = random_scene(300, 7);
+    let law = ContactLaw::new(1e6, 0.3, 0.5).unwrap();
+    let found = brute_force_contacts(&s, &law);
+    let parry = parry_distances(&s);
+    for p in &found {
+        let d = parry.iter().find(|q| q.0 == *p).map(|q| q.1);
+        assert!(
+            d.is_some_and(|d| d < 0.0),
+            "pair {p:?}: parry distance {d:?}"
+        );
+    }
+    let tol = |p: [u32; 2]| {
+        law.depth_tolerance
+            * (s.shapes.equivalent_radius(p[0] as usize)
+                + s.shapes.equivalent_radius(p[1] as usize))
+    };
+    let deep: Vec<[u32; 2]> = parry
+        .iter()
+        .filter(|(p, d)| -d > tol(*p))
+        .map(|(p, _)| *p)
+        .collect();
+    let missed = deep
+        .iter()
+        .filter(|p| found.binary_search(p).is_err())
+        .count();
+    println!(
+        "{} contacts, parry {} deeper than d_0, {missed} of them without a manifold",
+        found.len(),
+        deep.len()
+    );
+    assert!(deep.len() > 100);
+    assert!(
+        missed * 50 <= deep.len(),
+        "{missed} of {} missed",
+        deep.len()
+    );
 }
 
 #[test]
@@ -143,7 +193,7 @@ fn exclusions_are_honoured() {
     given.push(excluded[0]);
     model.broad.set_exclusions(given);
     assert_eq!(model.broad.exclusions(), excluded.as_slice());
-    let step = model.step(&s.shapes, &s.x, &s.q);
+    let step = model.step(&s.shapes, &s.x, &s.q).clone();
     let found: Vec<[u32; 2]> = step.contacts.iter().map(|c| [c.i, c.j]).collect();
     let expected: Vec<[u32; 2]> = truth
         .iter()
@@ -161,7 +211,7 @@ fn exclusions_are_honoured() {
         .broad
         .include_pairs(&[[excluded[1][1], excluded[1][0]]]);
     assert!(model.broad.candidates().binary_search(&excluded[1]).is_ok());
-    let step = model.step(&s.shapes, &s.x, &s.q);
+    let step = model.step(&s.shapes, &s.x, &s.q).clone();
     assert_eq!(model.broad.rebuilds(), rebuilds);
     assert!(step.contacts.iter().any(|c| [c.i, c.j] == excluded[1]));
     assert_eq!(step.contacts.len(), expected.len() + 1);
@@ -177,7 +227,7 @@ fn every_contact_has_zero_resultant_and_moment() {
     let mut rng = Rng(1);
     let mut checked = 0;
     for _ in 0..4 {
-        let step = model.step(&s.shapes, &s.x, &s.q);
+        let step = model.step(&s.shapes, &s.x, &s.q).clone();
         for c in &step.contacts {
             let (i, j) = (c.i as usize, c.j as usize);
             let scale = c.force.length() * 10.0;
@@ -193,7 +243,9 @@ fn every_contact_has_zero_resultant_and_moment() {
             }
             assert_eq!(c.force_i() + c.force_j(), DVec3::ZERO);
             assert!(c.tangential_force.length() <= law.friction * c.normal_force * (1.0 + 1e-12));
-            assert!(c.friction_work >= 0.0 && c.normal_force > 0.0);
+            // The manifold's net normal force is compressive, but for cells
+            // half inside each other (this scene has a few) it may vanish.
+            assert!(c.friction_work >= 0.0 && c.normal_force >= 0.0);
             checked += 1;
         }
         // Small random motions so that the friction springs load.
@@ -221,7 +273,7 @@ fn results_do_not_depend_on_the_thread_count() {
             let mut rng = Rng(8);
             let mut out = Vec::new();
             for _ in 0..5 {
-                let step = model.step(&s.shapes, &s.x, &s.q);
+                let step = model.step(&s.shapes, &s.x, &s.q).clone();
                 out.push((
                     step,
                     model.history.clone(),

@@ -6,7 +6,7 @@ mod common;
 use common::{cuboid, truncated_octahedron};
 use dem_contact::{
     CellShapes, Contact, ContactHistory, ContactLaw, ContactModel, ContactSpheres, ContactStep,
-    coulomb, evaluate, transport_spring,
+    coulomb, evaluate, evaluate_single_point, transport_spring,
 };
 use glam::{DMat3, DQuat, DVec3};
 
@@ -36,9 +36,12 @@ fn one(
     evaluate(shapes, law, &[[0, 1]], x, q, h)
 }
 
-/// A cube with a corner pressed into the flat top of a slab: force
-/// `k_n (d - d_0)` along the slab's normal at the corner (midpoint of the
-/// witness points), torques `r x F`, action = reaction, zero moment.
+/// A cube with a corner pressed into the flat top of a slab. Single point
+/// (parry3d): force `k_n (d - d_0)` along the slab's normal at the corner
+/// (midpoint of the witness points), torques `r x F`. Manifold: the
+/// penetrated triangle of a face at the corner, `U = 0.15 k_n (d - d_0)^2`
+/// and a force `0.3 k_n (d - d_0)` along the same normal, next to the
+/// corner. Both: action = reaction, zero moment.
 #[test]
 fn pressed_corner_gives_normal_force_at_the_contact_point() {
     let slab = cuboid(DVec3::new(3.0, 3.0, 0.5));
@@ -69,12 +72,41 @@ fn pressed_corner_gives_normal_force_at_the_contact_point() {
     let x_cube = corner - heights[0].1;
     let x = [x_slab, x_cube];
     let q = [q_slab, q_cube];
-    let (step, _) = one(&shapes, &law, &x, &q, &ContactHistory::new());
-    assert_eq!(step.contacts.len(), 1);
-    let c = &step.contacts[0];
     let (r0, r1) = (shapes.equivalent_radius(0), shapes.equivalent_radius(1));
     let k_n = law.normal_stiffness(r0, r1);
     let d0 = law.depth_tolerance * (r0 + r1);
+
+    // The manifold.
+    let (step, _) = one(&shapes, &law, &x, &q, &ContactHistory::new());
+    assert_eq!(step.contacts.len(), 1);
+    let c = &step.contacts[0];
+    assert!(vclose(c.normal, up, 1e-12), "normal {:?}", c.normal);
+    assert!(close(c.depth, depth, 1e-9), "depth {}", c.depth);
+    assert_eq!(c.points, 3, "a triangle at the corner");
+    let g = depth - d0;
+    assert!(close(c.normal_energy, 0.15 * k_n * g * g, 1e-9));
+    assert!(close(c.normal_force, 0.3 * k_n * g, 1e-9));
+    let f = 0.3 * k_n * g * up;
+    assert!(vclose(c.force_j(), f, 1e-9 * f.length()));
+    // The friction point (centroid of the penetration) is next to the corner.
+    assert!((c.point - corner).length() < 10.0 * depth);
+    for o in [DVec3::ZERO, DVec3::new(10.0, -4.0, 7.0), x_cube] {
+        let (fr, m) = resultant(c, &x, o);
+        assert_eq!(fr, DVec3::ZERO);
+        assert!(m.length() <= 1e-12 * f.length() * 10.0, "moment {m:?}");
+    }
+    // Its moment on the cube is that of the force near the corner.
+    assert!(vclose(
+        c.torque_j,
+        (corner - x_cube).cross(f),
+        10.0 * depth * f.length()
+    ));
+
+    // The single point.
+    let (step, _) = evaluate_single_point(&shapes, &law, &[[0, 1]], &x, &q, &ContactHistory::new());
+    assert_eq!(step.contacts.len(), 1);
+    let c = &step.contacts[0];
+    assert_eq!(c.points, 1);
     assert!(
         vclose(c.normal, up, 1e-9),
         "normal {:?} vs {up:?}",

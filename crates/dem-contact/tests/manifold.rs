@@ -1,0 +1,354 @@
+//! The polyhedral contact manifold: loads against the gradient of its
+//! potential, the face-to-face law, energy over closed cycles and in free
+//! vibration (against parry3d's single contact point).
+
+mod common;
+
+use common::{Rng, cuboid, truncated_octahedron};
+use dem_contact::{
+    CellShapes, Contact, ContactHistory, ContactLaw, evaluate, evaluate_single_point,
+    polyhedron_potential,
+};
+use glam::{DQuat, DVec3};
+
+fn law(young: f64) -> ContactLaw {
+    ContactLaw::new(young, 0.25, 0.0).unwrap()
+}
+
+fn contact(shapes: &CellShapes, law: &ContactLaw, x: [DVec3; 2], q: [DQuat; 2]) -> Option<Contact> {
+    let (step, _) = evaluate(shapes, law, &[[0, 1]], &x, &q, &ContactHistory::new());
+    step.contacts.first().copied()
+}
+
+/// Loads on both cells (force, torque about the centre) and the central
+/// finite differences of the potential over the same rigid motions.
+fn gradient_error(
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    x: [DVec3; 2],
+    q: [DQuat; 2],
+    h: f64,
+) -> Option<(f64, Contact)> {
+    let c = contact(shapes, law, x, q)?;
+    let u = |x: [DVec3; 2], q: [DQuat; 2]| polyhedron_potential(shapes, law, [0, 1], x, q);
+    assert!((u(x, q) - c.normal_energy).abs() <= 1e-12 * c.normal_energy);
+    let loads = [(c.force_i(), c.torque_i), (c.force_j(), c.torque_j)];
+    let lever = shapes.bounding_radius(0).max(shapes.bounding_radius(1));
+    let scale = c.force.length() + (c.torque_i.length() + c.torque_j.length()) / lever;
+    let mut worst: f64 = 0.0;
+    for e in 0..2 {
+        for a in 0..3 {
+            let dir = DVec3::AXES[a];
+            let (mut xp, mut xm) = (x, x);
+            xp[e] += h * dir;
+            xm[e] -= h * dir;
+            let g = (u(xp, q) - u(xm, q)) / (2.0 * h);
+            worst = worst.max((-g - loads[e].0[a]).abs() / scale);
+            let (mut qp, mut qm) = (q, q);
+            let t = h / lever;
+            qp[e] = DQuat::from_scaled_axis(t * dir) * q[e];
+            qm[e] = DQuat::from_scaled_axis(-t * dir) * q[e];
+            let g = (u(x, qp) - u(x, qm)) / (2.0 * t);
+            worst = worst.max((-g - loads[e].1[a]).abs() / (scale * lever));
+        }
+    }
+    Some((worst, c))
+}
+
+/// Random convex cells pressed into each other at random orientations
+/// (corners, edges, faces): force and torque on both cells are minus the
+/// gradient of [`polyhedron_potential`].
+#[test]
+fn loads_are_minus_the_gradient_of_the_potential() {
+    let mut rng = Rng(42);
+    let law = law(1e6);
+    let (mut checked, mut worst_all) = (0, 0.0f64);
+    let mut errors = Vec::new();
+    for _ in 0..400 {
+        let (a, b) = (rng.cell(1.0, 14), rng.cell(0.8, 20));
+        let shapes = CellShapes::from_cells(&[&a, &b]).unwrap();
+        let q = [rng.rotation(), rng.rotation()];
+        let dir = rng.direction();
+        // Start apart along dir, then move in until in contact.
+        let mut x = [DVec3::ZERO, 3.0 * dir];
+        let mut c = None;
+        for _ in 0..400 {
+            x[1] -= 0.01 * dir;
+            c = contact(&shapes, &law, x, q);
+            if c.is_some() {
+                break;
+            }
+        }
+        let Some(_) = c else { continue };
+        x[1] -= rng.range(0.0, 0.02) * dir;
+        if let Some((err, _)) = gradient_error(&shapes, &law, x, q, 1e-7) {
+            checked += 1;
+            worst_all = worst_all.max(err);
+            errors.push(err);
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    println!(
+        "{checked} contacts, worst relative gradient error {worst_all:.2e}, median {:.2e}, 95% {:.2e}",
+        errors[errors.len() / 2],
+        errors[errors.len() * 95 / 100]
+    );
+    assert!(checked > 300);
+    assert!(worst_all < 1e-5, "worst {worst_all}");
+}
+
+/// Which polyhedral contact a scenario drives.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Manifold,
+    SinglePoint,
+}
+
+/// Force and torque on cell 1 and the normal energy of the contact of the
+/// pair (cell 0, cell 1), frictionless.
+fn loads_on_1(
+    kind: Kind,
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    x: [DVec3; 2],
+    q: [DQuat; 2],
+) -> (DVec3, DVec3, f64) {
+    let h = ContactHistory::new();
+    let (step, _) = match kind {
+        Kind::Manifold => evaluate(shapes, law, &[[0, 1]], &x, &q, &h),
+        Kind::SinglePoint => evaluate_single_point(shapes, law, &[[0, 1]], &x, &q, &h),
+    };
+    step.contacts
+        .first()
+        .map_or((DVec3::ZERO, DVec3::ZERO, 0.0), |c| {
+            (c.force_j(), c.torque_j, c.normal_energy)
+        })
+}
+
+/// Two cells pressed face to face: cell 0 fixed, cell 1 on it along `up`,
+/// pressed by `depth` (its centre `x1`).
+struct FacePair {
+    shapes: CellShapes,
+    law: ContactLaw,
+    x0: DVec3,
+    q: DQuat,
+    x1: DVec3,
+    up: DVec3,
+    /// Size of the cells (m).
+    size: f64,
+}
+
+/// Two unit cubes, one on the other, faces coincident, pressed by `depth`;
+/// the pair turned to a generic orientation.
+fn cubes(depth: f64) -> FacePair {
+    let cube = cuboid(DVec3::splat(0.5));
+    let shapes = CellShapes::from_cells(&[&cube, &cube]).unwrap();
+    let q = DQuat::from_axis_angle(DVec3::new(0.3, -0.8, 0.5).normalize(), 0.9);
+    let up = q * DVec3::Z;
+    let x0 = DVec3::new(0.2, -0.1, 0.3);
+    FacePair {
+        shapes,
+        law: law(1e6),
+        x0,
+        q,
+        x1: x0 + (1.0 - depth) * up,
+        up,
+        size: 1.0,
+    }
+}
+
+/// Two truncated octahedra (BCC Voronoi cells, size 1 m) sharing a
+/// hexagonal facet, pressed by `depth` across it.
+fn octahedra(depth: f64) -> FacePair {
+    let s = 0.25;
+    let cell = truncated_octahedron(s);
+    let shapes = CellShapes::from_cells(&[&cell, &cell]).unwrap();
+    let q = DQuat::from_axis_angle(DVec3::new(0.3, -1.0, 0.2).normalize(), 1.1);
+    let up = q * DVec3::ONE.normalize();
+    let x0 = DVec3::new(0.01, 0.02, -0.03);
+    let l = (2.0 * s * DVec3::ONE).length();
+    FacePair {
+        shapes,
+        law: law(1e6),
+        x0,
+        q,
+        x1: x0 + (l - depth) * up,
+        up,
+        size: 4.0 * s,
+    }
+}
+
+/// Work of the contact loads on cell 1 over a closed path of its pose (cell
+/// 0 fixed): the pose at `t` in [0, 1] is `path(t)`, `n` steps, trapezoidal
+/// rule on `F . dx + T . dtheta`. Returns (work, largest contact energy on
+/// the path).
+fn cycle_work(
+    kind: Kind,
+    p: &FacePair,
+    path: impl Fn(f64) -> (DVec3, DQuat),
+    n: usize,
+) -> (f64, f64) {
+    let at = |t: f64| {
+        let (x, q) = path(t);
+        let l = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q]);
+        (x, q, l)
+    };
+    let (mut prev, mut work, mut u_max) = (at(0.0), 0.0, 0.0f64);
+    for k in 1..=n {
+        let next = at(k as f64 / n as f64);
+        let dx = next.0 - prev.0;
+        let dtheta = (next.1 * prev.1.inverse()).to_scaled_axis();
+        work += 0.5 * ((prev.2.0 + next.2.0).dot(dx) + (prev.2.1 + next.2.1).dot(dtheta));
+        u_max = u_max.max(next.2.2);
+        prev = next;
+    }
+    (work, u_max)
+}
+
+/// A closed cycle of small rotations of the upper cell about axes in the
+/// face and about the normal, with a pressing in and out: rocking by up to
+/// `2 depth / size` (the rising side lifts off), twisting, and sliding a
+/// little. Returns the path.
+fn rocking_path(p: &FacePair, depth: f64) -> impl Fn(f64) -> (DVec3, DQuat) + '_ {
+    let a = 2.0 * depth / p.size;
+    let (e1, e2) = p.up.any_orthonormal_pair();
+    move |t: f64| {
+        let w = std::f64::consts::TAU * t;
+        let rot = DQuat::from_scaled_axis(
+            a * (w.cos() - 1.0) * e1 + a * w.sin() * e2 + 0.5 * a * (2.0 * w).sin() * p.up,
+        );
+        let shift = 0.3 * depth * ((2.0 * w).sin() * p.up + (3.0 * w).sin() * e1);
+        (p.x1 + shift, rot * p.q)
+    }
+}
+
+/// The closed cycle does no work with the manifold (to the quadrature's
+/// accuracy); with the single point it does (measured and printed for
+/// docs/validation-contacts.md).
+#[test]
+fn a_closed_rocking_cycle_does_no_work() {
+    let depth = 1e-3;
+    for (name, p) in [
+        ("cubes", cubes(depth)),
+        ("truncated octahedra", octahedra(depth)),
+    ] {
+        let path = rocking_path(&p, depth);
+        let (w_new, u_new) = cycle_work(Kind::Manifold, &p, &path, 20_000);
+        let (w_new2, _) = cycle_work(Kind::Manifold, &p, &path, 40_000);
+        let (w_old, u_old) = cycle_work(Kind::SinglePoint, &p, &path, 20_000);
+        println!(
+            "{name}: cycle work / max contact energy: manifold {:.3e} ({:.3e} with 2x the steps), \
+             single point {:.3e}",
+            w_new / u_new,
+            w_new2 / u_new,
+            w_old / u_old
+        );
+        assert!(u_new > 0.0 && u_old > 0.0);
+        assert!(
+            (w_new / u_new).abs() < 1e-6,
+            "{name}: manifold {}",
+            w_new / u_new
+        );
+    }
+}
+
+/// Free vibration of the upper cell of `p` (mass `m`, isotropic inertia
+/// `m size^2 / 6`), pressed on the fixed lower one by a constant force
+/// `k_n depth` along `-up` and held laterally by a weak spring, from random
+/// velocities and spins: frictionless, undamped, velocity Verlet with exact
+/// rotation drifts (what the solver does), `periods` periods of the normal
+/// oscillation with `per_period` steps each. Returns the largest and the
+/// final `|E - E_0|` over the energy of the vibration, and the fraction of
+/// the steps in contact.
+fn vibrate(
+    kind: Kind,
+    p: &FacePair,
+    depth: f64,
+    periods: usize,
+    per_period: usize,
+    seed: u64,
+) -> (f64, f64, f64) {
+    let r = p.shapes.equivalent_radius(0);
+    let k_n = p.law.normal_stiffness(r, r);
+    let (m, inertia) = (1.0, p.size * p.size / 6.0);
+    let press = k_n * depth;
+    // Lateral spring: a hundredth of the contact's normal stiffness.
+    let k_s = 0.01 * k_n;
+    let x_eq = p.x1;
+    let external = |x: DVec3| {
+        let d = x - x_eq;
+        let lateral = d - d.dot(p.up) * p.up;
+        (
+            -press * p.up - k_s * lateral,
+            press * d.dot(p.up) + 0.5 * k_s * lateral.length_squared(),
+        )
+    };
+    let mut rng = Rng(seed);
+    // About the energy of the static contact in each of the motions.
+    let e_ref = press * depth;
+    let mut v = rng.direction() * (e_ref / m).sqrt();
+    let mut w = rng.direction() * (e_ref / inertia).sqrt();
+    let (mut x, mut q) = (
+        p.x1,
+        p.q * DQuat::from_scaled_axis(rng.direction() * 0.2 * depth / p.size),
+    );
+    let loads = |x: DVec3, q: DQuat| {
+        let (f, t, u) = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q]);
+        let (fe, ue) = external(x);
+        (f + fe, t, u + ue, u > 0.0)
+    };
+    let energy = |v: DVec3, w: DVec3, u: f64| {
+        0.5 * m * v.length_squared() + 0.5 * inertia * w.length_squared() + u
+    };
+    let dt = std::f64::consts::TAU * (m / k_n).sqrt() / per_period as f64;
+    let (mut f, mut t, u, _) = loads(x, q);
+    let e0 = energy(v, w, u);
+    let scale = e0.abs().max(e_ref);
+    let (mut worst, mut last, mut touching) = (0.0f64, 0.0, 0usize);
+    let steps = periods * per_period;
+    for _ in 0..steps {
+        v += 0.5 * dt * f / m;
+        w += 0.5 * dt * t / inertia;
+        x += dt * v;
+        q = (DQuat::from_scaled_axis(dt * w) * q).normalize();
+        let (f1, t1, u, c) = loads(x, q);
+        (f, t) = (f1, t1);
+        v += 0.5 * dt * f / m;
+        w += 0.5 * dt * t / inertia;
+        last = (energy(v, w, u) - e0) / scale;
+        worst = worst.max(last.abs());
+        touching += c as usize;
+    }
+    (worst, last.abs(), touching as f64 / steps as f64)
+}
+
+/// Undamped free vibration of two cells pressed face to face, from random
+/// velocities and spins: with the manifold the energy error is bounded and
+/// second order in the time step; with the single point it drifts (measured
+/// and printed for docs/validation-contacts.md).
+#[test]
+fn free_vibration_conserves_energy() {
+    let depth = 1e-3;
+    for (name, p) in [
+        ("cubes", cubes(depth)),
+        ("truncated octahedra", octahedra(depth)),
+    ] {
+        for seed in [1, 2] {
+            let (w1, e1, c1) = vibrate(Kind::Manifold, &p, depth, 200, 40, seed);
+            let (w2, e2, _) = vibrate(Kind::Manifold, &p, depth, 200, 80, seed);
+            let (wo, eo, co) = vibrate(Kind::SinglePoint, &p, depth, 200, 40, seed);
+            println!(
+                "{name}, seed {seed}: |E - E0| / E over 200 periods (largest, at the end): manifold \
+                 {w1:.2e}, {e1:.2e} (dt / 2: {w2:.2e}, {e2:.2e}; in contact {:.0} %), single point \
+                 {wo:.2e}, {eo:.2e} (in contact {:.0} %)",
+                100.0 * c1,
+                100.0 * co
+            );
+            assert!(c1 > 0.5, "mostly in contact");
+            assert!(w1 < 1e-2, "{name}: {w1}");
+            // Second order: halving dt divides the error by about 4.
+            assert!(w2 < 0.5 * w1, "{name}: {w1} then {w2}");
+            assert!(wo > 10.0 * w1, "{name}: the single point drifts");
+        }
+    }
+}
