@@ -1,5 +1,6 @@
-//! Check 7: contacts and friction (issue 8). A sliding block on a plane
-//! (in-process, `dem-contact` alone), the cyclic test without friction, with
+//! Check 7: contacts and friction (issue 8). A sliding block on a plane and
+//! the energy of the polyhedral contacts (in-process, `dem-contact` alone,
+//! `crate::polyhedra`), the cyclic test without friction, with
 //! crack-lip friction and with contacts and friction (Figure 5: inelastic
 //! strain and energy per cycle against damage), and the compression test
 //! with contacts on. The specimen runs use the ~500-element cases of
@@ -97,6 +98,39 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             );
         }
         Err(e) => report.check("7a", "sliding block", e, String::new(), Verdict::Fail),
+    }
+
+    match crate::polyhedra::measure() {
+        Ok([cycle_new, cycle_old, vib_new, vib_old]) => {
+            let _ = writeln!(
+                body,
+                "**Polyhedral contacts: energy.** Two truncated octahedra (Voronoi cells of the BCC lattice, \
+                 1 m across) pressed 1 mm into each other across a hexagonal facet (`dem-contact`, frictionless). \
+                 The upper one driven around a closed cycle of small rotations (rocking by up to 2e-3 rad, so \
+                 that a side of the facet lifts off; twisting; pressing; sliding): work of the contact loads / \
+                 largest contact energy = {cycle_new:.2e} with the contact manifold (`geometry: polyhedra`), \
+                 {cycle_old:.2e} with parry3d's single contact point (the previous polyhedral contact). Left \
+                 to vibrate from random velocities and spins (pressed by a constant force, held laterally by \
+                 a soft spring, undamped, velocity Verlet, 40 steps per period): largest |E - E0| / E over \
+                 200 periods {vib_new:.2e} with the manifold, {vib_old:.2e} with the single point.\n"
+            );
+            report.check(
+                "7g",
+                "polyhedral contact (manifold): closed-cycle work / max energy; free vibration, max |E - E0| / E over 200 periods",
+                format!(
+                    "{cycle_new:.2e}; {vib_new:.2e} (single point: {cycle_old:.2e}; {vib_old:.2e})"
+                ),
+                "|cycle work| < 1e-6 max energy, vibration < 1e-2 (second order in dt)".into(),
+                Verdict::of(cycle_new.abs() < 1e-6 && vib_new < 1e-2),
+            );
+        }
+        Err(e) => report.check(
+            "7g",
+            "polyhedral contact energy",
+            e,
+            String::new(),
+            Verdict::Fail,
+        ),
     }
 
     // Cyclic test: no friction, crack-lip friction, contacts with friction.

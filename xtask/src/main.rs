@@ -13,6 +13,7 @@ mod cyclic;
 mod elastic;
 mod figures;
 mod fracture;
+mod polyhedra;
 mod report;
 mod runner;
 mod soak;

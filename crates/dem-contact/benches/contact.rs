@@ -14,7 +14,9 @@
 //! candidate pair and per element of each stage (median of repeated runs).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dem_contact::{BroadPhase, CellShapes, ContactHistory, ContactLaw, evaluate};
+use dem_contact::{
+    BroadPhase, CellShapes, ContactHistory, ContactLaw, evaluate, evaluate_single_point,
+};
 use dem_geometry::{SpecimenSpec, prepare};
 use glam::{DQuat, DVec3};
 use std::hint::black_box;
@@ -208,46 +210,80 @@ fn report(s: &Setup) {
             &ContactHistory::new(),
         );
         let st = step0.stats;
+        let (step1, h1) = evaluate_single_point(
+            &s.shapes,
+            law,
+            &cands,
+            pos,
+            &s.orientation,
+            &ContactHistory::new(),
+        );
         println!(
-            "{name}: {} candidates: {} rejected by spheres, {} by a face plane, {} parry queries, \
-             {} contacts ({:.3} per element), normal energy {:.3e} J",
+            "{name}: {} candidates: {} rejected by spheres, {} by a face plane, {} manifolds \
+             ({} parry queries with the single point), {} contacts ({:.3} per element; {} with the \
+             single point), normal energy {:.3e} J ({:.3e} J)",
             st.candidates,
             st.sphere_rejected,
             st.plane_rejected,
             st.queried,
+            step1.stats.queried,
             st.contacts,
             2.0 * st.contacts as f64 / n,
-            step0.energy.normal
+            step1.stats.contacts,
+            step0.energy.normal,
+            step1.energy.normal
         );
         if st.contacts > 0 {
             let dmax = step0.contacts.iter().map(|c| c.depth).fold(0.0, f64::max);
-            println!("  deepest contact {dmax:.3e} m");
+            let points: u32 = step0.contacts.iter().map(|c| c.points).sum();
+            println!(
+                "  deepest contact {dmax:.3e} m, {:.2} manifold points per contact",
+                points as f64 / st.contacts as f64
+            );
         }
-        let run = || {
-            median_ns(
-                || {
-                    black_box(evaluate(&s.shapes, law, &cands, pos, &s.orientation, &h));
-                },
-                11,
-            )
-        };
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .expect("pool");
-        for (threads, t) in [(1, one.install(run)), (rayon::current_num_threads(), run())] {
-            println!(
-                "  narrow phase + forces, {threads} thread(s): {:.2} ms, {:.0} ns per candidate \
-                 pair, {:.0} ns per element{}",
-                t * 1e-6,
-                t / cands.len() as f64,
-                t / n,
-                if st.contacts > 0 {
-                    format!(", {:.0} ns per contact", t / st.contacts as f64)
-                } else {
-                    String::new()
-                }
-            );
+        for (label, single) in [("manifold", false), ("single point", true)] {
+            let (hist, contacts) = if single {
+                (&h1, step1.stats.contacts)
+            } else {
+                (&h, st.contacts)
+            };
+            let run = || {
+                median_ns(
+                    || {
+                        if single {
+                            black_box(evaluate_single_point(
+                                &s.shapes,
+                                law,
+                                &cands,
+                                pos,
+                                &s.orientation,
+                                hist,
+                            ));
+                        } else {
+                            black_box(evaluate(&s.shapes, law, &cands, pos, &s.orientation, hist));
+                        }
+                    },
+                    11,
+                )
+            };
+            for (threads, t) in [(1, one.install(run)), (rayon::current_num_threads(), run())] {
+                println!(
+                    "  narrow phase + forces ({label}), {threads} thread(s): {:.2} ms, {:.0} ns per \
+                     candidate pair, {:.0} ns per element{}",
+                    t * 1e-6,
+                    t / cands.len() as f64,
+                    t / n,
+                    if contacts > 0 {
+                        format!(", {:.0} ns per contact", t / contacts as f64)
+                    } else {
+                        String::new()
+                    }
+                );
+            }
         }
     }
     println!("rayon threads: {}", rayon::current_num_threads());

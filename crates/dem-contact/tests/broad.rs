@@ -330,3 +330,27 @@ fn shapes_and_parameters_are_checked() {
     let r = (3.0 * 6.0 / (4.0 * std::f64::consts::PI)).cbrt();
     assert!((a.equivalent_radius(0) - r).abs() < 1e-12);
 }
+
+/// [`ContactModel::step`] writes into buffers the model keeps: once they have
+/// grown, the same contacts come back in the same contact list and the
+/// histories alternate between two buffers (no allocation in a step loop).
+#[test]
+fn a_step_reuses_the_model_buffers() {
+    let s = random_scene(300, 3);
+    let law = ContactLaw::new(1e6, 0.3, 0.4).unwrap();
+    let mut model = ContactModel::new(law, 0.1).unwrap();
+    let first = model.step(&s.shapes, &s.x, &s.q).clone();
+    assert!(first.contacts.len() > 100);
+    let list = model.step(&s.shapes, &s.x, &s.q).contacts.as_ptr();
+    let mut histories = vec![model.history.pairs().as_ptr()];
+    for _ in 0..6 {
+        let step = model.step(&s.shapes, &s.x, &s.q);
+        assert_eq!(step.contacts.as_ptr(), list);
+        assert_eq!(step.contacts.len(), first.contacts.len());
+        let h = model.history.pairs().as_ptr();
+        if !histories.contains(&h) {
+            histories.push(h);
+        }
+    }
+    assert!(histories.len() <= 2, "{} history buffers", histories.len());
+}

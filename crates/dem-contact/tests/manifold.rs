@@ -352,3 +352,105 @@ fn free_vibration_conserves_energy() {
         }
     }
 }
+
+/// The unbonded facet neighbours of a prepared packing (radical Voronoi
+/// cells): shapes, poses, and per pair its facet's unit normal (from the
+/// first cell) and the cells' size.
+fn voronoi_pairs(
+    elements: usize,
+) -> (CellShapes, Vec<DVec3>, Vec<DQuat>, Vec<([usize; 2], DVec3)>) {
+    let sp = dem_geometry::prepare(&dem_geometry::SpecimenSpec::model_prism(elements)).unwrap();
+    let el = &sp.elements;
+    let cells = &sp.cells;
+    let shapes = CellShapes::from_world_vertices(
+        &cells.vertices,
+        &cells.vertex_start,
+        &el.centroid,
+        &el.orientation,
+    )
+    .unwrap();
+    let mut bonded: Vec<[usize; 2]> = sp
+        .bonds
+        .i
+        .iter()
+        .zip(&sp.bonds.j)
+        .map(|(&i, &j)| [i.min(j) as usize, i.max(j) as usize])
+        .collect();
+    bonded.sort_unstable();
+    let mut pairs = Vec::new();
+    for c in 0..cells.len() {
+        for f in cells.faces(c) {
+            let o = cells.face_neighbour[f];
+            if o <= c as i64 || bonded.binary_search(&[c, o as usize]).is_ok() {
+                continue;
+            }
+            let v = cells.face(f);
+            let mut n = DVec3::ZERO;
+            for k in 0..v.len() {
+                let (a, b) = (
+                    cells.vertices[v[k] as usize],
+                    cells.vertices[v[(k + 1) % v.len()] as usize],
+                );
+                n += a.cross(b);
+            }
+            pairs.push(([c, o as usize], n.normalize()));
+        }
+    }
+    (shapes, el.centroid.clone(), el.orientation.clone(), pairs)
+}
+
+/// Closed rocking cycles (as [`a_closed_rocking_cycle_does_no_work`]) on
+/// unbonded Voronoi neighbours of a packing, pressed by `1e-4 (r_i + r_j)`
+/// across their shared facet: cycle work over the largest contact energy,
+/// manifold against single point (printed for docs/validation-contacts.md).
+#[test]
+fn closed_cycles_on_voronoi_neighbours() {
+    let (shapes, x, q, pairs) = voronoi_pairs(500);
+    let law = law(1e6);
+    let mut ratios = [Vec::new(), Vec::new()];
+    for &([a, b], n) in pairs.iter().step_by(pairs.len().div_ceil(60)) {
+        let sub = CellShapes::from_cells(&[shapes.vertices(a), shapes.vertices(b)]).unwrap();
+        let size = shapes.equivalent_radius(a) + shapes.equivalent_radius(b);
+        let depth = 1e-4 * size;
+        let p = FacePair {
+            shapes: sub,
+            law,
+            x0: x[a],
+            q: q[a],
+            x1: x[b] - depth * n,
+            up: n,
+            size,
+        };
+        let (e1, e2) = n.any_orthonormal_pair();
+        let amp = 2.0 * depth / size;
+        let q1 = q[b];
+        let path = |t: f64| {
+            let w = std::f64::consts::TAU * t;
+            let rot = DQuat::from_scaled_axis(
+                amp * (w.cos() - 1.0) * e1 + amp * w.sin() * e2 + 0.5 * amp * (2.0 * w).sin() * n,
+            );
+            let shift = 0.3 * depth * ((2.0 * w).sin() * n + (3.0 * w).sin() * e1);
+            (p.x1 + shift, rot * q1)
+        };
+        for (k, kind) in [Kind::Manifold, Kind::SinglePoint].into_iter().enumerate() {
+            let (w, u) = cycle_work(kind, &p, &path, 3000);
+            if u > 0.0 {
+                ratios[k].push(((w / u).abs(), [a, b]));
+            }
+        }
+    }
+    for (k, name) in ["manifold", "single point"].iter().enumerate() {
+        let r = &mut ratios[k];
+        r.sort_by(|x, y| x.0.total_cmp(&y.0));
+        println!(
+            "{name}: {} pairs, |cycle work| / max energy: median {:.2e}, 90 % {:.2e}, largest {:.2e} {:?}",
+            r.len(),
+            r[r.len() / 2].0,
+            r[r.len() * 9 / 10].0,
+            r[r.len() - 1].0,
+            r[r.len() - 1].1
+        );
+    }
+    assert!(ratios[0].len() > 50);
+    assert!(ratios[0].last().unwrap().0 < 1e-5);
+}

@@ -37,8 +37,9 @@ use crate::scene::{BondConst, BondState, Elements, Scene};
 pub enum ContactBodies {
     /// Packing spheres fixed in the bodies (`geometry: spheres`).
     Spheres(ContactSpheres),
-    /// Convex cells (`geometry: polyhedra`).
-    Polyhedra(CellShapes),
+    /// Convex cells (`geometry: polyhedra`; boxed: far larger than the
+    /// spheres' variant).
+    Polyhedra(Box<CellShapes>),
 }
 
 impl ContactBodies {
@@ -150,7 +151,7 @@ impl ContactScene {
                 &el.centroid,
                 &el.orientation,
             )
-            .map(ContactBodies::Polyhedra),
+            .map(|p| ContactBodies::Polyhedra(Box::new(p))),
         }
         .map_err(|e| {
             vec![InputError {
