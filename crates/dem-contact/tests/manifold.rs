@@ -353,12 +353,17 @@ fn free_vibration_conserves_energy() {
     }
 }
 
-/// The unbonded facet neighbours of a prepared packing (radical Voronoi
-/// cells): shapes, poses, and per pair its facet's unit normal (from the
-/// first cell) and the cells' size.
-fn voronoi_pairs(
-    elements: usize,
-) -> (CellShapes, Vec<DVec3>, Vec<DQuat>, Vec<([usize; 2], DVec3)>) {
+/// A prepared packing (radical Voronoi cells) and its unbonded facet
+/// neighbours.
+struct Packing {
+    shapes: CellShapes,
+    x: Vec<DVec3>,
+    q: Vec<DQuat>,
+    /// Each pair with its facet's unit normal, from the first cell.
+    pairs: Vec<([usize; 2], DVec3)>,
+}
+
+fn voronoi_pairs(elements: usize) -> Packing {
     let sp = dem_geometry::prepare(&dem_geometry::SpecimenSpec::model_prism(elements)).unwrap();
     let el = &sp.elements;
     let cells = &sp.cells;
@@ -396,7 +401,12 @@ fn voronoi_pairs(
             pairs.push(([c, o as usize], n.normalize()));
         }
     }
-    (shapes, el.centroid.clone(), el.orientation.clone(), pairs)
+    Packing {
+        shapes,
+        x: el.centroid.clone(),
+        q: el.orientation.clone(),
+        pairs,
+    }
 }
 
 /// Closed rocking cycles (as [`a_closed_rocking_cycle_does_no_work`]) on
@@ -405,7 +415,12 @@ fn voronoi_pairs(
 /// manifold against single point (printed for docs/validation-contacts.md).
 #[test]
 fn closed_cycles_on_voronoi_neighbours() {
-    let (shapes, x, q, pairs) = voronoi_pairs(500);
+    let Packing {
+        shapes,
+        x,
+        q,
+        pairs,
+    } = voronoi_pairs(500);
     let law = law(1e6);
     let mut ratios = [Vec::new(), Vec::new()];
     for &([a, b], n) in pairs.iter().step_by(pairs.len().div_ceil(60)) {
@@ -433,7 +448,7 @@ fn closed_cycles_on_voronoi_neighbours() {
             (p.x1 + shift, rot * q1)
         };
         for (k, kind) in [Kind::Manifold, Kind::SinglePoint].into_iter().enumerate() {
-            let (w, u) = cycle_work(kind, &p, &path, 3000);
+            let (w, u) = cycle_work(kind, &p, path, 3000);
             if u > 0.0 {
                 ratios[k].push(((w / u).abs(), [a, b]));
             }
