@@ -120,7 +120,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 format!(
                     "{cycle_new:.2e}; {vib_new:.2e} (single point: {cycle_old:.2e}; {vib_old:.2e})"
                 ),
-                "|cycle work| < 1e-6 max energy, vibration < 1e-2 (second order in dt)".into(),
+                "|cycle work| < 1e-6 max energy, vibration < 1e-2".into(),
                 Verdict::of(cycle_new.abs() < 1e-6 && vib_new < 1e-2),
             );
         }

@@ -12,8 +12,11 @@ pub const DEFAULT_DEPTH_TOLERANCE: f64 = 1e-9;
 /// Parameters of the contact law, the same for every pair.
 ///
 /// **Normal** (penalty): `F_n = k_n (d - d_0)` along the contact normal for
-/// `d > d_0`, zero otherwise, `d` the penetration depth (parry3d's minimum
-/// translational distance) and `d_0 = depth_tolerance L_c` (below), with
+/// `d > d_0`, zero otherwise, `d` the penetration depth and `d_0 =
+/// depth_tolerance L_c` (below); between polyhedra, for a uniform penetration
+/// `d` over the contact manifold, of which [`crate::evaluate`] takes the
+/// mean square weighted by the penetration otherwise (a tilted face, an
+/// edge, a corner), with
 ///
 /// ```text
 /// k_n = E A_c / L_c,   A_c = area_factor pi r_i r_j,   L_c = r_i + r_j

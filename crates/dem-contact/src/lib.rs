@@ -18,19 +18,30 @@
 //!   margin on a uniform grid, sorted by `(i, j)`, rebuilt only when some
 //!   centre has moved more than `margin / 2`; excluded pairs (intact bonds)
 //!   are left out;
-//! * [`evaluate`]: narrow phase (parry3d contact query) on the candidates,
-//!   parallel over fixed chunks, then the loads ([`Contact`]: force and torque
-//!   on both elements, world frame) and energies ([`ContactEnergy`]) of each
-//!   active contact, and the friction history ([`ContactHistory`]) for the
-//!   next step;
+//! * [`evaluate`]: narrow phase on the candidates, parallel over fixed
+//!   chunks: separating-axis test over the cells' face normals, then a
+//!   **contact manifold** per contact (the penetrated part of the incident
+//!   face, clipped by the reference face's prism: a polygon inside both
+//!   cells), the loads ([`Contact`]: force and torque on both elements,
+//!   world frame) and energies ([`ContactEnergy`]) of each active contact,
+//!   and the friction history ([`ContactHistory`]) for the next step. The
+//!   normal loads act at the manifold's points and are the exact gradient of
+//!   the contact potential ([`polyhedron_potential`], the penetration's
+//!   mean square weighted by the penetration, `k_n (d - d_0)^2 / 2` for a
+//!   uniform one) as long as the pair of faces in contact does not change:
+//!   a face pressed on a face resists rotation like a distributed spring bed
+//!   and the energy is conserved (measured: closed cycles of rotations do no
+//!   work, to a few 1e-6 of the contact energy, a free vibration keeps its
+//!   energy to `O(dt^2)`; docs/validation-contacts.md). [`evaluate_single_point`]
+//!   is the previous polyhedral contact (parry3d's contact query, one point),
+//!   kept for comparison: its point jumps between the vertices of nearly
+//!   parallel faces and its torques create energy;
 //! * [`ContactSpheres`] and [`evaluate_spheres`]: the **sphere geometry**,
 //!   each element's contact body a sphere fixed in it (e.g. its packing
 //!   sphere), normal force at the sphere centres: the exact gradient of the
 //!   contact potential ([`sphere_potential`]), hence energy-consistent
-//!   whatever the rotations; no parry3d query. The polyhedral contact
-//!   ([`evaluate`]) is not: between nearly parallel faces its depth has kinks
-//!   in the rotations and its point of application jumps, and its torques
-//!   create energy on a compressed lattice (experimental);
+//!   whatever the rotations, with no feature to change; no polyhedral
+//!   query, far cheaper;
 //! * [`ContactLaw`]: normal force `k_n (d - d_0)` for a penetration depth `d`
 //!   above a tolerance `d_0`, `k_n = E A_c / L_c` with `A_c = pi r_i r_j`,
 //!   `L_c = r_i + r_j`; `k_t = k_n / (2 (1 + nu))`; Coulomb coefficient `mu`;
@@ -41,11 +52,12 @@
 //!   spheres).
 //!
 //! Conventions: the normal points from `i` to `j` (`i < j`); [`Contact::force`]
-//! is the force on `j`, `-force` the one on `i`, applied at the contact
-//! point (polyhedra: the midpoint of the two witness points; spheres: the
-//! normal part at the sphere centres, the tangential part at the midpoint of
-//! the two surfaces), so the torques are `r x F` about each element's centre
-//! and the pair's loads have zero resultant and zero moment about any point. Cells that share a facet touch
+//! is the total force on `j`, `-force` the one on `i`; the normal part acts
+//! at the manifold points (polyhedra) or the sphere centres (spheres), the
+//! friction part at the contact point ([`Contact::point`]: the centroid of
+//! the penetration, or the midpoint of the two sphere surfaces), the same
+//! points on both elements, so the pair's loads have zero resultant and zero
+//! moment about any point. Cells that share a facet touch
 //! at round-off depth and exert nothing: a contact needs a depth above
 //! `d_0 = depth_tolerance (r_i + r_j)` (1e-9 by default).
 //!

@@ -14,8 +14,10 @@ use crate::error::ContactError;
 /// vertices) for the narrow phase, the **bounding radius** (largest distance
 /// from the body origin to a vertex; the cell stays inside this sphere about
 /// its centre at every orientation) for the broad phase, the **equivalent
-/// radius** `(3 V / 4 pi)^(1/3)` for the contact stiffness, and the support
-/// planes of its faces for a cheap conservative separation test.
+/// radius** `(3 V / 4 pi)^(1/3)` for the contact stiffness, the support
+/// planes of its faces (separation tests), and for the contact manifold
+/// each face's vertex loop with the side planes of its prism and the faces
+/// around each vertex.
 #[derive(Clone, Debug)]
 pub struct CellShapes {
     shapes: Vec<ConvexPolyhedron>,

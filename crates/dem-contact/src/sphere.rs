@@ -25,8 +25,9 @@ const CENTRE_CHUNK: usize = 1024;
 /// Why spheres (see [`evaluate_spheres`]): the normal force between two
 /// spheres is the exact gradient of a potential of the two rigid motions, so
 /// the contacts neither create nor destroy energy, whatever the rotations;
-/// the polyhedral contact ([`crate::evaluate`]) is not (its depth has kinks
-/// in the rotations between nearly parallel faces).
+/// the polyhedral contact's manifold ([`crate::evaluate`]) is too, but only
+/// while the pair of faces in contact does not change, and it costs a
+/// separating-axis test and a clipping per pair.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactSpheres {
     offset: Vec<DVec3>,

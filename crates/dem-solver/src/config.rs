@@ -172,10 +172,12 @@ pub enum ContactGeometrySpec {
     /// no polyhedral query.
     #[default]
     Spheres,
-    /// The convex Voronoi cells (parry3d contact query, force at the
-    /// midpoint of the witness points). **Experimental**: not
-    /// energy-consistent between nearly parallel faces (the usual case on a
-    /// compressed lattice), where the contact torques create energy.
+    /// The convex Voronoi cells: a contact manifold per pair (the penetrated
+    /// part of a face inside the other cell), normal loads at its points,
+    /// the exact gradient of a contact potential while the faces in contact
+    /// do not change (docs/model.md, "Contacts"). Far costlier than spheres,
+    /// and the time step is shorter (the lever arms are the cells' bounding
+    /// radii).
     Polyhedra,
 }
 

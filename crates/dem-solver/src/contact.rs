@@ -6,9 +6,10 @@
 //! pass is the one monomorphised without contact loads.
 //!
 //! The contact body of an element is its packing sphere (`geometry:
-//! spheres`, the default: [`dem_contact::evaluate_spheres`], conservative) or
-//! its convex cell (`geometry: polyhedra`: [`dem_contact::evaluate`],
-//! experimental, not energy-consistent between nearly parallel faces).
+//! spheres`, the default: [`dem_contact::evaluate_spheres`], conservative,
+//! cheap) or its convex cell (`geometry: polyhedra`:
+//! [`dem_contact::evaluate`], contact manifolds, conservative while the
+//! faces in contact do not change; far costlier, docs/model.md).
 //!
 //! With it, every step, after the bond pass and at the same element state:
 //!
