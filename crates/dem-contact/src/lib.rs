@@ -18,19 +18,30 @@
 //!   margin on a uniform grid, sorted by `(i, j)`, rebuilt only when some
 //!   centre has moved more than `margin / 2`; excluded pairs (intact bonds)
 //!   are left out;
-//! * [`evaluate`]: narrow phase (parry3d contact query) on the candidates,
-//!   parallel over fixed chunks, then the loads ([`Contact`]: force and torque
-//!   on both elements, world frame) and energies ([`ContactEnergy`]) of each
-//!   active contact, and the friction history ([`ContactHistory`]) for the
-//!   next step;
+//! * [`evaluate`]: narrow phase on the candidates, parallel over fixed
+//!   chunks: separating-axis test over the cells' face normals, then a
+//!   **contact manifold** per contact (the penetrated part of the incident
+//!   face, clipped by the reference face's prism: a polygon inside both
+//!   cells), the loads ([`Contact`]: force and torque on both elements,
+//!   world frame) and energies ([`ContactEnergy`]) of each active contact,
+//!   and the friction history ([`ContactHistory`]) for the next step. The
+//!   normal loads act at the manifold's points and are the exact gradient of
+//!   the contact potential ([`polyhedron_potential`], the penetration's
+//!   mean square weighted by the penetration, `k_n (d - d_0)^2 / 2` for a
+//!   uniform one) as long as the pair of faces in contact does not change:
+//!   a face pressed on a face resists rotation like a distributed spring bed
+//!   and the energy is conserved (measured: closed cycles of rotations do no
+//!   work, to a few 1e-6 of the contact energy, a free vibration keeps its
+//!   energy to `O(dt^2)`; docs/validation-contacts.md). [`evaluate_single_point`]
+//!   is the previous polyhedral contact (parry3d's contact query, one point),
+//!   kept for comparison: its point jumps between the vertices of nearly
+//!   parallel faces and its torques create energy;
 //! * [`ContactSpheres`] and [`evaluate_spheres`]: the **sphere geometry**,
 //!   each element's contact body a sphere fixed in it (e.g. its packing
 //!   sphere), normal force at the sphere centres: the exact gradient of the
 //!   contact potential ([`sphere_potential`]), hence energy-consistent
-//!   whatever the rotations; no parry3d query. The polyhedral contact
-//!   ([`evaluate`]) is not: between nearly parallel faces its depth has kinks
-//!   in the rotations and its point of application jumps, and its torques
-//!   create energy on a compressed lattice (experimental);
+//!   whatever the rotations, with no feature to change; no polyhedral
+//!   query, far cheaper;
 //! * [`ContactLaw`]: normal force `k_n (d - d_0)` for a penetration depth `d`
 //!   above a tolerance `d_0`, `k_n = E A_c / L_c` with `A_c = pi r_i r_j`,
 //!   `L_c = r_i + r_j`; `k_t = k_n / (2 (1 + nu))`; Coulomb coefficient `mu`;
@@ -41,11 +52,12 @@
 //!   spheres).
 //!
 //! Conventions: the normal points from `i` to `j` (`i < j`); [`Contact::force`]
-//! is the force on `j`, `-force` the one on `i`, applied at the contact
-//! point (polyhedra: the midpoint of the two witness points; spheres: the
-//! normal part at the sphere centres, the tangential part at the midpoint of
-//! the two surfaces), so the torques are `r x F` about each element's centre
-//! and the pair's loads have zero resultant and zero moment about any point. Cells that share a facet touch
+//! is the total force on `j`, `-force` the one on `i`; the normal part acts
+//! at the manifold points (polyhedra) or the sphere centres (spheres), the
+//! friction part at the contact point ([`Contact::point`]: the centroid of
+//! the penetration, or the midpoint of the two sphere surfaces), the same
+//! points on both elements, so the pair's loads have zero resultant and zero
+//! moment about any point. Cells that share a facet touch
 //! at round-off depth and exert nothing: a contact needs a depth above
 //! `d_0 = depth_tolerance (r_i + r_j)` (1e-9 by default).
 //!
@@ -98,6 +110,7 @@
 mod broad;
 mod error;
 mod law;
+mod manifold;
 mod narrow;
 mod shapes;
 mod sphere;
@@ -107,14 +120,17 @@ pub use error::ContactError;
 pub use law::{ContactLaw, CoulombStep, DEFAULT_DEPTH_TOLERANCE, coulomb, transport_spring};
 pub use narrow::{
     CONTACT_CHUNK, Contact, ContactEnergy, ContactHistory, ContactStep, FrictionState, NarrowStats,
-    evaluate,
+    evaluate, evaluate_single_point, polyhedron_potential,
 };
 pub use shapes::CellShapes;
 pub use sphere::{ContactSpheres, evaluate_spheres, sphere_potential};
 
 use glam::{DQuat, DVec3};
+use narrow::{PolyhedralContact, Workspace, evaluate_polyhedra_into};
+use sphere::evaluate_spheres_into;
 
-/// The contact component of a scene: law, broad phase and friction history.
+/// The contact component of a scene: law, broad phase and friction history,
+/// and the buffers of a step.
 #[derive(Clone, Debug)]
 pub struct ContactModel {
     /// The contact law.
@@ -125,6 +141,12 @@ pub struct ContactModel {
     pub history: ContactHistory,
     /// Sphere centres of the last [`ContactModel::step_spheres`] (a buffer).
     centres: Vec<DVec3>,
+    /// The last step (its contact list is reused by the next one).
+    last: ContactStep,
+    /// The history being built by a step, swapped with `history` after it.
+    next: ContactHistory,
+    /// Per-chunk buffers of the narrow phase.
+    workspace: Workspace,
 }
 
 impl ContactModel {
@@ -137,52 +159,68 @@ impl ContactModel {
             broad: BroadPhase::new(margin)?,
             history: ContactHistory::new(),
             centres: Vec::new(),
+            last: ContactStep::default(),
+            next: ContactHistory::new(),
+            workspace: Workspace::default(),
         })
     }
 
     /// One step: updates the broad phase (rebuilt only if needed), evaluates
-    /// the contacts ([`evaluate`]) and keeps the new history.
+    /// the contacts ([`evaluate`], manifolds) and keeps the new history. The
+    /// step is written into buffers the model keeps (contact list, next
+    /// history, per-chunk lists): once they have grown to the number of
+    /// contacts, a step allocates nothing.
     pub fn step(
         &mut self,
         shapes: &CellShapes,
         position: &[DVec3],
         orientation: &[DQuat],
-    ) -> ContactStep {
+    ) -> &ContactStep {
         self.broad.update(shapes, position);
-        let (step, history) = evaluate(
+        evaluate_polyhedra_into(
             shapes,
             &self.law,
-            self.broad.candidates(),
-            position,
-            orientation,
-            &self.history,
+            PolyhedralContact::Manifold,
+            (
+                self.broad.candidates(),
+                position,
+                orientation,
+                &self.history,
+            ),
+            &mut self.workspace,
+            (&mut self.last, &mut self.next),
         );
-        self.history = history;
-        step
+        std::mem::swap(&mut self.history, &mut self.next);
+        &self.last
     }
 
     /// One step with the sphere geometry: computes the sphere centres
     /// ([`ContactSpheres::centres`]), updates the broad phase on them
     /// ([`BroadPhase::update_spheres`], radii the sphere radii), evaluates
-    /// the contacts ([`evaluate_spheres`]) and keeps the new history.
+    /// the contacts ([`evaluate_spheres`]) and keeps the new history (into
+    /// the model's buffers, as [`ContactModel::step`]).
     pub fn step_spheres(
         &mut self,
         spheres: &ContactSpheres,
         position: &[DVec3],
         orientation: &[DQuat],
-    ) -> ContactStep {
+    ) -> &ContactStep {
         spheres.centres(position, orientation, &mut self.centres);
         self.broad.update_spheres(spheres.radii(), &self.centres);
-        let (step, history) = evaluate_spheres(
+        evaluate_spheres_into(
             spheres,
             &self.law,
-            self.broad.candidates(),
-            position,
-            orientation,
-            &self.centres,
-            &self.history,
+            (
+                self.broad.candidates(),
+                position,
+                orientation,
+                &self.centres,
+                &self.history,
+            ),
+            &mut self.workspace,
+            (&mut self.last, &mut self.next),
         );
-        self.history = history;
-        step
+        std::mem::swap(&mut self.history, &mut self.next);
+        &self.last
     }
 }
