@@ -223,7 +223,17 @@ fn main() {
                 median(t_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
                 rss_scene.unwrap_or(0),
             );
-            states.push((name, threads, last.unwrap()));
+            let last = last.unwrap();
+            // Digest of the final positions (FNV-1a over their bits): compares
+            // builds, where the identity check below compares thread counts.
+            let digest = last
+                .iter()
+                .flat_map(|p| p.to_array())
+                .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+                    (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
+                });
+            println!("{{\"digest\": {{\"scene\": \"{name}\", \"threads\": {threads}, \"positions\": \"{digest:016x}\"}}}}");
+            states.push((name, threads, last));
         }
     }
     let mut identical = Vec::new();
