@@ -117,7 +117,9 @@ impl BeamKinematics {
     ///
     /// Valid while `p1 != p2` and the end axes stay within 90 deg of the
     /// chord and the twist within 180 deg (a bond long broken before that).
-    #[inline]
+    // Always inlined: the solver's bond loop calls it once per bond and step,
+    // and a call (with the result returned through memory) costs ~10 %.
+    #[inline(always)]
     #[must_use]
     pub fn new(anchors: &BondAnchors, p1: DVec3, r1: &DMat3, p2: DVec3, r2: &DMat3) -> Self {
         let d = p2 - p1;
