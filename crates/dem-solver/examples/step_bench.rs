@@ -6,7 +6,10 @@
 //! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation),
 //! the bond pass and the element pass alone (medians too), and checks that 1
 //! and 2 threads give bit-identical states (a `{"identical": ...}` line, then
-//! a panic when they differ).
+//! a panic when they differ). Each line also has the CPU time of the same
+//! three (`cpu_*`, all threads of the process): on a shared machine it does
+//! not count the time other processes held the cores, so with 1 thread it
+//! is the load-independent cost; with 2 it includes idle workers' spinning.
 //!
 //! Environment:
 //! * `STEP_BENCH_ONLY=dbm:1` (or a comma list `elastic:2,dbm:2`) runs only
@@ -46,6 +49,22 @@ fn status_kib(field: &str) -> u64 {
                 .and_then(|v| v.parse().ok())
         })
         .unwrap_or(0)
+}
+
+/// CPU time of all threads of this process so far (s), from
+/// `/proc/self/task/*/schedstat`: unlike wall time, it does not count the
+/// time other processes hold the cores (the machine is shared). It counts
+/// the spinning of idle rayon workers, so it is a cost measure for one
+/// thread only.
+fn cpu_s() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return f64::NAN;
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        * 1e-9
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -166,6 +185,7 @@ fn main() {
                 .build()
                 .unwrap();
             let (mut times, mut t_bonds, mut t_elems) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut cpu_steps, mut cpu_bonds, mut cpu_elems) = (Vec::new(), Vec::new(), Vec::new());
             let mut last = None;
             let mut rss_scene = None;
             for _ in 0..reps {
@@ -181,6 +201,7 @@ fn main() {
                 if rss_scene.is_none() {
                     rss_scene = Some(status_kib("VmRSS:").saturating_sub(before));
                 }
+                let c = cpu_s();
                 let t = pool.install(|| {
                     let t = Instant::now();
                     for _ in 0..steps {
@@ -189,6 +210,7 @@ fn main() {
                     t.elapsed().as_secs_f64()
                 });
                 times.push(t);
+                cpu_steps.push(cpu_s() - c);
                 last = Some(sim.scene.elements.position.clone());
                 // The two passes alone, on the state the steps reached.
                 let (mut bs, mut es) = (Vec::new(), Vec::new());
@@ -198,15 +220,17 @@ fn main() {
                         top_velocity: 0.0,
                         complete_kick: true,
                     };
-                    let t = Instant::now();
+                    let (t, c) = (Instant::now(), cpu_s());
                     for _ in 0..steps {
                         dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
                     }
-                    let tb = t.elapsed().as_secs_f64();
-                    let t = Instant::now();
+                    let (tb, cb) = (t.elapsed().as_secs_f64(), cpu_s() - c);
+                    let (t, c) = (Instant::now(), cpu_s());
                     for _ in 0..steps {
                         dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
                     }
+                    cpu_bonds.push(cb);
+                    cpu_elems.push(cpu_s() - c);
                     (tb, t.elapsed().as_secs_f64())
                 });
                 t_bonds.push(t_bond);
@@ -215,13 +239,16 @@ fn main() {
             let median_s = median(times);
             let ns = median_s / steps as f64 / specimen.bonds.len() as f64 * 1e9;
             println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}}}",
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}}}",
                 specimen.elements.len(),
                 specimen.bonds.len(),
                 steps as f64 / median_s,
                 median(t_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
                 median(t_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
                 rss_scene.unwrap_or(0),
+                median(cpu_steps) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                median(cpu_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                median(cpu_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
             );
             let last = last.unwrap();
             // Digest of the final positions (FNV-1a over their bits): compares
