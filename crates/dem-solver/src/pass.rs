@@ -15,7 +15,9 @@ use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::config::{DampingSpec, PlatenSpec};
-use crate::scene::{Adjacency, BondConst, BondLaw, BondState, Bonds, Elements, Scene, role};
+use crate::scene::{
+    Adjacency, BondConst, BondLaw, BondLoads, BondState, Bonds, Elements, Scene, role,
+};
 
 /// Bonds per parallel chunk.
 pub const BOND_CHUNK: usize = 512;
@@ -125,12 +127,12 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     rot: &[DMat3],
     opts: BondOptions,
     st: &mut BondStats,
-) -> dem_beam::ElementLoads {
+) -> BondLoads {
     let (i, j) = (b.i as usize, b.j as usize);
     let kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
     let intact = BeamLoads::elastic(&b.section, &kin);
     if !DAMAGE {
-        return intact.element_loads(&kin);
+        return BondLoads::from_element_loads(&intact.element_loads(&kin));
     }
     let law = law.expect("damage scenes carry one law per bond");
     let d_prev = state.damage;
@@ -189,7 +191,9 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     }
     let d = state.damage;
     let mut total = intact.scaled(1.0 - d);
-    if CLOSURE {
+    // A bond in tension with open lips gets no closure load and its history
+    // stays open: the closure model has nothing to do (most bonds, most steps).
+    if CLOSURE && (kin.length < b.section.l0 || state.closure.closed) {
         let model = ClosureModel {
             a_vorono: b.a_closure,
             moments: opts.moments,
@@ -200,7 +204,7 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
         st.w_friction += c.friction_work;
         total = total + c.loads;
     }
-    total.element_loads(&kin)
+    BondLoads::from_element_loads(&total.element_loads(&kin))
 }
 
 /// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
@@ -431,24 +435,21 @@ fn update_element(
     inv_inertia: DVec3,
     role: u8,
     adj: &Adjacency,
-    loads: &[dem_beam::ElementLoads],
+    loads: &[BondLoads],
     extra: Option<(DVec3, DVec3)>,
     s: &mut ElementSlot,
     st: &mut ElementStats,
 ) {
     let h = 0.5 * ctx.dt;
-    // Gather in the adjacency's fixed order.
+    // Gather in the adjacency's fixed order. Branch free: which end an
+    // entry is follows no pattern the predictor learns.
     let mut f = DVec3::ZERO;
     let mut t = DVec3::ZERO;
     for &entry in adj.of(e) {
         let b = &loads[(entry >> 1) as usize];
-        if entry & 1 == 0 {
-            f += b.f1;
-            t += b.t1;
-        } else {
-            f += b.f2;
-            t += b.t2;
-        }
+        let side = (entry & 1) as usize;
+        f += b.force(side);
+        t += b.t[side];
     }
     if let Some((fc, tc)) = extra {
         f += fc;
@@ -619,7 +620,7 @@ pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
                 let d = el.position[b.j as usize] - el.position[b.i as usize];
-                w += dem_closure::prestress::bond_virial(d, bonds.loads[k].f2) * 0.5;
+                w += dem_closure::prestress::bond_virial(d, -bonds.loads[k].f1) * 0.5;
             }
             dem_closure::prestress::symmetric(w) * (1.0 / volume[e])
         })

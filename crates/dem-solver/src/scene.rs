@@ -183,6 +183,49 @@ pub struct BondState {
     pub closure: ClosureState,
 }
 
+/// World-frame loads of one bond on its two elements, as the bond pass
+/// stores them for the gather: the force on element 2 is `-f1` (action =
+/// reaction, [`ElementLoads::f2`]), so it is not stored (72 bytes, not 96).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondLoads {
+    /// Force on element 1 (N); element 2 gets `-f1`.
+    pub f1: DVec3,
+    /// Torques on element 1 and element 2 about their centres (N m),
+    /// indexed by the side of an adjacency entry.
+    pub t: [DVec3; 2],
+}
+
+impl BondLoads {
+    /// `+1` for side 0 (element 1), `-1` for side 1: `f1 * SIGN[side]` is
+    /// the force on that side, bit for bit the `f2 = -f1` of [`ElementLoads`].
+    pub const SIGN: [f64; 2] = [1.0, -1.0];
+
+    /// The compact form of [`ElementLoads`].
+    #[inline(always)]
+    pub fn from_element_loads(e: &ElementLoads) -> Self {
+        BondLoads {
+            f1: e.f1,
+            t: [e.t1, e.t2],
+        }
+    }
+
+    /// Force on the element of `side` (0: element 1, 1: element 2).
+    #[inline(always)]
+    pub fn force(&self, side: usize) -> DVec3 {
+        self.f1 * Self::SIGN[side]
+    }
+
+    /// The loads on both elements.
+    pub fn element_loads(&self) -> ElementLoads {
+        ElementLoads {
+            f1: self.f1,
+            t1: self.t[0],
+            f2: -self.f1,
+            t2: self.t[1],
+        }
+    }
+}
+
 /// All bonds: constants, laws, histories and the loads of the last pass.
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
@@ -193,7 +236,7 @@ pub struct Bonds {
     /// Histories, one per bond.
     pub state: Vec<BondState>,
     /// Loads on both elements written by the last bond pass.
-    pub loads: Vec<ElementLoads>,
+    pub loads: Vec<BondLoads>,
 }
 
 impl Bonds {
@@ -686,7 +729,7 @@ impl Scene {
         Scene {
             bonds: Bonds {
                 state: vec![BondState::default(); nb],
-                loads: vec![ElementLoads::default(); nb],
+                loads: vec![BondLoads::default(); nb],
                 constant,
                 law,
             },
