@@ -117,8 +117,36 @@ pub struct MixedModeLaw {
     /// `2 G_II / (K_I delta_eII^2)`.
     g_hat_ii: f64,
     /// `1 / delta_eI`, `1 / delta_eII`: the eq. 3 shortcut of `damage`.
+    onset: OnsetCriterion,
+}
+
+/// The onset criterion of one law (eq. 3) on its own: the two numbers a
+/// solver reads for every bond and step, where the whole
+/// [`MixedModeLaw`] (128 bytes with the mode II* stiffnesses) is needed only
+/// past onset. Obtained from [`MixedModeLaw::onset_criterion`]; its
+/// [`measure`](Self::measure) is bit for bit [`MixedModeLaw::onset_measure`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OnsetCriterion {
     inv_delta_ei: f64,
     inv_delta_eii: f64,
+}
+
+impl OnsetCriterion {
+    /// Left side of eq. 3, `(dI/delta_eI)^2 + (dII/delta_eII)^2` (see
+    /// [`MixedModeLaw::onset_measure`]).
+    #[inline(always)]
+    pub fn measure(&self, delta_i: f64, delta_ii: f64) -> f64 {
+        let x_i = (if delta_i > 0.0 { delta_i } else { 0.0 }) * self.inv_delta_ei;
+        let x_ii = delta_ii.abs() * self.inv_delta_eii;
+        x_i * x_i + x_ii * x_ii
+    }
+
+    /// True when a [`measure`](Self::measure) is far enough inside the
+    /// ellipse that `D_trial` is exactly 0 (see [`MixedModeLaw::before_onset`]).
+    #[inline(always)]
+    pub fn before_onset(&self, measure: f64) -> bool {
+        measure < PRE_ONSET
+    }
 }
 
 /// Everything the mixed law gives at one opening (eq. 7-8 with MODEL.md's
@@ -223,8 +251,10 @@ impl MixedModeLaw {
                 / mode_i.stiffness
                 / mode_ii.delta_e
                 / mode_ii.delta_e,
-            inv_delta_ei: 1.0 / mode_i.delta_e,
-            inv_delta_eii: 1.0 / mode_ii.delta_e,
+            onset: OnsetCriterion {
+                inv_delta_ei: 1.0 / mode_i.delta_e,
+                inv_delta_eii: 1.0 / mode_ii.delta_e,
+            },
         };
         if let Some((t, psi)) = law.worst_mixture()
             && psi <= 0.0
@@ -334,9 +364,14 @@ impl MixedModeLaw {
     /// normalised opening. Cheap: no mixed quantity is formed.
     #[inline]
     pub fn onset_measure(&self, delta_i: f64, delta_ii: f64) -> f64 {
-        let x_i = (if delta_i > 0.0 { delta_i } else { 0.0 }) * self.inv_delta_ei;
-        let x_ii = delta_ii.abs() * self.inv_delta_eii;
-        x_i * x_i + x_ii * x_ii
+        self.onset.measure(delta_i, delta_ii)
+    }
+
+    /// The onset criterion alone (eq. 3): what a solver needs per bond and
+    /// step while the bond is inside the ellipse.
+    #[inline]
+    pub fn onset_criterion(&self) -> OnsetCriterion {
+        self.onset
     }
 
     /// True when an [`onset_measure`](Self::onset_measure) is far enough
@@ -627,8 +662,10 @@ mod tests {
                 eps2: (e_i / e_ii).powi(2),
                 g_hat_i: 2.0 * g_i / k_i / e_i / e_i,
                 g_hat_ii: 2.0 * g_ii / k_i / e_ii / e_ii,
-                inv_delta_ei: 1.0 / e_i,
-                inv_delta_eii: 1.0 / e_ii,
+                onset: OnsetCriterion {
+                    inv_delta_ei: 1.0 / e_i,
+                    inv_delta_eii: 1.0 / e_ii,
+                },
             };
             let dense = (0..=20_000)
                 .map(|i| law.psi(f64::from(i) / 20_000.0, law.kappa_max))

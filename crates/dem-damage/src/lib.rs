@@ -62,7 +62,10 @@ mod law;
 mod material;
 
 pub use error::LawError;
-pub use law::{ENERGY_MARGIN, MAX_PARAMETER, MIN_PARAMETER, MixedMode, MixedModeLaw, ModeParams};
+pub use law::{
+    ENERGY_MARGIN, MAX_PARAMETER, MIN_PARAMETER, MixedMode, MixedModeLaw, ModeParams,
+    OnsetCriterion,
+};
 pub use material::{
     AreaRatio, BondGeometry, BondMaterial, ModeIIFactors, ModeIISplit, ModeIIStiffness, SnapBack,
 };

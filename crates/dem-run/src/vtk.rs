@@ -182,7 +182,7 @@ impl VtkSeries {
             .iter()
             .map(|b| vec![b.i as u64, b.j as u64])
             .collect();
-        let damage: Vec<f64> = bonds.state.iter().map(|s| s.damage).collect();
+        let damage: Vec<f64> = bonds.history.iter().map(|s| s.damage).collect();
         write_vtu(
             &self.dir.join(&bond_name),
             &points,

@@ -185,7 +185,8 @@ fn main() {
                 .build()
                 .unwrap();
             let (mut times, mut t_bonds, mut t_elems) = (Vec::new(), Vec::new(), Vec::new());
-            let (mut cpu_steps, mut cpu_bonds, mut cpu_elems) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut cpu_steps, mut cpu_bonds, mut cpu_elems) =
+                (Vec::new(), Vec::new(), Vec::new());
             let mut last = None;
             let mut rss_scene = None;
             for _ in 0..reps {
@@ -259,7 +260,9 @@ fn main() {
                 .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
                     (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
                 });
-            println!("{{\"digest\": {{\"scene\": \"{name}\", \"threads\": {threads}, \"positions\": \"{digest:016x}\"}}}}");
+            println!(
+                "{{\"digest\": {{\"scene\": \"{name}\", \"threads\": {threads}, \"positions\": \"{digest:016x}\"}}}}"
+            );
             states.push((name, threads, last));
         }
     }

@@ -30,7 +30,7 @@ use dem_geometry::{InputError, Specimen};
 use glam::{DQuat, DVec3};
 
 use crate::config::{ContactGeometrySpec, ContactSpec, MaterialSpec};
-use crate::scene::{BondConst, BondState, Elements, Scene};
+use crate::scene::{BondConst, BondHistory, Elements, Scene};
 
 /// The contact bodies of the elements, in each element's body frame.
 #[derive(Clone, Debug)]
@@ -202,7 +202,7 @@ impl ContactScene {
     /// Releases the pairs of the bonds that are broken (`D >= BROKEN_DAMAGE`)
     /// and not yet released, when the option is on. Cost: one pass over the
     /// bonds; called only after a pass that broke some bond.
-    pub fn release_broken(&mut self, constant: &[BondConst], state: &[BondState]) {
+    pub fn release_broken(&mut self, constant: &[BondConst], state: &[BondHistory]) {
         if !self.broken_bonds {
             return;
         }
@@ -245,7 +245,7 @@ impl ContactScene {
         history: ContactHistory,
         evaluations: u64,
         constant: &[BondConst],
-        state: &[BondState],
+        state: &[BondHistory],
     ) {
         self.model.history = history;
         self.evaluations = evaluations;
@@ -288,7 +288,7 @@ impl ContactScene {
 pub fn contact_pass(scene: &mut Scene, bonds_broke: bool) -> Option<ContactEnergy> {
     let c = scene.contact.as_mut()?;
     if bonds_broke {
-        c.release_broken(&scene.bonds.constant, &scene.bonds.state);
+        c.release_broken(&scene.bonds.constant, &scene.bonds.history);
     }
     let el = &scene.elements;
     Some(c.evaluate(&el.position, &el.orientation))

@@ -9,14 +9,14 @@
 //! so every result is bit-identical whatever the thread count.
 
 use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads};
-use dem_closure::closure::{ClosureModel, ClosureMoments};
-use dem_damage::{BROKEN_DAMAGE, ModeIISplit};
+use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
+use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::config::{DampingSpec, PlatenSpec};
 use crate::scene::{
-    Adjacency, BondConst, BondLaw, BondLoads, BondState, Bonds, Elements, Scene, role,
+    Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, Scene, role,
 };
 
 /// Bonds per parallel chunk.
@@ -98,49 +98,72 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
 ) {
     let (pos, rot) = (&el.position[..], &el.rotation[..]);
     let constant = &bonds.constant[..];
-    let laws = &bonds.law[..];
+    let (onsets, laws) = (&bonds.onset[..], &bonds.law[..]);
     bonds
         .loads
         .par_chunks_mut(BOND_CHUNK)
-        .zip(bonds.state.par_chunks_mut(BOND_CHUNK))
+        .zip(bonds.history.par_chunks_mut(BOND_CHUNK))
+        .zip(bonds.closure.par_chunks_mut(BOND_CHUNK))
         .enumerate()
-        .map(|(c, (loads, states))| {
+        .map(|(c, ((loads, histories), closures))| {
             let base = c * BOND_CHUNK;
             let mut st = BondStats::default();
-            for (k, (load, state)) in loads.iter_mut().zip(states.iter_mut()).enumerate() {
-                let b = &constant[base + k];
-                let law = if DAMAGE { Some(&laws[base + k]) } else { None };
-                *load = bond_loads::<DAMAGE, CLOSURE>(b, law, state, pos, rot, opts, &mut st);
+            for (k, (load, history)) in loads.iter_mut().zip(histories.iter_mut()).enumerate() {
+                let law = if DAMAGE {
+                    Some((&onsets[base + k], &laws[base + k]))
+                } else {
+                    None
+                };
+                let bond = BondRef {
+                    b: &constant[base + k],
+                    law,
+                    history,
+                    closure: &mut closures[k],
+                };
+                *load = bond_loads::<DAMAGE, CLOSURE>(bond, pos, rot, opts, &mut st);
             }
             st
         })
         .collect_into_vec(out);
 }
 
+/// One bond's data for [`bond_loads`]: `law.1` and `closure` are only read
+/// past onset and with closed lips (the cold parts).
+struct BondRef<'a> {
+    b: &'a BondConst,
+    law: Option<(&'a OnsetCriterion, &'a BondLaw)>,
+    history: &'a mut BondHistory,
+    closure: &'a mut ClosureState,
+}
+
 /// Loads of one bond (eq. 1, 2-8, 9-10), updating its history.
 #[inline(always)]
 fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
-    b: &BondConst,
-    law: Option<&BondLaw>,
-    state: &mut BondState,
+    bond: BondRef,
     pos: &[DVec3],
     rot: &[DMat3],
     opts: BondOptions,
     st: &mut BondStats,
 ) -> BondLoads {
+    let BondRef {
+        b,
+        law,
+        history: state,
+        closure,
+    } = bond;
     let (i, j) = (b.i as usize, b.j as usize);
     let kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
     let intact = BeamLoads::elastic(&b.section, &kin);
     if !DAMAGE {
         return BondLoads::from_element_loads(&intact.element_loads(&kin));
     }
-    let law = law.expect("damage scenes carry one law per bond");
+    let (onset, law) = law.expect("damage scenes carry one law per bond");
     let d_prev = state.damage;
     if d_prev < 1.0 {
         let delta_i = kin.elongation(b.section.l0);
         let delta_sb = kin.curve_excess();
         let delta_t = kin.torsion_displacement(b.r_beam);
-        let measure = law.law.onset_measure(delta_i, delta_sb + delta_t);
+        let measure = onset.measure(delta_i, delta_sb + delta_t);
         st.law_evaluations += 1;
         // kappa = delta_m / delta_em, the normalised opening (eq. 3).
         let kappa = measure.sqrt();
@@ -150,7 +173,7 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
         st.criticality = st.criticality.max(criticality);
         st.critical_bonds += u64::from(criticality >= opts.critical);
         // Inside the eq. 3 ellipse D_trial is exactly 0: skip the mixed law.
-        if !law.law.before_onset(measure) {
+        if !onset.before_onset(measure) {
             let (shear_force, bending_force) = if opts.eq6_norm {
                 (
                     intact.shear_force_norm(),
@@ -191,15 +214,25 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     }
     let d = state.damage;
     let mut total = intact.scaled(1.0 - d);
-    // A bond in tension with open lips gets no closure load and its history
-    // stays open: the closure model has nothing to do (most bonds, most steps).
-    if CLOSURE && (kin.length < b.section.l0 || state.closure.closed) {
+    // The closure model has nothing to do for a bond in tension with open
+    // lips, nor for an undamaged bond whose lips stay as they were: its lips
+    // closed with D_c = 0 (D never decreases), so it carries no closure load
+    // and releases nothing. Most bonds, most steps: their closure history
+    // is not even read.
+    let compressed = kin.length < b.section.l0;
+    let closure_acts = if d > 0.0 {
+        compressed || state.closed
+    } else {
+        compressed != state.closed
+    };
+    if CLOSURE && closure_acts {
         let model = ClosureModel {
             a_vorono: b.a_closure,
             moments: opts.moments,
             friction: opts.friction,
         };
-        let c = model.loads(&b.section, &kin, d, &mut state.closure);
+        let c = model.loads(&b.section, &kin, d, closure);
+        state.closed = closure.closed;
         st.w_released += c.released;
         st.w_friction += c.friction_work;
         total = total + c.loads;
@@ -218,10 +251,11 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
     let partial: Vec<f64> = bonds
         .constant
         .par_chunks(BOND_CHUNK)
-        .zip(bonds.state.par_chunks(BOND_CHUNK))
-        .map(|(cs, ss)| {
+        .zip(bonds.history.par_chunks(BOND_CHUNK))
+        .zip(bonds.closure.par_chunks(BOND_CHUNK))
+        .map(|((cs, ss), cl)| {
             let mut e = 0.0;
-            for (b, s) in cs.iter().zip(ss) {
+            for ((b, s), cl) in cs.iter().zip(ss).zip(cl) {
                 let (i, j) = (b.i as usize, b.j as usize);
                 let kin = BeamKinematics::new(
                     &b.anchors,
@@ -231,13 +265,14 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
                     &el.rotation[j],
                 );
                 e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section, &kin).total();
-                if closure {
+                // Open lips store nothing.
+                if closure && s.closed {
                     let model = ClosureModel {
                         a_vorono: b.a_closure,
                         moments,
                         friction,
                     };
-                    e += model.energy(&b.section, &kin, &s.closure);
+                    e += model.energy(&b.section, &kin, cl);
                 }
             }
             e

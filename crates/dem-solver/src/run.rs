@@ -585,7 +585,12 @@ impl Simulation {
         let damage_mean = if self.scene.bonds.is_empty() {
             0.0
         } else {
-            self.scene.bonds.state.iter().map(|s| s.damage).sum::<f64>()
+            self.scene
+                .bonds
+                .history
+                .iter()
+                .map(|s| s.damage)
+                .sum::<f64>()
                 / self.scene.bonds.len() as f64
         };
         let out = Sample {
@@ -697,7 +702,7 @@ impl Simulation {
                 .iter()
                 .map(|b| b.section.l0)
                 .collect(),
-            bonds: self.scene.bonds.state.clone(),
+            bonds: self.scene.bonds.states(),
             contact: self
                 .scene
                 .contact
@@ -771,13 +776,13 @@ impl Simulation {
         for (b, l0) in self.scene.bonds.constant.iter_mut().zip(s.rest_length) {
             b.section.l0 = l0;
         }
-        self.scene.bonds.state = s.bonds;
+        self.scene.bonds.set_states(&s.bonds);
         if let (Some(c), Some((history, evaluations))) = (self.scene.contact.as_mut(), s.contact) {
             c.restore(
                 history,
                 evaluations,
                 &self.scene.bonds.constant,
-                &self.scene.bonds.state,
+                &self.scene.bonds.history,
             );
         }
         Ok(())
@@ -842,7 +847,7 @@ impl Simulation {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
                 let f = bonds.loads[k].f1.length();
-                let st = &bonds.state[k];
+                let st = bonds.state(k);
                 (
                     if f.is_finite() { f } else { f64::INFINITY },
                     format!(
@@ -868,7 +873,7 @@ impl Simulation {
             if !row.is_empty() {
                 *d = row
                     .iter()
-                    .map(|&en| self.scene.bonds.state[(en >> 1) as usize].damage)
+                    .map(|&en| self.scene.bonds.history[(en >> 1) as usize].damage)
                     .sum::<f64>()
                     / row.len() as f64;
             }

@@ -9,7 +9,8 @@ use dem_beam::{BeamSection, BondAnchors, ElementLoads};
 use dem_closure::closure::{ClosureMoments, ClosureState};
 use dem_closure::prestress::RestLength;
 use dem_damage::{
-    AreaRatio, BondGeometry, BondMaterial, MixedModeLaw, ModeIIFactors, ModeIIStiffness, SnapBack,
+    AreaRatio, BondGeometry, BondMaterial, MixedModeLaw, ModeIIFactors, ModeIIStiffness,
+    OnsetCriterion, SnapBack,
 };
 use dem_geometry::{InputError, Specimen};
 use glam::{DMat3, DQuat, DVec3};
@@ -171,7 +172,10 @@ pub struct BondLaw {
     pub mode_ii: ModeIIStiffness,
 }
 
-/// Mutable history of one bond.
+/// Mutable history of one bond, whole: what a checkpoint holds
+/// ([`Bonds::states`]). The step loop keeps it in two parts, the
+/// [`BondHistory`] it reads every step and the closure history it reads
+/// only when the lips close, are closed or reopen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondState {
     /// Damage `D` in [0, 1].
@@ -226,20 +230,72 @@ impl BondLoads {
     }
 }
 
+/// The part of a bond's history the bond pass reads and writes every step
+/// (24 bytes; the closure history, 56, stays in [`Bonds::closure`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondHistory {
+    /// Damage `D` in [0, 1].
+    pub damage: f64,
+    /// Largest normalised opening `delta_m / delta_em` reached so far.
+    pub kappa_max: f64,
+    /// Copy of the closure history's `closed` (the lips were closed at the
+    /// last evaluation), so that a bond in tension with open lips, or an
+    /// undamaged one whose lips stay as they were, is decided without
+    /// reading its closure history.
+    pub closed: bool,
+}
+
 /// All bonds: constants, laws, histories and the loads of the last pass.
+/// What the bond pass reads for every bond and step (constants, onset
+/// criteria, [`BondHistory`], loads) is kept apart from what it reads
+/// only past onset or with closed lips (laws, closure histories): at 50k
+/// elements the pass streams these arrays from memory.
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
     /// Constant data, one per bond.
     pub constant: Vec<BondConst>,
+    /// Onset criteria (eq. 3) of the laws, one per bond in damage scenes,
+    /// empty otherwise: `law[k].law.onset_criterion()`.
+    pub onset: Vec<OnsetCriterion>,
     /// Laws, one per bond in damage scenes, empty otherwise.
     pub law: Vec<BondLaw>,
-    /// Histories, one per bond.
-    pub state: Vec<BondState>,
+    /// Damage and opening histories, one per bond.
+    pub history: Vec<BondHistory>,
+    /// Closure histories, one per bond (untouched without closure).
+    pub closure: Vec<ClosureState>,
     /// Loads on both elements written by the last bond pass.
     pub loads: Vec<BondLoads>,
 }
 
 impl Bonds {
+    /// The whole history of bond `k`.
+    pub fn state(&self, k: usize) -> BondState {
+        BondState {
+            damage: self.history[k].damage,
+            kappa_max: self.history[k].kappa_max,
+            closure: self.closure[k],
+        }
+    }
+
+    /// The whole histories of all bonds (a checkpoint's copy).
+    pub fn states(&self) -> Vec<BondState> {
+        (0..self.len()).map(|k| self.state(k)).collect()
+    }
+
+    /// Replaces every bond's history (one per bond).
+    pub fn set_states(&mut self, states: &[BondState]) {
+        assert_eq!(states.len(), self.len(), "one history per bond");
+        self.history = states
+            .iter()
+            .map(|s| BondHistory {
+                damage: s.damage,
+                kappa_max: s.kappa_max,
+                closed: s.closure.closed,
+            })
+            .collect();
+        self.closure = states.iter().map(|s| s.closure).collect();
+    }
+
     /// Number of bonds.
     pub fn len(&self) -> usize {
         self.constant.len()
@@ -728,8 +784,10 @@ impl Scene {
         let adjacency = Adjacency::build(elements.len(), &constant);
         Scene {
             bonds: Bonds {
-                state: vec![BondState::default(); nb],
+                history: vec![BondHistory::default(); nb],
+                closure: vec![ClosureState::default(); nb],
                 loads: vec![BondLoads::default(); nb],
+                onset: law.iter().map(|l| l.law.onset_criterion()).collect(),
                 constant,
                 law,
             },

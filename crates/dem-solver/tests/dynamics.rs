@@ -322,14 +322,14 @@ fn an_elastic_scene_evaluates_no_damage_law() {
         assert_eq!(stats.law_evaluations, u64::from(damage));
         if damage {
             // A strain of 4e-4 is past the onset 7.18e-5: the law damaged the bond.
-            assert!(scene.bonds.state[0].damage > 0.0);
+            assert!(scene.bonds.history[0].damage > 0.0);
             // From rest in one step the trapezoid books the whole work as
             // elastic energy; a further opening dissipates.
             scene.elements.position[1] += DVec3::new(1e-8, 0.0, 0.0);
             bond_pass(&mut scene, &mut bs);
             assert!(sum_bond_stats(&bs).w_damage > 0.0);
         } else {
-            assert_eq!(scene.bonds.state[0].damage, 0.0);
+            assert_eq!(scene.bonds.history[0].damage, 0.0);
         }
     }
 }
@@ -372,7 +372,7 @@ fn tearing_drift(safety: f64) -> (f64, f64) {
         let t0 = *start.get_or_insert(total);
         drift = drift.max((total - t0).abs() / t0);
     }
-    (drift, scene.bonds.state[0].damage)
+    (drift, scene.bonds.history[0].damage)
 }
 
 #[test]
