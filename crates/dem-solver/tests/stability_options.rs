@@ -251,7 +251,8 @@ fn short_bonds_have_the_requested_rest_length_and_no_prestrain() {
             .bonds
             .loads
             .iter()
-            .map(|l| l.f1.length().max(l.f2.length()))
+            // The force on element 2 is -f1.
+            .map(|l| l.f1.length())
             .fold(0.0, f64::max);
         assert!(
             f_max < 1e-5 * f_limit,
