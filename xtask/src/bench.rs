@@ -45,8 +45,8 @@ pub struct BenchArgs {
     /// Skip the kernel table.
     #[arg(long)]
     no_kernel: bool,
-    /// Prepare and step 1,000,000 elements (the packing alone needs about
-    /// 45 min of CPU: see docs/performance.md).
+    /// Prepare and step 1,000,000 elements (the packing alone needs more
+    /// than 55 min of CPU: see docs/performance.md).
     #[arg(long)]
     million: bool,
     /// The paper's cyclic case (cases/cyclic_tc.json) in each solver mode
