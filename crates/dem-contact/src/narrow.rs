@@ -345,16 +345,12 @@ pub fn evaluate(
     orientation: &[DQuat],
     history: &ContactHistory,
 ) -> (ContactStep, ContactHistory) {
-    let mut out = (ContactStep::default(), ContactHistory::new());
-    evaluate_polyhedra_into(
+    evaluate_with(
+        PolyhedralContact::Manifold,
         shapes,
         law,
-        PolyhedralContact::Manifold,
         (candidates, position, orientation, history),
-        &mut Workspace::default(),
-        (&mut out.0, &mut out.1),
-    );
-    out
+    )
 }
 
 /// [`evaluate`] with the previous polyhedral contact: parry3d's contact
@@ -374,12 +370,28 @@ pub fn evaluate_single_point(
     orientation: &[DQuat],
     history: &ContactHistory,
 ) -> (ContactStep, ContactHistory) {
+    evaluate_with(
+        PolyhedralContact::SinglePoint,
+        shapes,
+        law,
+        (candidates, position, orientation, history),
+    )
+}
+
+/// [`evaluate`] or [`evaluate_single_point`]: one polyhedral evaluation into
+/// fresh outputs, with a workspace of its own.
+fn evaluate_with(
+    kind: PolyhedralContact,
+    shapes: &CellShapes,
+    law: &ContactLaw,
+    inputs: (&[[u32; 2]], &[DVec3], &[DQuat], &ContactHistory),
+) -> (ContactStep, ContactHistory) {
     let mut out = (ContactStep::default(), ContactHistory::new());
     evaluate_polyhedra_into(
         shapes,
         law,
-        PolyhedralContact::SinglePoint,
-        (candidates, position, orientation, history),
+        kind,
+        inputs,
         &mut Workspace::default(),
         (&mut out.0, &mut out.1),
     );
