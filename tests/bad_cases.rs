@@ -15,6 +15,8 @@
 //!   (`model.damage`, checked per bond in `Scene::assemble`);
 //! * a stiff bond (`material.stiff_bonds`) whose law snaps back with
 //!   `snap_back: refuse` (`material.stiff_bonds.factor`, also per bond);
+//! * an element whose quasi-static mass scaling would exceed
+//!   `solver.quasi_static.max_mass_factor` (known once the bonds are);
 //! * an empty element set (`specimen.sets`, known once the centroids are);
 //! * more short bonds than the specimen has eligible ones
 //!   (`specimen.edits.short_bonds.count`, known once the bonds are);

@@ -314,11 +314,29 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         },
         Scenario {
             id: "6l2",
-            what: "very short bonds: the same in `solver.mode: quasi_static` (mass scaling), the whole path".into(),
-            expect: "runs (mass scaling keeps the time step)",
+            what: "very short bonds: the same in `solver.mode: quasi_static` (mass scaling, default \
+                   `max_mass_factor` 100), the whole path"
+                .into(),
+            expect: "refused (the short bonds' elements would need ~4e7 x their mass and lag the loading)",
             case: edit(&[
                 ("specimen.edits.short_bonds", short),
                 ("solver.mode", json!("quasi_static")),
+            ]),
+        },
+        Scenario {
+            id: "6l3",
+            what: "very short bonds, L0 x 1e-2, quasi-static with `mass_factor_excess: cap` (factors ~4e4 \
+                   capped at 100), to strain 3e-4 (past the peak; about 20,000 steps, the whole path ~190,000)"
+                .into(),
+            expect: "runs (time step ~7 x smaller than 6a's explicit one), peak as the baseline's",
+            case: edit(&[
+                (
+                    "specimen.edits.short_bonds",
+                    json!({"count": 5, "length_factor": 1e-2, "seed": 1}),
+                ),
+                ("solver.mode", json!("quasi_static")),
+                ("solver.quasi_static.mass_factor_excess", json!("cap")),
+                ("loading.path", json!([{"kind": "strain", "target": 3e-4}])),
             ]),
         },
         Scenario {
@@ -395,7 +413,15 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             }
             let scaling = r.s("mass_scaling");
             if scaling > 1.0 {
-                extra.push(format!("mass scaling {}", sig(scaling, 3)));
+                extra.push(format!(
+                    "mass scaling {} (largest element factor {})",
+                    sig(scaling, 3),
+                    sig(r.s("max_mass_factor"), 3)
+                ));
+            }
+            let mass_capped = r.s("mass_capped_elements");
+            if mass_capped > 0.0 {
+                extra.push(format!("{mass_capped} element masses capped"));
             }
             let capped = r.s("capped_bonds");
             if capped > 0.0 {
@@ -411,7 +437,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                     r.s("peak_stress_pa") / 1e3 / base_peak
                 ));
             }
-            if id == "6l2" && base_peak.is_finite() {
+            if id == "6l3" && base_peak.is_finite() {
                 extra.push(format!(
                     "peak {:.3} x the baseline's (explicit)",
                     r.s("peak_stress_pa") / base_peak
@@ -483,9 +509,12 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
          and eps_e unchanged, so they snap back and `snap_back` decides. 6l, 6l2: \
          `specimen.edits.short_bonds` {{count 5, length_factor 1e-3, seed 1}} moves one element of each of 5 \
          bonds towards its partner and resets the rest lengths of the moved elements' bonds to the new \
-         centroid distances; a short bond's shear stiffness 12 E I / L0^3 sets the explicit time step. In \
-         6l2 the quasi-static mode scales the masses of the short bonds' elements up to the median \
-         frequency: the pairs then lag the loading (see the peak in the note).\n"
+         centroid distances; a short bond's shear stiffness 12 E I / L0^3 sets the explicit time step. The \
+         quasi-static mode would scale the masses of the short bonds' elements up to the median frequency \
+         (x ~4e7 at L0 x 1e-3): so heavy, the pairs lag the loading (uncapped, the peak came out 0.82 x the \
+         baseline's at L0 x 1e-3 and 14 % low at L0 x 1e-2). A factor above `max_mass_factor` (100) is \
+         refused (6l2) or, with `mass_factor_excess: cap`, capped (6l3): the capped elements keep a higher \
+         frequency and set a smaller time step, and the peak is right.\n"
     );
     report.section("6. Stability", body);
 }

@@ -653,6 +653,8 @@ fn follow(ready: Ready, t0: Instant, quiet: bool, checkpoint_every: Option<Every
             dem_solver::config::SolverModeSpec::QuasiStatic => "quasi_static".into(),
         },
         mass_scaling: sim.scene.params.mass_scaling,
+        max_mass_factor: sim.scene.params.max_mass_factor,
+        mass_capped_elements: sim.scene.params.mass_capped_elements,
         dt_s: sim.dt(),
         steps: sim.steps(),
         equilibration_steps,

@@ -201,6 +201,10 @@ pub struct Summary {
     pub solver_mode: String,
     /// Total mass after mass scaling over the true mass (1: none).
     pub mass_scaling: f64,
+    /// Largest mass factor of one element (1: none).
+    pub max_mass_factor: f64,
+    /// Elements whose mass factor was capped (`mass_factor_excess: cap`).
+    pub mass_capped_elements: usize,
     /// Time step (s).
     pub dt_s: f64,
     /// Loading steps.

@@ -422,6 +422,15 @@ pub struct QuasiStaticSpec {
     /// light elements no longer set the time step. Statics are unchanged.
     #[serde(default = "yes")]
     pub mass_scaling: bool,
+    /// Largest factor by which mass scaling may raise one element's mass.
+    /// An element far stiffer than the median (a very short bond) would
+    /// otherwise become so heavy that it lags the loading: with 5 bonds of
+    /// L0 x 1e-3 (factors ~4e7) the tensile peak came out 18 % low.
+    #[serde(default = "default_max_mass_factor")]
+    pub max_mass_factor: f64,
+    /// What to do with an element that needs a larger factor.
+    #[serde(default)]
+    pub mass_factor_excess: MassFactorExcessSpec,
     /// Time step as a fraction of `2 / omega_bound`, `omega_bound` a
     /// Gershgorin bound on the highest frequency of the lattice.
     #[serde(default = "default_qs_fraction")]
@@ -449,6 +458,8 @@ impl Default for QuasiStaticSpec {
     fn default() -> Self {
         Self {
             mass_scaling: true,
+            max_mass_factor: default_max_mass_factor(),
+            mass_factor_excess: MassFactorExcessSpec::default(),
             time_step_fraction: default_qs_fraction(),
             elastic_speedup: default_speedup(),
             critical: default_critical(),
@@ -460,6 +471,31 @@ impl Default for QuasiStaticSpec {
 
 fn yes() -> bool {
     true
+}
+
+/// What quasi-static mass scaling does with an element that would need a
+/// factor above `quasi_static.max_mass_factor`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MassFactorExcessSpec {
+    /// Refuse the case before the run, naming the element and its stiffest
+    /// bond (default).
+    #[default]
+    Refuse,
+    /// Scale it by `max_mass_factor` only: it keeps a frequency above the
+    /// median, so the time step is smaller (the result stays quasi-static).
+    Cap,
+}
+
+/// Default 100: the paper-size cases need at most 2.34 (cases/*.json,
+/// 4,947 elements), the small ones 2.25. Measured on the small tension
+/// prism with 5 short bonds (`specimen.edits.short_bonds`), quasi-static
+/// peak stress uncapped against capped: L0 x 0.1 (factor 37) 5.3495 against
+/// 5.3510 MPa (cap 10); L0 x 0.03 (factor 1,354) 5.3909 against 5.3480
+/// (cap 100, +0.8 %); L0 x 0.01 (factor 3.65e4) 4.5971 against 5.3490
+/// (cap 100, -14 %).
+fn default_max_mass_factor() -> f64 {
+    100.0
 }
 
 fn default_qs_fraction() -> f64 {
@@ -790,6 +826,12 @@ impl SolverSpec {
                     "must be in (0, 1) (1 is the stability limit), got {}",
                     q.time_step_fraction
                 ),
+            });
+        }
+        if !(q.max_mass_factor.is_finite() && q.max_mass_factor >= 1.0) {
+            e.push(InputError {
+                path: format!("{pq}.max_mass_factor"),
+                reason: format!("must be a finite number >= 1, got {}", q.max_mass_factor),
             });
         }
         if !(q.elastic_speedup.is_finite() && q.elastic_speedup >= 1.0) {

@@ -17,7 +17,8 @@ use glam::{DMat3, DQuat, DVec3};
 
 use crate::config::{
     AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec,
-    MaterialSpec, ModelSpec, PlatenSpec, SnapBackSpec, SolverModeSpec, SolverSpec,
+    MassFactorExcessSpec, MaterialSpec, ModelSpec, PlatenSpec, SnapBackSpec, SolverModeSpec,
+    SolverSpec,
 };
 use crate::contact::ContactScene;
 
@@ -382,6 +383,10 @@ pub struct SceneParams {
     pub transit_time: f64,
     /// Total mass after mass scaling over the true mass (1: none).
     pub mass_scaling: f64,
+    /// Largest mass factor of one element (1: none).
+    pub max_mass_factor: f64,
+    /// Elements whose mass factor was capped at `quasi_static.max_mass_factor`.
+    pub mass_capped_elements: usize,
     /// Criticality at which a bond counts as critical (`BondStats::critical_bonds`).
     pub critical: f64,
 }
@@ -500,29 +505,96 @@ pub fn frequency_bound(elements: &Elements, constant: &[BondConst], closure: boo
 
 /// Mass scaling of the quasi-static mode: the mass and inertia of every
 /// element whose frequency exceeds the median are raised to bring it to the
-/// median. Returns the total mass over the true one.
+/// median, by at most `max_factor`.
+struct MassScaling {
+    /// Total mass over the true one.
+    total_ratio: f64,
+    /// Largest factor applied to one element.
+    max_factor: f64,
+    /// Elements that needed more than `max_factor` (they got `max_factor`).
+    capped: usize,
+    /// The element needing the largest factor, and that factor.
+    worst: (usize, f64),
+}
+
+impl MassScaling {
+    const NONE: MassScaling = MassScaling {
+        total_ratio: 1.0,
+        max_factor: 1.0,
+        capped: 0,
+        worst: (0, 1.0),
+    };
+}
+
 fn scale_masses(
     elements: &mut Elements,
     constant: &[BondConst],
     closure: bool,
     contact: Option<&ContactScene>,
-) -> f64 {
+    max_factor: f64,
+) -> MassScaling {
     let w = element_frequencies(elements, constant, closure, contact);
+    let mut out = MassScaling::NONE;
     if w.is_empty() {
-        return 1.0;
+        return out;
     }
     let mut peak: Vec<f64> = w.iter().map(|(t, r)| t.max(*r)).collect();
     peak.sort_by(f64::total_cmp);
     let median = peak[peak.len() / 2];
     let before: f64 = elements.mass.iter().sum();
     for (e, (t, r)) in w.iter().enumerate() {
-        let f = t.max(*r) / median;
-        if f > 1.0 {
+        let needed = t.max(*r) / median;
+        if needed > out.worst.1 {
+            out.worst = (e, needed);
+        }
+        if needed > 1.0 {
+            let f = needed.min(max_factor);
+            out.capped += usize::from(needed > max_factor);
+            out.max_factor = out.max_factor.max(f);
             elements.mass[e] *= f;
             elements.inertia[e] *= f;
         }
     }
-    elements.mass.iter().sum::<f64>() / before
+    out.total_ratio = elements.mass.iter().sum::<f64>() / before;
+    out
+}
+
+/// The refusal of a mass factor above `max_mass_factor`, naming the element
+/// and its stiffest bond (by the same translational stiffness as
+/// [`element_frequencies`]).
+fn mass_factor_error(e: usize, needed: f64, max: f64, constant: &[BondConst]) -> InputError {
+    let stiffness = |b: &BondConst| {
+        let s = &b.section;
+        (s.e * s.area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0))
+    };
+    let mut l0: Vec<f64> = constant.iter().map(|b| b.section.l0).collect();
+    l0.sort_by(f64::total_cmp);
+    let median_l0 = l0.get(l0.len() / 2).copied().unwrap_or(f64::NAN);
+    let stiffest = constant
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.i as usize == e || b.j as usize == e)
+        .max_by(|a, b| stiffness(a.1).total_cmp(&stiffness(b.1)));
+    let bond = match stiffest {
+        Some((k, b)) => format!(
+            "; its stiffest bond is bond {k} (elements {}-{}, L0 = {:.4e} m = {:.3e} x the median L0)",
+            b.i,
+            b.j,
+            b.section.l0,
+            b.section.l0 / median_l0
+        ),
+        None => String::new(),
+    };
+    InputError {
+        path: "solver.quasi_static.max_mass_factor".into(),
+        reason: format!(
+            "element {e} would need its mass scaled by {needed:.3e} to come down to the median \
+             frequency, above max_mass_factor = {max}{bond}. So heavy an element lags the loading \
+             (the result is no longer quasi-static). Use `solver.mode: explicit`, \
+             `mass_factor_excess: cap` (that element keeps a higher frequency: a smaller time \
+             step), or a larger max_mass_factor"
+        ),
+    }
 }
 
 impl Scene {
@@ -739,19 +811,30 @@ impl Scene {
                 if let Some(c) = &contact {
                     w = w.max(contact_max_frequency(c, &elements));
                 }
-                (solver.time_step_safety / w, 1.0)
+                (solver.time_step_safety / w, MassScaling::NONE)
             }
             SolverModeSpec::QuasiStatic => {
                 let q = &solver.quasi_static;
                 let scaling = if q.mass_scaling {
-                    scale_masses(
+                    let m = scale_masses(
                         &mut elements,
                         &constant,
                         components.closure,
                         contact.as_ref(),
-                    )
+                        q.max_mass_factor,
+                    );
+                    if m.capped > 0 && q.mass_factor_excess == MassFactorExcessSpec::Refuse {
+                        let (e, needed) = m.worst;
+                        return Err(vec![mass_factor_error(
+                            e,
+                            needed,
+                            q.max_mass_factor,
+                            &constant,
+                        )]);
+                    }
+                    m
                 } else {
-                    1.0
+                    MassScaling::NONE
                 };
                 let w =
                     element_frequencies(&elements, &constant, components.closure, contact.as_ref())
@@ -790,7 +873,9 @@ impl Scene {
             height,
             dt,
             transit_time: height / wave_speed,
-            mass_scaling,
+            mass_scaling: mass_scaling.total_ratio,
+            max_mass_factor: mass_scaling.max_factor,
+            mass_capped_elements: mass_scaling.capped,
             critical: solver.quasi_static.critical,
         };
         let mut scene = Scene::from_parts(elements, constant, law, params);

@@ -87,6 +87,8 @@ fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
             dt: 0.3 / w,
             transit_time: 1.0,
             mass_scaling: 1.0,
+            max_mass_factor: 1.0,
+            mass_capped_elements: 0,
             critical: 0.8,
         },
     )
@@ -263,6 +265,8 @@ fn free_asymmetric_top_follows_eulers_equations() {
             dt,
             transit_time: 1.0,
             mass_scaling: 1.0,
+            max_mass_factor: 1.0,
+            mass_capped_elements: 0,
             critical: 0.8,
         },
     );

@@ -281,3 +281,67 @@ fn short_bonds_have_the_requested_rest_length_and_no_prestrain() {
         );
     }
 }
+
+fn quasi_static(excess: &str) -> SolverSpec {
+    serde_json::from_value(serde_json::json!({
+        "mode": "quasi_static",
+        "quasi_static": {"mass_factor_excess": excess}
+    }))
+    .unwrap()
+}
+
+/// Quasi-static mass scaling: a plain packing needs small factors; the
+/// short bonds' elements would need ~1e7-4e7, which is refused by default
+/// (naming the element and its short bond) and capped on request, with a
+/// time step that then shrinks because those elements stay stiffer than the
+/// median.
+#[test]
+fn quasi_static_mass_factors_above_the_limit_are_refused_or_capped() {
+    let model = damage("cap_strength");
+    let m = material(None);
+    let assemble = |s: &Specimen, excess: &str| {
+        Scene::assemble(s, &m, &model, &quasi_static(excess), PlatenSpec::Glued)
+    };
+    let plain_qs = assemble(plain(), "refuse").expect("a plain packing is scaled");
+    let max = plain_qs.params.max_mass_factor;
+    assert!(max > 1.0 && max < 10.0, "max factor {max}");
+    assert_eq!(plain_qs.params.mass_capped_elements, 0);
+
+    let err = assemble(short(), "refuse").expect_err("refused");
+    assert_eq!(err.len(), 1);
+    assert_eq!(err[0].path, "solver.quasi_static.max_mass_factor");
+    assert!(
+        err[0].reason.contains("above max_mass_factor = 100")
+            && err[0].reason.contains("x the median L0"),
+        "{}",
+        err[0].reason
+    );
+
+    let capped = assemble(short(), "cap").expect("capped");
+    // Each short bond has two elements of its own (they share none).
+    assert_eq!(capped.params.mass_capped_elements, 2 * SHORT.count);
+    assert_eq!(capped.params.max_mass_factor, 100.0);
+    // The capped elements keep (1e7 / 100)x the median frequency squared
+    // or more: the step is far below the plain one.
+    assert!(
+        capped.params.dt < plain_qs.params.dt / 100.0,
+        "dt {} against {}",
+        capped.params.dt,
+        plain_qs.params.dt
+    );
+    // Every element's mass is its true mass times a factor in [1, 100].
+    let explicit = scene(short(), &m, &model).unwrap();
+    for (e, (&a, &b)) in capped
+        .elements
+        .mass
+        .iter()
+        .zip(&explicit.elements.mass)
+        .enumerate()
+    {
+        let f = a / b;
+        assert!(
+            (1.0..=100.0 * (1.0 + 1e-12)).contains(&f),
+            "element {e}: {f}"
+        );
+    }
+}
