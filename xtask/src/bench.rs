@@ -578,6 +578,7 @@ fn stored_run(dir: &Path, name: &str, case: &Value) -> Option<Run> {
         wall_s,
         notes: vec![format!("reused from {}", d.display())],
         case: stored,
+        out,
     })
 }
 

@@ -285,7 +285,11 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         runner.case("cases/small/compression_contact.json"),
         runner.case("cases/small/compression_monotonic.json"),
     ) {
-        (Ok(with), Ok(without)) => {
+        (Ok(mut with), Ok(mut without)) => {
+            // The last state as VTK, for the failure pattern.
+            for c in [&mut with, &mut without] {
+                set(c, "output.vtk", json!({"every_rows": 100_000_000}));
+            }
             let rw = runner.run_or_cap("contact/compression_contacts", &with);
             let ro = runner.run_or_cap("contact/compression_plain", &without);
             let fc = |r: &Run| -r.s("min_stress_pa");
@@ -303,6 +307,21 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 fc(&ro) * 1e-6,
                 ro.runtime(),
             );
+            let (png, link) = report.figure("compression_failure_pattern.png");
+            match failure_pattern(&png, &[("without contacts", &ro), ("with contacts", &rw)]) {
+                Ok(shares) => {
+                    let _ = writeln!(
+                        body,
+                        "![Failure pattern in compression]({link})\n\nFailure pattern at the end of both \
+                         compression runs: every element at its final position seen along z (the whole \
+                         thickness), marked by its mean bond damage. Elements with mean damage >= 0.5: {}.\n",
+                        shares.join(", ")
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(body, "(failure-pattern figure not written: {e})\n");
+                }
+            }
             report.check(
                 "7f",
                 "compression (small) with contacts: completed, balance error",
@@ -330,4 +349,96 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         report.command_for("contact")
     );
     report.section("7. Contacts and friction", body);
+}
+
+/// Positions and mean damage of the elements in the last VTK frame of a run
+/// (`elements_NNNNNN.vtu`, ASCII, as `dem-run` writes it).
+fn last_frame(out: &std::path::Path) -> Result<(Vec<[f64; 3]>, Vec<f64>), String> {
+    let last = std::fs::read_dir(out)
+        .map_err(|e| format!("{}: {e}", out.display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("elements_") && n.ends_with(".vtu"))
+        .max()
+        .ok_or_else(|| format!("no elements_*.vtu in {}", out.display()))?;
+    let text = std::fs::read_to_string(out.join(&last)).map_err(|e| format!("{last}: {e}"))?;
+    // The values of the first DataArray after `marker`.
+    let array = |marker: &str| -> Result<Vec<f64>, String> {
+        let start = text
+            .find(marker)
+            .ok_or_else(|| format!("{last}: no {marker}"))?;
+        // The rest of the DataArray tag follows the marker.
+        let body = &text[start + marker.len()..];
+        let open = body.find('>').ok_or_else(|| format!("{last}: bad XML"))? + 1;
+        let close = body
+            .find("</DataArray>")
+            .ok_or_else(|| format!("{last}: bad XML"))?;
+        body[open..close]
+            .split_whitespace()
+            .map(|v| v.parse::<f64>().map_err(|e| format!("{last}: {v}: {e}")))
+            .collect()
+    };
+    let points = array("<Points>\n<DataArray")?;
+    let damage = array("Name=\"damage\"")?;
+    if points.len() != 3 * damage.len() {
+        return Err(format!(
+            "{last}: {} coordinates for {} elements",
+            points.len(),
+            damage.len()
+        ));
+    }
+    let points = points.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+    Ok((points, damage))
+}
+
+/// One panel per run: the elements at their final positions, seen along z,
+/// in three classes of mean damage. Returns, per run, the share of elements
+/// with mean damage >= 0.5.
+fn failure_pattern(path: &std::path::Path, runs: &[(&str, &Run)]) -> Result<Vec<String>, String> {
+    use crate::figures::{Panel, Series, Style};
+    use plotters::prelude::SeriesLabelPosition;
+    let classes = [
+        (0.0, 0.05, "D < 0.05"),
+        (0.05, 0.5, "0.05 <= D < 0.5"),
+        (0.5, f64::INFINITY, "D >= 0.5"),
+    ];
+    let mut panels = Vec::new();
+    let mut shares = Vec::new();
+    for (label, run) in runs {
+        if !run.ok() {
+            return Err(format!("the run {label} did not complete"));
+        }
+        let (points, damage) = last_frame(&run.out)?;
+        let series = classes
+            .iter()
+            .map(|&(lo, hi, name)| Series {
+                label: name.into(),
+                points: points
+                    .iter()
+                    .zip(&damage)
+                    .filter(|(_, d)| (lo..hi).contains(*d))
+                    .map(|(p, _)| (p[0] * 1e3, p[1] * 1e3))
+                    .collect(),
+                style: Style::Points,
+            })
+            .collect();
+        let broken = damage.iter().filter(|&&d| d >= 0.5).count();
+        shares.push(format!(
+            "{} of {} ({:.1} %) {label}",
+            broken,
+            damage.len(),
+            100.0 * broken as f64 / damage.len().max(1) as f64
+        ));
+        panels.push(Panel {
+            title: format!("compression, {label}: final state"),
+            x_desc: "x (mm)".into(),
+            y_desc: "y (mm)".into(),
+            log_x: false,
+            log_y: false,
+            series,
+            legend: SeriesLabelPosition::UpperRight,
+        });
+    }
+    crate::figures::plot(path, &panels, 560, 520)?;
+    Ok(shares)
 }

@@ -128,6 +128,8 @@ pub struct Run {
     pub notes: Vec<String>,
     /// The case as run.
     pub case: Value,
+    /// The output directory of the run.
+    pub out: PathBuf,
 }
 
 impl Run {
@@ -332,6 +334,7 @@ impl Runner {
                     wall_s: 0.0,
                     notes: Vec::new(),
                     case: case.clone(),
+                    out: PathBuf::new(),
                 };
             }
         };
@@ -370,6 +373,7 @@ impl Runner {
             wall_s,
             notes: series_error.into_iter().collect(),
             case,
+            out,
         };
         if let Some(n) = r.notes.first() {
             eprintln!("   warning: {n}");
