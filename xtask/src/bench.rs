@@ -383,15 +383,14 @@ fn kernel_tables(sizes: &[Size]) -> String {
             ),
             format!("{:.0}", s.wall_s),
         ]);
-        for scene in ["elastic", "dbm"] {
+        for scene in SCENES {
             for threads in [1, 2] {
                 let Some(c) = s.config(scene, threads) else {
                     continue;
                 };
                 let ns = num(c, "ns_per_bond_step");
                 let speedup = s.ns(scene, 1, "ns_per_bond_step") / ns;
-                let ratio = s.ns("dbm", threads, "ns_per_bond_step")
-                    / s.ns("elastic", threads, "ns_per_bond_step");
+                let ratio = ns / s.ns("elastic", threads, "ns_per_bond_step");
                 step_rows.push(vec![
                     sig(s.elements, 7),
                     scene.into(),
@@ -407,9 +406,9 @@ fn kernel_tables(sizes: &[Size]) -> String {
                         String::new()
                     },
                     if scene == "elastic" {
-                        format!("{ratio:.2}")
-                    } else {
                         String::new()
+                    } else {
+                        format!("{ratio:.2}")
                     },
                     match s.identical.get(scene).and_then(Value::as_bool) {
                         Some(true) => "yes".into(),
@@ -428,10 +427,12 @@ fn kernel_tables(sizes: &[Size]) -> String {
          divided by the count. Specimen / scene: resident memory the loaded specimen and the first \
          simulation added.\n\n{}\nns per bond-step: wall time of whole steps (`Simulation::step`: bond \
          pass, element pass, controller) / (steps x bonds), median of the repetitions, each on a fresh \
-         simulation from the unloaded state (the platen moving at 0.5 /s: the bonds stay inside the \
-         eq. 3 ellipse, where the damage law is skipped). Bond pass / element pass: each pass alone, \
+         simulation. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
+         inside the eq. 3 ellipse, where the damage law is skipped); `dbm_loaded` from a uniform stretch \
+         of 2 eps_eI along y, so most bonds are past onset and the damage law (and closure) runs on \
+         every step: the full DBM pass. Bond pass / element pass: each pass alone, \
          repeated on the state the steps reached. Speed-up: 1-thread time / 2-thread time. \
-         DBM/elastic: DBM time / elastic time at that thread count. Bit-identical: element positions \
+         DBM / elastic: that scene's time / the elastic time at that thread count. Bit-identical: element positions \
          after the steps, 1 vs 2 threads.\n",
         table(
             &[
@@ -470,6 +471,9 @@ fn kernel_tables(sizes: &[Size]) -> String {
     )
 }
 
+/// The scenes of the step bench (`step_bench` example), in table order.
+const SCENES: [&str; 3] = ["elastic", "dbm", "dbm_loaded"];
+
 fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
     for s in sizes {
         let n = sig(s.elements, 7);
@@ -484,24 +488,29 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
             );
         }
         if s.requested == 50_000 {
-            let b = s.ns("dbm", 2, "bond_pass_ns_per_bond");
-            let w = s.ns("dbm", 2, "ns_per_bond_step");
-            goal(
-                goals,
-                format!("DBM bond pass, 2 threads, {n} elements"),
-                format!("{b:.1} ns / bond-step"),
-                "<= 30 ns",
-                Verdict::of(b <= 30.0),
-            );
-            goal(
-                goals,
-                format!("DBM whole step, 2 threads, {n} elements"),
-                format!("{w:.1} ns / bond-step"),
-                "<= 30 ns",
-                Verdict::of(w <= 30.0),
-            );
+            for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
+                let b = s.ns(scene, 2, "bond_pass_ns_per_bond");
+                let w = s.ns(scene, 2, "ns_per_bond_step");
+                if !w.is_finite() {
+                    continue;
+                }
+                goal(
+                    goals,
+                    format!("{what} bond pass, 2 threads, {n} elements"),
+                    format!("{b:.1} ns / bond-step"),
+                    "<= 30 ns",
+                    Verdict::of(b <= 30.0),
+                );
+                goal(
+                    goals,
+                    format!("{what} whole step, 2 threads, {n} elements"),
+                    format!("{w:.1} ns / bond-step"),
+                    "<= 30 ns",
+                    Verdict::of(w <= 30.0),
+                );
+            }
         }
-        for scene in ["elastic", "dbm"] {
+        for scene in SCENES {
             let sp = s.ns(scene, 1, "ns_per_bond_step") / s.ns(scene, 2, "ns_per_bond_step");
             if sp.is_finite() {
                 goal(
@@ -513,15 +522,17 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                 );
             }
         }
-        let r = s.ns("dbm", 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
-        if r.is_finite() {
-            goal(
-                goals,
-                format!("elastic faster than DBM, 2 threads, {n} elements"),
-                format!("{r:.2}x"),
-                ">= 1.5x",
-                Verdict::of(r >= 1.5),
-            );
+        for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
+            let r = s.ns(scene, 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
+            if r.is_finite() {
+                goal(
+                    goals,
+                    format!("elastic faster than {what}, 2 threads, {n} elements"),
+                    format!("{r:.2}x"),
+                    ">= 1.5x",
+                    Verdict::of(r >= 1.5),
+                );
+            }
         }
         if let Some(m) = s.identical.as_object().filter(|m| !m.is_empty()) {
             let all = m.values().all(|v| v.as_bool() == Some(true));

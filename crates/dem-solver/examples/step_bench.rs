@@ -1,5 +1,8 @@
 //! Bond-step cost of the step loop: elastic and full DBM scenes, 1 and 2
-//! threads, on a prepared prism of N elements (prepared once, cached).
+//! threads, on a prepared prism of N elements (prepared once, cached). The
+//! DBM scene is timed twice: `dbm` from the unloaded state (below onset the
+//! damage law is skipped) and `dbm_loaded` from a uniform stretch of
+//! 2 eps_eI along y (most bonds past onset: the law runs on every step).
 //!
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
@@ -173,7 +176,18 @@ fn main() {
         .ok()
         .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
     let mut states = Vec::new();
-    for (name, model) in [("elastic", ModelSpec::default()), ("dbm", dbm)] {
+    // `dbm_loaded`: the DBM scene stretched along y by PRESTRETCH x eps_eI
+    // before the steps, so that most bonds are past onset and every step
+    // evaluates the damage law (and closure where lips touch): the cost of
+    // the full DBM pass. `dbm` steps the unloaded specimen, where the law
+    // is skipped inside the eq. 3 ellipse.
+    const PRESTRETCH: f64 = 2.0;
+    let scenes = [
+        ("elastic", ModelSpec::default(), 0.0),
+        ("dbm", dbm.clone(), 0.0),
+        ("dbm_loaded", dbm, PRESTRETCH * 7.18e-5),
+    ];
+    for (name, model, stretch) in scenes {
         for threads in [1usize, 2] {
             if only
                 .as_ref()
@@ -200,6 +214,18 @@ fn main() {
                     &loading,
                 )
                 .unwrap();
+                if stretch > 0.0 {
+                    let p = &mut sim.scene.elements.position;
+                    let (lo, hi) = p
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                            (l.min(x.y), h.max(x.y))
+                        });
+                    let mid = 0.5 * (lo + hi);
+                    for x in p.iter_mut() {
+                        x.y += stretch * (x.y - mid);
+                    }
+                }
                 if rss_scene.is_none() {
                     rss_scene = Some(status_kib("VmRSS:").saturating_sub(before));
                 }
@@ -268,7 +294,7 @@ fn main() {
         }
     }
     let mut identical = Vec::new();
-    for name in ["elastic", "dbm"] {
+    for name in ["elastic", "dbm", "dbm_loaded"] {
         let s: Vec<_> = states.iter().filter(|s| s.0 == name).collect();
         if let [a, b] = s[..] {
             identical.push((name, a.2 == b.2));
