@@ -24,11 +24,14 @@
 //!   face, clipped by the reference face's prism: a polygon inside both
 //!   cells), the loads ([`Contact`]: force and torque on both elements,
 //!   world frame) and energies ([`ContactEnergy`]) of each active contact,
-//!   and the friction history ([`ContactHistory`]) for the next step. The
-//!   normal loads act at the manifold's points and are the exact gradient of
-//!   the contact potential ([`polyhedron_potential`], the penetration's
-//!   mean square weighted by the penetration, `k_n (d - d_0)^2 / 2` for a
-//!   uniform one) as long as the pair of faces in contact does not change:
+//!   and the history ([`ContactHistory`]: friction, and the pair of faces,
+//!   [`ContactFaces`]) for the next step. The normal loads act at the
+//!   manifold's points and are the exact gradient of the contact potential
+//!   ([`polyhedron_potential`], the penetration's mean square weighted by
+//!   the penetration, `k_n (d - d_0)^2 / 2` for a uniform one) as long as
+//!   the pair of faces in contact does not change; a contact keeps its pair
+//!   of faces while it is not clearly worse than the best one (hysteresis:
+//!   nearly equivalent faces do not take turns):
 //!   a face pressed on a face resists rotation like a distributed spring bed
 //!   and the energy is conserved (measured: closed cycles of rotations do no
 //!   work, to a few 1e-6 of the contact energy, a free vibration keeps its
@@ -104,7 +107,7 @@
 //! ```
 //!
 //! Features: `serde` derives `Serialize`/`Deserialize` on [`ContactHistory`],
-//! [`FrictionState`] and [`ContactLaw`] (checkpoints).
+//! [`FrictionState`], [`ContactFaces`] and [`ContactLaw`] (checkpoints).
 #![deny(missing_docs)]
 
 mod broad;
@@ -119,8 +122,8 @@ pub use broad::BroadPhase;
 pub use error::ContactError;
 pub use law::{ContactLaw, CoulombStep, DEFAULT_DEPTH_TOLERANCE, coulomb, transport_spring};
 pub use narrow::{
-    CONTACT_CHUNK, Contact, ContactEnergy, ContactHistory, ContactStep, FrictionState, NarrowStats,
-    evaluate, evaluate_single_point, polyhedron_potential,
+    CONTACT_CHUNK, Contact, ContactEnergy, ContactFaces, ContactHistory, ContactStep,
+    FrictionState, NarrowStats, evaluate, evaluate_single_point, polyhedron_potential,
 };
 pub use shapes::CellShapes;
 pub use sphere::{ContactSpheres, evaluate_spheres, sphere_potential};
@@ -137,7 +140,8 @@ pub struct ContactModel {
     pub law: ContactLaw,
     /// Candidate pairs and exclusions.
     pub broad: BroadPhase,
-    /// Friction history of the active contacts (what a checkpoint stores).
+    /// History of the active contacts: friction, pair of faces (what a
+    /// checkpoint stores).
     pub history: ContactHistory,
     /// Sphere centres of the last [`ContactModel::step_spheres`] (a buffer).
     centres: Vec<DVec3>,

@@ -12,6 +12,17 @@
 //!   deepest vertex below `r`, the one most opposed to `n_r` (if its
 //!   polygon, below, is empty: the most opposed face of `I` whose polygon is
 //!   not);
+//! * **kept pair of faces** ([`ContactFaces`], in the contact's history):
+//!   a contact that goes on keeps the reference and incident faces of its
+//!   previous step while they are not clearly worse than the best ones
+//!   (hysteresis, [`FACE_SWITCH_RELATIVE`], [`FACE_SWITCH_ABSOLUTE`],
+//!   [`INCIDENT_SWITCH`]) and give a polygon; a new contact takes the best.
+//!   Why: `U` is smooth only for a fixed pair of faces, and between nearly
+//!   equivalent faces (two coincident faces, a facet and a face next to it
+//!   at a small angle) the best one changes back and forth with tiny
+//!   motions; with a face next to the facet the polygon changes from the
+//!   facet's to a corner's or a sliver's and `U` jumps by a large part of
+//!   itself (measured: half of it, tests/manifold.rs);
 //! * **penetration** of a point `y` of the incident face: `f(y) = g(y) -
 //!   d_0`, `g(y) = h_r - n_r . y` its depth below the plane of `r`;
 //! * **manifold** `Omega`: the part of the incident face where `f > 0`
@@ -60,7 +71,32 @@
 
 use glam::{DMat3, DVec3};
 
+use crate::narrow::ContactFaces;
 use crate::shapes::CellShapes;
+
+/// The kept reference face stays while its penetration along its normal
+/// (`overlap - d_0`) exceeds the best face's by at most this fraction of
+/// the best one's (plus [`FACE_SWITCH_ABSOLUTE`]). A face next to a shared
+/// facet at an angle `alpha` becomes the best one by about `alpha^2 / 2` of
+/// the penetration, plus `alpha` times the sliding across their edge over
+/// the penetration: 1e-2 keeps the facet against faces up to about 0.14 rad
+/// (8 degrees) off it, and against sliding across the edge by up to
+/// `0.01 / alpha` times the penetration. Keeping a face that is at most
+/// 1 % worse overestimates the depth by at most 1 % where the choice is
+/// kept; the energy stays a smooth function of the poses there, which
+/// matters more.
+pub(crate) const FACE_SWITCH_RELATIVE: f64 = 1e-2;
+/// Absolute part of the reference face's margin, times the sum of the two
+/// cells' bounding radii: round-off of the overlaps (which are differences
+/// of coordinates of the cells' size).
+pub(crate) const FACE_SWITCH_ABSOLUTE: f64 = 1e-12;
+/// The kept incident face stays (with the kept reference face) while its
+/// opposition to the reference normal (`n_inc . n_r`, -1 for antiparallel)
+/// exceeds that of the face the rule would take now by at most this (and it
+/// still gives a polygon): faces within about 0.14 rad of antiparallel
+/// count as tied, as for [`FACE_SWITCH_RELATIVE`]; the incident face of a
+/// cube rolling over its edge changes 0.4 degrees past 45 instead of at 45.
+pub(crate) const INCIDENT_SWITCH: f64 = 1e-2;
 
 /// Label of a polygon edge that is (part of) an edge of the incident face.
 const INCIDENT_EDGE: u32 = u32::MAX;
@@ -120,13 +156,14 @@ pub(crate) enum Manifold {
     /// No separating face plane, but no part of the incident face is
     /// penetrated by more than `d_0` (e.g. crossing edges): no load.
     Empty,
-    /// The loads of a contact.
-    Contact(NormalLoads),
+    /// The loads of a contact and the pair of faces they were computed on.
+    Contact(NormalLoads, ContactFaces),
 }
 
 /// The manifold and its loads for cells `i`, `j` at centres `xi`, `xj` with
 /// body -> world rotations `rot_i`, `rot_j`: `k_n` the normal stiffness,
-/// `d_0` the depth tolerance (m).
+/// `d_0` the depth tolerance (m), `kept` the pair of faces of the previous
+/// step (`None` for a new contact: the best pair).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn manifold(
     shapes: &CellShapes,
@@ -135,6 +172,7 @@ pub(crate) fn manifold(
     (i, j): (usize, usize),
     (xi, xj): (DVec3, DVec3),
     (rot_i, rot_j): (&DMat3, &DMat3),
+    kept: Option<ContactFaces>,
     scratch: &mut Scratch,
 ) -> Manifold {
     // Each cell's vertices in the other's body frame.
@@ -147,12 +185,16 @@ pub(crate) fn manifold(
     i_in_j.clear();
     i_in_j.extend(shapes.vertices(i).iter().map(|v| rot_ji * *v + d_j));
 
-    // Separating-axis test over the face normals of both cells; the
-    // reference face is the one of least overlap (i's faces first: ties go
-    // to i, so the choice is a function of the poses only).
+    // Separating-axis test over the face normals of both cells (side 0: the
+    // faces of i, 1: those of j); the best reference face is the one of
+    // least overlap (i's faces first: ties go to i, so the choice is a
+    // function of the poses only). The kept one's overlap, if it names a
+    // face (an index out of range is no face: ignored).
+    let kept_reference = kept.map(|f| (f.reference_is_j as usize, f.reference_face as usize));
     let mut best = (f64::INFINITY, 0usize, 0usize);
-    for (body, other) in [(i, &*j_in_i), (j, &*i_in_j)] {
-        let (normals, offsets) = shapes.planes(body);
+    let mut kept_overlap = f64::INFINITY;
+    for (side, other) in [&*j_in_i, &*i_in_j].into_iter().enumerate() {
+        let (normals, offsets) = shapes.planes([i, j][side]);
         for (k, (n, h)) in normals.iter().zip(offsets).enumerate() {
             let low = other
                 .iter()
@@ -164,92 +206,77 @@ pub(crate) fn manifold(
                 return Manifold::Separated;
             }
             if overlap < best.0 {
-                best = (overlap, body, k);
+                best = (overlap, side, k);
+            }
+            if kept_reference == Some((side, k)) {
+                kept_overlap = overlap;
             }
         }
     }
-    let (_, reference, r) = best;
-    let reference_is_i = reference == i;
-    let (incident, rot_ri, incident_in_r) = if reference_is_i {
-        (j, rot_ij, &scratch.other[0])
+    // Hysteresis: the kept reference face while its penetration is not
+    // clearly larger than the best one's, so that nearly equivalent faces do
+    // not take turns (U jumps at each change).
+    let size = shapes.bounding_radius(i) + shapes.bounding_radius(j);
+    let margin = FACE_SWITCH_RELATIVE * (best.0 - d_0) + FACE_SWITCH_ABSOLUTE * size;
+    let kept = kept.filter(|_| kept_overlap - best.0 <= margin);
+    let best_reference = (best.1, best.2);
+    let first = kept.map_or(best_reference, |f| {
+        (f.reference_is_j as usize, f.reference_face as usize)
+    });
+    // The kept reference face first; if it gives no polygon (the cells slid
+    // apart along it), the best one.
+    let mut chosen = None;
+    for (side, r) in [
+        Some(first),
+        (first != best_reference).then_some(best_reference),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        let kept_incident = kept
+            .filter(|f| (f.reference_is_j as usize, f.reference_face as usize) == (side, r))
+            .map(|f| f.incident_face as usize);
+        let (reference, incident, rot_ri) = if side == 0 {
+            (i, j, rot_ij)
+        } else {
+            (j, i, rot_ji)
+        };
+        let Scratch {
+            other,
+            polygon,
+            clipped,
+            ..
+        } = &mut *scratch;
+        if let Some(face) = incident_face(
+            shapes,
+            (reference, incident),
+            (r, d_0),
+            &rot_ri,
+            &other[side],
+            kept_incident,
+            (polygon, clipped),
+        ) {
+            chosen = Some((side, r, face));
+            break;
+        }
+    }
+    let Some((side, r, face)) = chosen else {
+        return Manifold::Empty;
+    };
+    let faces = ContactFaces {
+        reference_is_j: side == 1,
+        reference_face: r as u32,
+        incident_face: face as u32,
+    };
+    let reference_is_i = side == 0;
+    let (reference, incident, rot_ri) = if reference_is_i {
+        (i, j, rot_ij)
     } else {
-        (i, rot_ji, &scratch.other[1])
+        (j, i, rot_ji)
     };
     let (normals_r, offsets_r) = shapes.planes(reference);
     let (n_r, h_r) = (normals_r[r], offsets_r[r]);
-
-    // Incident face: among the faces around I's deepest vertex below r
-    // (first on ties), the most opposed to n_r: the face whose penetration
-    // is being measured, next to the deepest point. If its polygon is empty
-    // (the deepest vertex outside R, e.g. crossing edges), the most opposed
-    // face of I whose polygon is not, if any.
-    let (normals_inc, _) = shapes.planes(incident);
-    let opposition = |k: usize| (rot_ri * normals_inc[k]).dot(n_r);
-    let mut deepest = 0;
-    let mut low = f64::INFINITY;
-    for (v, y) in incident_in_r.iter().enumerate() {
-        let h = n_r.dot(*y);
-        if h < low {
-            low = h;
-            deepest = v;
-        }
-    }
-    let mut face = usize::MAX;
-    let mut lowest = f64::INFINITY;
-    for &k in shapes.vertex_faces(incident, deepest) {
-        let c = opposition(k as usize);
-        if c < lowest {
-            lowest = c;
-            face = k as usize;
-        }
-    }
-    let clip_plane = (n_r, h_r, r, d_0);
-    let mut found = face != usize::MAX
-        && incident_polygon(
-            shapes,
-            (reference, incident),
-            face,
-            incident_in_r,
-            clip_plane,
-            (&mut scratch.polygon, &mut scratch.clipped),
-        );
-    if !found {
-        let tried = face;
-        let mut best_face = usize::MAX;
-        let mut lowest = 0.0;
-        for k in 0..normals_inc.len() {
-            let c = opposition(k);
-            if k != tried
-                && c < lowest
-                && incident_polygon(
-                    shapes,
-                    (reference, incident),
-                    k,
-                    incident_in_r,
-                    clip_plane,
-                    (&mut scratch.polygon, &mut scratch.clipped),
-                )
-            {
-                lowest = c;
-                best_face = k;
-            }
-        }
-        if best_face != usize::MAX {
-            face = best_face;
-            found = incident_polygon(
-                shapes,
-                (reference, incident),
-                face,
-                incident_in_r,
-                clip_plane,
-                (&mut scratch.polygon, &mut scratch.clipped),
-            );
-        }
-    }
-    if !found {
-        return Manifold::Empty;
-    }
-    let n_inc = rot_ri * normals_inc[face];
+    let n_inc = rot_ri * shapes.planes(incident).0[face];
     let polygon = &scratch.polygon;
     let np = polygon.len();
 
@@ -373,7 +400,86 @@ pub(crate) fn manifold(
             points: np as u32,
         }
     };
-    Manifold::Contact(loads)
+    Manifold::Contact(loads, faces)
+}
+
+/// The incident face of cell `incident` against reference face `r` of cell
+/// `reference` (`d_0` the depth tolerance; `rot_ri` maps the incident
+/// cell's body frame to the reference cell's, `incident_in_r` its vertices
+/// there), its polygon left in `polygon`; `None` if no face gives one.
+///
+/// The rule: among the faces around I's deepest vertex below r (first on
+/// ties), the most opposed to n_r: the face whose penetration is being
+/// measured, next to the deepest point. If its polygon is empty (the
+/// deepest vertex outside R, e.g. crossing edges), the most opposed face of
+/// I whose polygon is not, if any. Before it, the kept incident face
+/// (`kept`, with the kept reference face) if it gives a polygon and is
+/// opposed to n_r at most [`INCIDENT_SWITCH`] less than the rule's face:
+/// the rule's choice between nearly parallel faces of I changes with tiny
+/// rotations, and U with it.
+fn incident_face(
+    shapes: &CellShapes,
+    (reference, incident): (usize, usize),
+    (r, d_0): (usize, f64),
+    rot_ri: &DMat3,
+    incident_in_r: &[DVec3],
+    kept: Option<usize>,
+    (polygon, clipped): (&mut Polygon, &mut Polygon),
+) -> Option<usize> {
+    let (normals_r, offsets_r) = shapes.planes(reference);
+    let (n_r, h_r) = (normals_r[r], offsets_r[r]);
+    let (normals_inc, _) = shapes.planes(incident);
+    let opposition = |k: usize| (*rot_ri * normals_inc[k]).dot(n_r);
+    let mut deepest = 0;
+    let mut low = f64::INFINITY;
+    for (v, y) in incident_in_r.iter().enumerate() {
+        let h = n_r.dot(*y);
+        if h < low {
+            low = h;
+            deepest = v;
+        }
+    }
+    let mut face = usize::MAX;
+    let mut lowest = f64::INFINITY;
+    for &k in shapes.vertex_faces(incident, deepest) {
+        let c = opposition(k as usize);
+        if c < lowest {
+            lowest = c;
+            face = k as usize;
+        }
+    }
+    let clip_plane = (n_r, h_r, r, d_0);
+    let mut polygon_of = |k: usize| {
+        incident_polygon(
+            shapes,
+            (reference, incident),
+            k,
+            incident_in_r,
+            clip_plane,
+            (&mut *polygon, &mut *clipped),
+        )
+    };
+    if let Some(k) = kept
+        && k < normals_inc.len()
+        && opposition(k) <= lowest + INCIDENT_SWITCH
+        && polygon_of(k)
+    {
+        return Some(k);
+    }
+    if face != usize::MAX && polygon_of(face) {
+        return Some(face);
+    }
+    let tried = face;
+    let mut best_face = usize::MAX;
+    let mut lowest = 0.0;
+    for k in 0..normals_inc.len() {
+        let c = opposition(k);
+        if k != tried && c < lowest && polygon_of(k) {
+            lowest = c;
+            best_face = k;
+        }
+    }
+    (best_face != usize::MAX && polygon_of(best_face)).then_some(best_face)
 }
 
 /// The polygon of incident face `face` of cell `incident` (vertices

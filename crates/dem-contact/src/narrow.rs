@@ -29,15 +29,48 @@ pub struct FrictionState {
     pub spring_j: DVec3,
 }
 
-/// The friction histories of the active contacts, keyed by pair `(i, j)`,
-/// `i < j`, sorted: what a step passes to the next one (and what a
-/// checkpoint stores, feature `serde`). A contact that disappears loses its
-/// history; a new one starts with a zero spring.
+/// The pair of faces a polyhedral contact's manifold was computed on
+/// ([`evaluate`]): the reference face (of `i` or of `j`) and the incident
+/// face of the other cell, as indices into each cell's faces (the faces of
+/// its [`CellShapes`] hull, a fixed order). Kept in the contact's history
+/// so that the next step keeps the same pair while it is not clearly worse
+/// than the best one: the contact potential is a smooth function of the
+/// poses only for a fixed pair of faces, and between nearly equivalent
+/// faces the best one changes back and forth with tiny motions.
+///
+/// The hysteresis: the kept reference face stays while the penetration
+/// along its normal (overlap `- d_0`) exceeds that along the best face's
+/// by at most 1 % of the latter plus `1e-12 (b_i + b_j)` (`b` the bounding
+/// radii; round-off), and the kept incident face while its opposition to
+/// the reference normal (`n_inc . n_r`, -1 antiparallel) exceeds that of
+/// the face the rule takes now by at most 1e-2 (both: faces within about
+/// 0.14 rad of each other count as tied), each only while it gives a
+/// polygon; otherwise the best one, as for a new contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ContactFaces {
+    /// Whether the reference face is a face of `j` (otherwise of `i`).
+    pub reference_is_j: bool,
+    /// The reference face, among its cell's faces.
+    pub reference_face: u32,
+    /// The incident face, among the other cell's faces.
+    pub incident_face: u32,
+}
+
+/// The histories of the active contacts, keyed by pair `(i, j)`, `i < j`,
+/// sorted: the friction history of each and, for the polyhedral manifold,
+/// its pair of faces ([`ContactFaces`]); what a step passes to the next one
+/// (and what a checkpoint stores, feature `serde`). A contact that
+/// disappears loses its history; a new one starts with a zero spring and
+/// the best pair of faces.
 #[derive(Clone, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactHistory {
     pairs: Vec<[u32; 2]>,
     states: Vec<FrictionState>,
+    /// The pair of faces of each contact: `None` for the sphere and the
+    /// single-point contacts.
+    faces: Vec<Option<ContactFaces>>,
 }
 
 impl ContactHistory {
@@ -46,13 +79,33 @@ impl ContactHistory {
         Self::default()
     }
 
-    /// From pairs (strictly increasing) and their states; `None` if the pairs
-    /// are not strictly increasing with `i < j` or the lengths differ.
+    /// From pairs (strictly increasing) and their states, with no pair of
+    /// faces kept (the next step takes the best one, as for new contacts);
+    /// `None` if the pairs are not strictly increasing with `i < j` or the
+    /// lengths differ.
     pub fn from_parts(pairs: Vec<[u32; 2]>, states: Vec<FrictionState>) -> Option<Self> {
+        let faces = vec![None; pairs.len()];
+        Self::from_parts_with_faces(pairs, states, faces)
+    }
+
+    /// From pairs (strictly increasing), their states and their pairs of
+    /// faces; `None` if the pairs are not strictly increasing with `i < j`
+    /// or the lengths differ. A pair of faces that names no face of the
+    /// cells is ignored by the next step.
+    pub fn from_parts_with_faces(
+        pairs: Vec<[u32; 2]>,
+        states: Vec<FrictionState>,
+        faces: Vec<Option<ContactFaces>>,
+    ) -> Option<Self> {
         let ok = pairs.len() == states.len()
+            && pairs.len() == faces.len()
             && pairs.iter().all(|p| p[0] < p[1])
             && pairs.windows(2).all(|w| w[0] < w[1]);
-        ok.then_some(ContactHistory { pairs, states })
+        ok.then_some(ContactHistory {
+            pairs,
+            states,
+            faces,
+        })
     }
 
     /// Number of contacts with a history.
@@ -75,10 +128,27 @@ impl ContactHistory {
         &self.states
     }
 
-    /// The history of pair `(i, j)` (either order).
+    /// The pairs of faces, in the order of [`ContactHistory::pairs`].
+    pub fn faces(&self) -> &[Option<ContactFaces>] {
+        &self.faces
+    }
+
+    /// The friction history of pair `(i, j)` (either order).
     pub fn get(&self, i: u32, j: u32) -> Option<&FrictionState> {
+        self.find(i, j).map(|k| &self.states[k])
+    }
+
+    /// The pair of faces of pair `(i, j)` (either order; `reference_is_j`
+    /// refers to the larger index).
+    pub fn get_faces(&self, i: u32, j: u32) -> Option<ContactFaces> {
+        self.find(i, j)
+            .and_then(|k| self.faces.get(k).copied().flatten())
+    }
+
+    /// Where pair `(i, j)` (either order) is.
+    fn find(&self, i: u32, j: u32) -> Option<usize> {
         let key = if i < j { [i, j] } else { [j, i] };
-        self.pairs.binary_search(&key).ok().map(|k| &self.states[k])
+        self.pairs.binary_search(&key).ok()
     }
 }
 
@@ -273,8 +343,8 @@ impl ContactStep {
 ///   already be left out;
 /// * `position`, `orientation`: each element's centre of mass and body ->
 ///   world rotation (unit quaternion) now;
-/// * `history`: the friction history returned by the previous call (empty at
-///   the start).
+/// * `history`: the history returned by the previous call (empty at the
+///   start): friction and each contact's pair of faces.
 ///
 /// Per candidate, in parallel over fixed chunks of [`CONTACT_CHUNK`]:
 ///
@@ -291,7 +361,12 @@ impl ContactStep {
 ///    by `R`'s other face planes and by the plane where the penetration
 ///    `f = g - d_0` vanishes (`g` the depth below `r`'s plane): a convex
 ///    polygon inside both cells, whose vertices are the manifold points. No
-///    polygon, no contact (e.g. two edges crossing: not face-to-face);
+///    polygon, no contact (e.g. two edges crossing: not face-to-face). A
+///    contact of the previous step keeps its pair of faces (its history's
+///    [`ContactFaces`]) while it is not clearly worse than the best one and
+///    gives a polygon (hysteresis: within 1 % of the penetration for the
+///    reference face, 1e-2 of opposition for the incident face), so that
+///    nearly equivalent faces do not take turns;
 /// 4. normal loads: minus the gradient of the potential
 ///    `U = (k_n / 2) int f^3 dA / int f dA` over the polygon (the mean of
 ///    `f^2` weighted by `f`) with respect to the two rigid motions, lumped
@@ -320,18 +395,24 @@ impl ContactStep {
 /// incident face's own edges are material lines of its cell): the work of
 /// the normal loads along any path is `-dU`, and a symplectic integrator
 /// conserves `E_kin + U` to `O(dt^2)`. `U` may jump where the pair of faces
-/// changes (reference face or incident face), which takes a finite relative
-/// rotation or sliding across a face's edge: between two faces that are
-/// nearly parallel (crack lips, neighbours pressed together) the jump is of
-/// the order of the square of the angle between them times `U`; between
-/// the faces of a corner or of an edge, `U` is the same (`0.15`, `0.25`
-/// `k_n (d - d_0)^2`). The single point of [`evaluate_single_point`] is
+/// changes (reference face or incident face): with the kept pair, only
+/// where it has become clearly worse than the best one or gives no polygon,
+/// which takes a finite relative rotation or sliding across a face's edge.
+/// Between two faces that are nearly parallel (crack lips, neighbours
+/// pressed together) the jump is of the order of the square of the angle
+/// between them times `U`; between the faces of a corner or of an edge,
+/// `U` is the same (`0.15`, `0.25` `k_n (d - d_0)^2`); from a facet to a
+/// face next to it at a small angle it can be a large part of `U` (the
+/// polygon changes from the facet's to a sliver or a corner's): the
+/// hysteresis is there so that this happens once, if at all, and not
+/// back and forth. The single point of [`evaluate_single_point`] is
 /// not energy-consistent (its point jumps between vertices of nearly
 /// parallel faces). The loads' resultant is zero and so is their moment
 /// about any point (both cells' loads act at the same points).
 ///
 /// Returns the step (contacts in candidate order, energies, counters) and the
-/// history for the next call. The result is a function of the inputs only
+/// history for the next call (pass it back: without it every contact takes
+/// the best pair of faces, as a new one). The result is a function of the inputs only
 /// and does not depend on the rayon thread count. [`crate::ContactModel::step`]
 /// does the same into buffers it keeps.
 ///
@@ -401,9 +482,10 @@ fn evaluate_with(
 /// The potential `U` of the normal loads of [`evaluate`] between cells
 /// `pair = [i, j]` at the poses (`position`, body -> world `orientation`)
 /// of the two (J): `(k_n / 2) int f^3 dA / int f dA` over their manifold,
-/// 0 without contact. The normal loads of [`evaluate`] are minus its
-/// gradient (for a fixed pair of faces); friction aside, [`Contact::normal_energy`]
-/// is this value.
+/// 0 without contact, with the best pair of faces (that of a new contact).
+/// The normal loads of [`evaluate`] are minus its gradient (for a fixed
+/// pair of faces); friction aside, [`Contact::normal_energy`] is this value
+/// for a new contact, or wherever the kept pair of faces is the best one.
 ///
 /// Panics if `i == j` or an index is out of range.
 pub fn polyhedron_potential(
@@ -426,9 +508,10 @@ pub fn polyhedron_potential(
             &DMat3::from_quat(orientation[0]),
             &DMat3::from_quat(orientation[1]),
         ),
+        None,
         &mut Scratch::default(),
     ) {
-        Manifold::Contact(n) => n.energy,
+        Manifold::Contact(n, _) => n.energy,
         Manifold::Separated | Manifold::Empty => 0.0,
     }
 }
@@ -506,7 +589,7 @@ pub(crate) fn evaluate_pairs_into<R, P>(
     (step, next): (&mut ContactStep, &mut ContactHistory),
 ) where
     R: Fn(usize) -> f64,
-    P: Fn(u32, u32, &mut NarrowStats, &mut Scratch) -> Option<(Contact, FrictionState)> + Sync,
+    P: Fn(u32, u32, &mut NarrowStats, &mut Scratch) -> Option<PairOut> + Sync,
 {
     assert!(
         candidates
@@ -526,12 +609,14 @@ pub(crate) fn evaluate_pairs_into<R, P>(
         .for_each(|(chunk, out)| {
             out.contacts.clear();
             out.states.clear();
+            out.faces.clear();
             out.stats = NarrowStats::default();
             for &[i, j] in chunk {
                 out.stats.candidates += 1;
-                if let Some((c, s)) = pair(i, j, &mut out.stats, &mut out.scratch) {
+                if let Some((c, s, f)) = pair(i, j, &mut out.stats, &mut out.scratch) {
                     out.contacts.push(c);
                     out.states.push(s);
+                    out.faces.push(f);
                 }
             }
         });
@@ -541,11 +626,13 @@ pub(crate) fn evaluate_pairs_into<R, P>(
     step.stats = NarrowStats::default();
     next.pairs.clear();
     next.states.clear();
+    next.faces.clear();
     for ch in chunks.iter() {
         step.stats.add(&ch.stats);
         next.pairs.extend(ch.contacts.iter().map(|c| [c.i, c.j]));
         step.contacts.extend_from_slice(&ch.contacts);
         next.states.extend_from_slice(&ch.states);
+        next.faces.extend_from_slice(&ch.faces);
     }
     let e = &mut step.energy;
     for c in &step.contacts {
@@ -689,9 +776,14 @@ fn plane_separates(
 struct ChunkOut {
     contacts: Vec<Contact>,
     states: Vec<FrictionState>,
+    faces: Vec<Option<ContactFaces>>,
     stats: NarrowStats,
     scratch: Scratch,
 }
+
+/// What the evaluation of one pair gives: the contact and its history for
+/// the next step (friction; the pair of faces, polyhedral manifold only).
+pub(crate) type PairOut = (Contact, FrictionState, Option<ContactFaces>);
 
 /// The cells, their centres and orientations.
 type Geometry<'a> = (&'a CellShapes, &'a [DVec3], &'a [DQuat]);
@@ -746,19 +838,22 @@ fn pair(
     history: &ContactHistory,
     stats: &mut NarrowStats,
     scratch: &mut Scratch,
-) -> Option<(Contact, FrictionState)> {
+) -> Option<PairOut> {
     let (iu, ju) = (i as usize, j as usize);
     let (rot_i, rot_j, tol) = polyhedra_apart(law, iu, ju, geometry, stats)?;
     let (shapes, position, _) = geometry;
     let (xi, xj) = (position[iu], position[ju]);
     let k_n = law.normal_stiffness(shapes.equivalent_radius(iu), shapes.equivalent_radius(ju));
-    let loads = match manifold(
+    let previous = history.find(i, j);
+    let kept = previous.and_then(|k| history.faces.get(k).copied().flatten());
+    let (loads, faces) = match manifold(
         shapes,
         k_n,
         tol,
         (iu, ju),
         (xi, xj),
         (&rot_i, &rot_j),
+        kept,
         scratch,
     ) {
         Manifold::Separated => {
@@ -769,25 +864,27 @@ fn pair(
             stats.queried += 1;
             return None;
         }
-        Manifold::Contact(l) => {
+        Manifold::Contact(l, f) => {
             stats.queried += 1;
-            l
+            (l, f)
         }
     };
-    Some(finish(
+    let (contact, state) = finish(
         law,
         (i, j),
         (xi, xj),
         (&rot_i, &rot_j),
         k_n,
         &loads,
-        history,
+        previous.map(|k| &history.states[k]),
         stats,
-    ))
+    );
+    Some((contact, state, Some(faces)))
 }
 
-/// The friction update on top of the normal loads, the contact and its
-/// history (shared by every geometry).
+/// The friction update on top of the normal loads (`previous`: the
+/// contact's friction history, `None` for a new one), the contact and its
+/// friction history (shared by every geometry).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn finish(
@@ -797,7 +894,7 @@ pub(crate) fn finish(
     (rot_i, rot_j): (&DMat3, &DMat3),
     k_n: f64,
     loads: &NormalLoads,
-    history: &ContactHistory,
+    previous: Option<&FrictionState>,
     stats: &mut NarrowStats,
 ) -> (Contact, FrictionState) {
     let fr = friction(
@@ -808,7 +905,7 @@ pub(crate) fn finish(
         loads.point,
         (xi, xj),
         (rot_i, rot_j),
-        history.get(i, j),
+        previous,
     );
     if fr.slipping {
         stats.slipping += 1;
@@ -826,7 +923,7 @@ fn pair_single_point(
     geometry: Geometry,
     history: &ContactHistory,
     stats: &mut NarrowStats,
-) -> Option<(Contact, FrictionState)> {
+) -> Option<PairOut> {
     let (iu, ju) = (i as usize, j as usize);
     let (rot_i, rot_j, tol) = polyhedra_apart(law, iu, ju, geometry, stats)?;
     let (shapes, position, orientation) = geometry;
@@ -856,14 +953,15 @@ fn pair_single_point(
         energy: 0.5 * f_n * (depth - tol),
         points: 1,
     };
-    Some(finish(
+    let (contact, state) = finish(
         law,
         (i, j),
         (xi, xj),
         (&rot_i, &rot_j),
         k_n,
         &loads,
-        history,
+        history.get(i, j),
         stats,
-    ))
+    );
+    Some((contact, state, None))
 }

@@ -8,8 +8,7 @@ use crate::error::ContactError;
 use crate::law::ContactLaw;
 use crate::manifold::NormalLoads;
 use crate::narrow::{
-    Contact, ContactHistory, ContactStep, FrictionState, NarrowStats, Workspace,
-    evaluate_pairs_into, finish,
+    ContactHistory, ContactStep, NarrowStats, PairOut, Workspace, evaluate_pairs_into, finish,
 };
 
 /// Elements per parallel chunk of [`ContactSpheres::centres`].
@@ -205,6 +204,11 @@ pub fn sphere_potential(law: &ContactLaw, r_i: f64, r_j: f64, s_i: DVec3, s_j: D
 ///
 /// Panics if the arrays do not have one entry per element, or if the
 /// candidates are not strictly increasing pairs `i < j` of valid indices.
+///
+/// [`Contact::point`]: crate::Contact::point
+/// [`Contact::force`]: crate::Contact::force
+/// [`Contact::torque_i`]: crate::Contact::torque_i
+/// [`Contact::torque_j`]: crate::Contact::torque_j
 pub fn evaluate_spheres(
     spheres: &ContactSpheres,
     law: &ContactLaw,
@@ -277,7 +281,7 @@ fn sphere_pair(
     (position, orientation, centres): (&[DVec3], &[DQuat], &[DVec3]),
     history: &ContactHistory,
     stats: &mut NarrowStats,
-) -> Option<(Contact, FrictionState)> {
+) -> Option<PairOut> {
     let (iu, ju) = (i as usize, j as usize);
     let (ri, rj) = (spheres.radius[iu], spheres.radius[ju]);
     let (si, sj) = (centres[iu], centres[ju]);
@@ -323,16 +327,17 @@ fn sphere_pair(
         energy: 0.5 * f_n * (depth - tol),
         points: 1,
     };
-    Some(finish(
+    let (contact, state) = finish(
         law,
         (i, j),
         (xi, xj),
         (&rot_i, &rot_j),
         k_n,
         &loads,
-        history,
+        history.get(i, j),
         stats,
-    ))
+    );
+    Some((contact, state, None))
 }
 
 #[cfg(test)]

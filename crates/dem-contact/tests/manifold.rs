@@ -6,7 +6,7 @@ mod common;
 
 use common::{Rng, cuboid, truncated_octahedron};
 use dem_contact::{
-    CellShapes, Contact, ContactHistory, ContactLaw, evaluate, evaluate_single_point,
+    CellShapes, Contact, ContactFaces, ContactHistory, ContactLaw, evaluate, evaluate_single_point,
     polyhedron_potential,
 };
 use glam::{DQuat, DVec3};
@@ -105,19 +105,22 @@ enum Kind {
 }
 
 /// Force and torque on cell 1 and the normal energy of the contact of the
-/// pair (cell 0, cell 1), frictionless.
+/// pair (cell 0, cell 1), frictionless; `history` that of the previous
+/// step (the kept pair of faces), replaced by the next one.
 fn loads_on_1(
     kind: Kind,
     shapes: &CellShapes,
     law: &ContactLaw,
     x: [DVec3; 2],
     q: [DQuat; 2],
+    history: &mut ContactHistory,
 ) -> (DVec3, DVec3, f64) {
-    let h = ContactHistory::new();
-    let (step, _) = match kind {
-        Kind::Manifold => evaluate(shapes, law, &[[0, 1]], &x, &q, &h),
-        Kind::SinglePoint => evaluate_single_point(shapes, law, &[[0, 1]], &x, &q, &h),
+    let h = &*history;
+    let (step, next) = match kind {
+        Kind::Manifold => evaluate(shapes, law, &[[0, 1]], &x, &q, h),
+        Kind::SinglePoint => evaluate_single_point(shapes, law, &[[0, 1]], &x, &q, h),
     };
+    *history = next;
     step.contacts
         .first()
         .map_or((DVec3::ZERO, DVec3::ZERO, 0.0), |c| {
@@ -180,17 +183,18 @@ fn octahedra(depth: f64) -> FacePair {
 
 /// Work of the contact loads on cell 1 over a closed path of its pose (cell
 /// 0 fixed): the pose at `t` in [0, 1] is `path(t)`, `n` steps, trapezoidal
-/// rule on `F . dx + T . dtheta`. Returns (work, largest contact energy on
-/// the path).
+/// rule on `F . dx + T . dtheta`, the history carried from step to step (as
+/// the solver does). Returns (work, largest contact energy on the path).
 fn cycle_work(
     kind: Kind,
     p: &FacePair,
     path: impl Fn(f64) -> (DVec3, DQuat),
     n: usize,
 ) -> (f64, f64) {
-    let at = |t: f64| {
+    let mut history = ContactHistory::new();
+    let mut at = |t: f64| {
         let (x, q) = path(t);
-        let l = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q]);
+        let l = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q], &mut history);
         (x, q, l)
     };
     let (mut prev, mut work, mut u_max) = (at(0.0), 0.0, 0.0f64);
@@ -224,7 +228,12 @@ fn rocking_path(p: &FacePair, depth: f64) -> impl Fn(f64) -> (DVec3, DQuat) + '_
 
 /// The closed cycle does no work with the manifold (to the quadrature's
 /// accuracy); with the single point it does (measured and printed for
-/// docs/validation-contacts.md).
+/// docs/validation-contacts.md). With the kept pair of faces the manifold's
+/// cycle work is -2.7e-10 (cubes) and -1.1e-9 (octahedra) of the largest
+/// energy, falling with the step (-8.7e-11, -2.8e-10 at twice the steps);
+/// with the best pair at each step it was -2.8e-7 and 2.0e-7, the same at
+/// twice the steps: the reference face took turns between the two
+/// coincident faces.
 #[test]
 fn a_closed_rocking_cycle_does_no_work() {
     let depth = 1e-3;
@@ -245,7 +254,7 @@ fn a_closed_rocking_cycle_does_no_work() {
         );
         assert!(u_new > 0.0 && u_old > 0.0);
         assert!(
-            (w_new / u_new).abs() < 1e-6,
+            (w_new / u_new).abs() < 1e-8,
             "{name}: manifold {}",
             w_new / u_new
         );
@@ -292,8 +301,9 @@ fn vibrate(
         p.x1,
         p.q * DQuat::from_scaled_axis(rng.direction() * 0.2 * depth / p.size),
     );
-    let loads = |x: DVec3, q: DQuat| {
-        let (f, t, u) = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q]);
+    let mut history = ContactHistory::new();
+    let mut loads = |x: DVec3, q: DQuat| {
+        let (f, t, u) = loads_on_1(kind, &p.shapes, &p.law, [p.x0, x], [p.q, q], &mut history);
         let (fe, ue) = external(x);
         (f + fe, t, u + ue, u > 0.0)
     };
@@ -413,6 +423,10 @@ fn voronoi_pairs(elements: usize) -> Packing {
 /// unbonded Voronoi neighbours of a packing, pressed by `1e-4 (r_i + r_j)`
 /// across their shared facet: cycle work over the largest contact energy,
 /// manifold against single point (printed for docs/validation-contacts.md).
+/// With the kept pair of faces the largest is 5.9e-7 (median 2.0e-8, 90 %
+/// 1.6e-7); with the best pair at each step it was 2.1e-6 (2.1e-8, 2.5e-7),
+/// and 4.2e-6 with a margin of 1e-3 instead of 1e-2 (the reference face
+/// of some pairs changed there and back).
 #[test]
 fn closed_cycles_on_voronoi_neighbours() {
     let Packing {
@@ -467,5 +481,204 @@ fn closed_cycles_on_voronoi_neighbours() {
         );
     }
     assert!(ratios[0].len() > 50);
-    assert!(ratios[0].last().unwrap().0 < 1e-5);
+    assert!(ratios[0].last().unwrap().0 < 1e-6);
+}
+
+/// A block `A` whose top is a facet `F` (`z = 0` for `x <= 0.5`) and, next
+/// to it, a bevel `G` sloping down at `alpha` (`x` from 0.5 to 1), and a
+/// block `B` on it whose bottom face is `F` (a shared facet, as two Voronoi
+/// cells), pressed by `depth`: `G` is nearly coplanar with the facet, and
+/// when `B` rocks so that its side over the edge between `F` and `G` goes
+/// down by more than `alpha` its overlap along `G`'s normal is the smaller
+/// one by about `alpha^2 / 2` of the penetration (the case traced in the
+/// prism run, docs/model.md 7). The pair turned to a generic orientation;
+/// `x1` the centre of `B`'s box.
+fn bevelled(alpha: f64, depth: f64) -> FacePair {
+    let e = 0.5;
+    let mut a = Vec::new();
+    for y in [-1.0, 1.0] {
+        a.push(DVec3::new(-1.0, y, -1.0));
+        a.push(DVec3::new(1.0, y, -1.0));
+        a.push(DVec3::new(-1.0, y, 0.0));
+        a.push(DVec3::new(e, y, 0.0));
+        a.push(DVec3::new(1.0, y, -(1.0 - e) * alpha.tan()));
+    }
+    let centre = DVec3::new(0.5 * (e - 1.0), 0.0, 0.75);
+    let b = cuboid(DVec3::new(0.5 * (e + 1.0), 1.0, 0.75));
+    let shapes = CellShapes::from_cells(&[&a, &b]).unwrap();
+    let q = DQuat::from_axis_angle(DVec3::new(0.3, -0.8, 0.5).normalize(), 0.9);
+    let x0 = DVec3::new(0.2, -0.1, 0.3);
+    FacePair {
+        shapes,
+        law: law(1e6),
+        x0,
+        q,
+        x1: x0 + q * (centre - depth * DVec3::Z),
+        up: q * DVec3::Z,
+        size: 1.5,
+    }
+}
+
+/// The contact energy of `p` along the closed path `path` (cell 0 fixed),
+/// `n` steps, and the pair of faces of each step: with the history carried
+/// from step to step (`carry`, as the solver does) or a new one at each
+/// step (the best pair of faces at each step: the choice before the pair
+/// was kept).
+fn energies_along(
+    p: &FacePair,
+    path: impl Fn(f64) -> (DVec3, DQuat),
+    n: usize,
+    carry: bool,
+) -> (Vec<f64>, Vec<Option<ContactFaces>>) {
+    let mut history = ContactHistory::new();
+    (0..=n)
+        .map(|k| {
+            let (x, q) = path(k as f64 / n as f64);
+            let (step, next) = evaluate(
+                &p.shapes,
+                &p.law,
+                &[[0, 1]],
+                &[p.x0, x],
+                &[p.q, q],
+                &history,
+            );
+            let faces = next.get_faces(0, 1);
+            if carry {
+                history = next;
+            }
+            (step.energy.normal, faces)
+        })
+        .unzip()
+}
+
+/// The largest step-to-step change of `u` over its largest value.
+fn largest_jump(u: &[f64]) -> f64 {
+    let max = u.iter().copied().fold(0.0, f64::max);
+    u.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max)
+        / max
+}
+
+/// How many times the pair of faces changes along a path.
+fn changes(faces: &[Option<ContactFaces>]) -> usize {
+    faces.windows(2).filter(|w| w[0] != w[1]).count()
+}
+
+/// `B` of [`bevelled`] rocked about the edge of its bottom face over the
+/// edge between `F` and `G`, from flat to 1.5 times the bevel's angle and
+/// back, three times, sliding a little across the edge and rocking a little
+/// the other way. With the best pair of faces at each step (the code before
+/// the pair was kept) the reference face takes turns between `F`, `G` and
+/// `B`'s bottom: `G`'s polygon is a sliver of `B`'s bottom or nothing, and
+/// the energy jumps by half of its largest value (measured: 0.480 of it at
+/// 4,000 steps, 0.490 at 8,000: a jump, not a steep slope). With the kept
+/// pair, `F` stays the reference face and the energy is smooth (3.5e-3 at
+/// 4,000 steps, 1.8e-3 at 8,000: halving with the step).
+#[test]
+fn a_nearly_coplanar_face_does_not_take_over_the_contact() {
+    let (alpha, depth) = (2e-3, 1e-3);
+    let p = bevelled(alpha, depth);
+    let (ex, ey) = (p.q * DVec3::X, p.q * DVec3::Y);
+    let pivot = p.x1 + p.q * DVec3::new(0.75, 0.0, -0.75);
+    let path = |t: f64| {
+        let w = std::f64::consts::TAU * t;
+        let beta = 0.75 * alpha * (1.0 - (3.0 * w).cos());
+        let rot = DQuat::from_scaled_axis(beta * ey + 0.2 * alpha * w.sin() * ex);
+        let x = pivot + rot * (p.x1 - pivot) + 0.3 * depth * (2.0 * w).sin() * ex;
+        (x, rot * p.q)
+    };
+    let n = 4000;
+    let (u_best, f_best) = energies_along(&p, path, n, false);
+    let (u_best2, _) = energies_along(&p, path, 2 * n, false);
+    let (u, f) = energies_along(&p, path, n, true);
+    let (u2, _) = energies_along(&p, path, 2 * n, true);
+    let (jump_best, jump) = (largest_jump(&u_best), largest_jump(&u));
+    println!(
+        "bevel: largest step-to-step jump of the contact energy / max energy: best pair at each \
+         step {jump_best:.3e} ({:.3e} with 2x the steps, {} changes of faces), kept pair \
+         {jump:.3e} ({:.3e} with 2x the steps, {} changes)",
+        largest_jump(&u_best2),
+        changes(&f_best),
+        largest_jump(&u2),
+        changes(&f),
+    );
+    assert!(f.iter().all(|f| f.is_some()), "in contact all along");
+    assert!(
+        changes(&f_best) >= 6 && jump_best > 0.2,
+        "the scenario flips"
+    );
+    assert_eq!(changes(&f), 0);
+    assert!(jump < 1e-2, "{jump}");
+    assert!(
+        largest_jump(&u2) < 0.6 * jump,
+        "smooth: halves with the step"
+    );
+    // Deterministic: the same path gives the same bits.
+    let (u_again, f_again) = energies_along(&p, path, n, true);
+    assert_eq!(f_again, f);
+    assert!(
+        u_again
+            .iter()
+            .zip(&u)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
+}
+
+/// A kept pair of faces that has become clearly worse than the best one is
+/// dropped (the contact then is the one a new contact would get), and a
+/// pair of faces that names no face is ignored.
+#[test]
+fn a_kept_pair_of_faces_gives_way_when_clearly_worse() {
+    let p = cubes(1e-3);
+    let x = [p.x0, p.x1];
+    let q = [p.q, p.q];
+    let h0 = ContactHistory::new();
+    let (first, h1) = evaluate(&p.shapes, &p.law, &[[0, 1]], &x, &q, &h0);
+    assert_eq!(first.contacts.len(), 1);
+    let kept = h1.get_faces(0, 1).unwrap();
+    // Ties between the two coincident faces go to i.
+    assert!(!kept.reference_is_j);
+    // Cell 0 turned by 0.3 rad about a horizontal axis: its edge cuts into
+    // cell 1's bottom face, along whose normal the overlap is now least by
+    // far.
+    let (e1, _) = p.up.any_orthonormal_pair();
+    let q_turned = [DQuat::from_axis_angle(e1, 0.3) * p.q, p.q];
+    let x_turned = [p.x0, p.x0 + 0.75 * p.up];
+    let fresh = evaluate(&p.shapes, &p.law, &[[0, 1]], &x_turned, &q_turned, &h0);
+    let carried = evaluate(&p.shapes, &p.law, &[[0, 1]], &x_turned, &q_turned, &h1);
+    assert_eq!(fresh.0.contacts.len(), 1);
+    assert!(fresh.1.get_faces(0, 1).unwrap().reference_is_j);
+    assert_eq!(carried, fresh);
+    // A kept pair naming faces the cells do not have: as a new contact.
+    let bogus = ContactFaces {
+        reference_is_j: false,
+        reference_face: 99,
+        incident_face: 99,
+    };
+    let h = ContactHistory::from_parts_with_faces(
+        h1.pairs().to_vec(),
+        h1.states().to_vec(),
+        vec![Some(bogus)],
+    )
+    .unwrap();
+    assert_eq!(
+        evaluate(&p.shapes, &p.law, &[[0, 1]], &x, &q, &h),
+        (first.clone(), h1.clone())
+    );
+    // The incident face out of range alone: the kept reference face with
+    // the rule's incident face.
+    let h = ContactHistory::from_parts_with_faces(
+        h1.pairs().to_vec(),
+        h1.states().to_vec(),
+        vec![Some(ContactFaces {
+            incident_face: 99,
+            ..kept
+        })],
+    )
+    .unwrap();
+    assert_eq!(
+        evaluate(&p.shapes, &p.law, &[[0, 1]], &x, &q, &h),
+        (first.clone(), h1.clone())
+    );
 }

@@ -1,4 +1,5 @@
-//! The friction history survives a checkpoint (feature `serde`).
+//! The contact history (friction, pair of faces) survives a checkpoint
+//! (feature `serde`).
 #![cfg(feature = "serde")]
 
 mod common;
@@ -18,6 +19,8 @@ fn history_round_trips_through_json() {
     let x1 = [x0[0], x0[1] + DVec3::new(1e-6, -2e-6, 0.0)];
     let (_, h) = evaluate(&shapes, &law, &[[0, 1]], &x1, &q, &h);
     assert_ne!(h.states()[0].spring_i, DVec3::ZERO);
+    // The manifold's pair of faces is part of the history.
+    assert!(h.faces()[0].is_some());
     let text = serde_json::to_string(&h).unwrap();
     let back: ContactHistory = serde_json::from_str(&text).unwrap();
     assert_eq!(back, h);
