@@ -168,6 +168,10 @@ fn corrupt_and_mismatched_checkpoints_are_refused() {
     let mut version = good.clone();
     version[8] = 99;
     refuse(&version, "version 99");
+    // Version 2: before the contact history kept each contact's pair of
+    // faces (the payload would not decode).
+    version[8] = 2;
+    refuse(&version, "version 2, written by an older dem-run");
     refuse(b"{\"not\": \"a checkpoint\"}", "not a dem-run checkpoint");
     // A series.csv shorter than the checkpoint says: mismatched directory.
     std::fs::write(&ck, &good).unwrap();

@@ -16,8 +16,9 @@ use crate::output::write_atomic;
 /// Name of the checkpoint file in the output directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Format version this build writes and reads (2: the state carries the
-/// contact history).
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// contact history; 3: the contact history carries each polyhedral
+/// contact's pair of faces, `dem_contact::ContactFaces`).
+pub const CHECKPOINT_VERSION: u32 = 3;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 const HEADER: usize = 8 + 4 + 8 + 4;
 
@@ -98,6 +99,13 @@ impl Checkpoint {
             return Err(what("not a dem-run checkpoint".into()));
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version < CHECKPOINT_VERSION {
+            return Err(what(format!(
+                "checkpoint format version {version}, written by an older dem-run; this build reads \
+                 version {CHECKPOINT_VERSION} only (its contact history has another layout): rerun \
+                 the case from the start"
+            )));
+        }
         if version != CHECKPOINT_VERSION {
             return Err(what(format!(
                 "checkpoint format version {version}; this build reads version {CHECKPOINT_VERSION} only"
