@@ -108,7 +108,8 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                  1 m across) pressed 1 mm into each other across a hexagonal facet (`dem-contact`, frictionless). \
                  The upper one driven around a closed cycle of small rotations (rocking by up to 2e-3 rad, so \
                  that a side of the facet lifts off; twisting; pressing; sliding): work of the contact loads / \
-                 largest contact energy = {cycle_new:.2e} with the contact manifold (`geometry: polyhedra`), \
+                 largest contact energy = {cycle_new:.2e} with the contact manifold (`geometry: polyhedra`, the history \
+                 carried from step to step as in the solver: the contact keeps its pair of faces), \
                  {cycle_old:.2e} with parry3d's single contact point (the previous polyhedral contact). Left \
                  to vibrate from random velocities and spins (pressed by a constant force, held laterally by \
                  a soft spring, undamped, velocity Verlet, 40 steps per period): largest |E - E0| / E over \

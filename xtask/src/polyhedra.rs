@@ -70,14 +70,23 @@ fn pair() -> Result<Pair, String> {
     })
 }
 
-/// Force and torque on the upper cell and the contact's normal energy.
-fn loads(p: &Pair, manifold: bool, x: DVec3, q: DQuat) -> (DVec3, DVec3, f64) {
-    let (xs, qs, h) = ([p.x0, x], [p.q, q], ContactHistory::new());
-    let (step, _) = if manifold {
-        evaluate(&p.shapes, &p.law, &[[0, 1]], &xs, &qs, &h)
+/// Force and torque on the upper cell and the contact's normal energy; the
+/// history carries from call to call, as the solver's does (with it the
+/// manifold keeps its pair of faces).
+fn loads(
+    p: &Pair,
+    manifold: bool,
+    x: DVec3,
+    q: DQuat,
+    h: &mut ContactHistory,
+) -> (DVec3, DVec3, f64) {
+    let (xs, qs) = ([p.x0, x], [p.q, q]);
+    let (step, next) = if manifold {
+        evaluate(&p.shapes, &p.law, &[[0, 1]], &xs, &qs, h)
     } else {
-        evaluate_single_point(&p.shapes, &p.law, &[[0, 1]], &xs, &qs, &h)
+        evaluate_single_point(&p.shapes, &p.law, &[[0, 1]], &xs, &qs, h)
     };
+    *h = next;
     step.contacts
         .first()
         .map_or((DVec3::ZERO, DVec3::ZERO, 0.0), |c| {
@@ -102,9 +111,10 @@ fn cycle(p: &Pair, manifold: bool) -> f64 {
         (p.x1 + shift, rot * p.q)
     };
     let n = 20_000;
-    let at = |t: f64| {
+    let mut h = ContactHistory::new();
+    let mut at = |t: f64| {
         let (x, q) = pose(t);
-        (x, q, loads(p, manifold, x, q))
+        (x, q, loads(p, manifold, x, q, &mut h))
     };
     let (mut prev, mut work, mut u_max) = (at(0.0), 0.0, 0.0f64);
     for k in 1..=n {
@@ -128,8 +138,9 @@ fn vibration(p: &Pair, manifold: bool) -> f64 {
     let k_n = p.law.normal_stiffness(r, r);
     let (m, inertia) = (1.0, p.size * p.size / 6.0);
     let (press, k_s) = (k_n * DEPTH, 0.01 * k_n);
-    let all = |x: DVec3, q: DQuat| {
-        let (f, t, u) = loads(p, manifold, x, q);
+    let mut h = ContactHistory::new();
+    let mut all = |x: DVec3, q: DQuat| {
+        let (f, t, u) = loads(p, manifold, x, q, &mut h);
         let d = x - p.x1;
         let lateral = d - d.dot(p.up) * p.up;
         (
