@@ -3,8 +3,10 @@
 //! `crate::polyhedra`), the cyclic test without friction, with
 //! crack-lip friction and with contacts and friction (Figure 5: inelastic
 //! strain and energy per cycle against damage), and the compression test
-//! with contacts on. The specimen runs use the ~500-element cases of
-//! `cases/small` in both modes (a few minutes).
+//! with contacts on. The cyclic runs use the plan's size (`--quick`: the
+//! ~500-element case of `cases/small`, a few minutes; `--full`: the paper's
+//! `cases/cyclic_tc.json`, about 10 minutes); the compression is the small
+//! case in both.
 
 use std::fmt::Write as _;
 
@@ -12,6 +14,7 @@ use dem_contact::{ContactLaw, ContactModel, ContactSpheres};
 use glam::{DQuat, DVec3};
 use serde_json::json;
 
+use crate::Plan;
 use crate::cyclic::{cycles, truncate_cycles};
 use crate::report::{Report, Verdict, table};
 use crate::runner::{Run, Runner, set};
@@ -74,7 +77,10 @@ fn friction_and_balance(r: &Run) -> (f64, f64) {
 }
 
 /// Check 7.
-pub fn run(runner: &mut Runner, report: &mut Report) {
+/// Check 7. The cyclic runs use the plan's size (`cases/small` with
+/// `--quick`, the paper's `cases` with `--full`); the compression with
+/// contacts is the small case in both.
+pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
     let mut body = String::new();
     match sliding_block() {
         Ok((force, work, balance)) => {
@@ -135,7 +141,9 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     }
 
     // Cyclic test: no friction, crack-lip friction, contacts with friction.
-    let base = match runner.case("cases/small/cyclic_tc.json") {
+    let cyclic_case = plan.case("cyclic_tc");
+    let size = if plan.quick { "small" } else { "paper size" };
+    let base = match runner.case(&cyclic_case) {
         Ok(c) => c,
         Err(e) => {
             report.check(
@@ -227,7 +235,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
                 "crack-lip friction" => "7c",
                 _ => "7d",
             },
-            &format!("cyclic (small), {label}: completed, balance error, friction work booked"),
+            &format!("cyclic ({size}), {label}: completed, balance error, friction work booked"),
             format!(
                 "{}, max balance error {bal:.2e}, W_friction {w_f:.3e} J",
                 r.outcome()
@@ -249,7 +257,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     }
     let _ = writeln!(
         body,
-        "**Cyclic test with friction** (`cases/small/cyclic_tc.json`, {CYCLES} cycles, mu = {MU}): as shipped; with \
+        "**Cyclic test with friction** (`{cyclic_case}`, {CYCLES} cycles, mu = {MU}): as shipped; with \
          the crack-lip friction of closed bonds (`model.closure.friction_coefficient`); with that and contacts \
          between unbonded cells (`model.contact`, spheres, same mu). Per cycle: the macroscopic damage \
          D = 1 - k_unload/k0, the strain at zero stress on unloading (eps0, the inelastic strain) and the \

@@ -274,7 +274,7 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             "cyclic" => cyclic::run(&mut runner, &mut report, &plan),
             "sweep" => sweep::run(&mut runner, &mut report, &plan.sweep),
             "stability" => stability::run(&mut runner, &mut report),
-            "contact" => contact::run(&mut runner, &mut report),
+            "contact" => contact::run(&mut runner, &mut report, &plan),
             _ => unreachable!(),
         }
         timings.push((c.to_string(), t.elapsed().as_secs_f64()));
