@@ -846,7 +846,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         let tables = kernel_tables(std::slice::from_ref(&s));
         println!("\n{tables}");
         let mut goals = Vec::new();
-        let done = s.configs.len() == 4;
+        let done = s.configs.len() == 2 * SCENES.len();
         goal(
             &mut goals,
             format!("{} elements prepared and stepped", sig(s.elements, 7)),
