@@ -414,23 +414,36 @@ pub struct Scene {
 pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
     let mut w2 = 0.0f64;
     for b in constant {
-        let s = &b.section;
         let (i, j) = (b.i as usize, b.j as usize);
         let m = elements.mass[i].min(elements.mass[j]);
         let ii = elements.inertia[i]
             .min_element()
             .min(elements.inertia[j].min_element());
-        let area = if closure {
-            s.area.max(b.a_closure)
-        } else {
-            s.area
-        };
-        let k_axial = s.e * area / s.l0;
-        let k_shear = 12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0);
-        let k_rot = (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0);
-        w2 = w2.max(k_axial.max(k_shear) / m).max(k_rot / ii);
+        w2 = w2
+            .max(translational_stiffness(b, closure) / m)
+            .max(rotational_stiffness(b) / ii);
     }
     w2.sqrt()
+}
+
+/// The larger of a bond's axial and shear stiffness (`E A / L0`,
+/// `12 E I / L0^3`), with the closure area when closure is on: what the
+/// frequency bounds and the mass scaling count per bond.
+fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
+    let s = &b.section;
+    let area = if closure {
+        s.area.max(b.a_closure)
+    } else {
+        s.area
+    };
+    (s.e * area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0))
+}
+
+/// The larger of a bond's bending and torsion stiffness (`4 E I / L0`,
+/// `G J / L0`).
+fn rotational_stiffness(b: &BondConst) -> f64 {
+    let s = &b.section;
+    (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0)
 }
 
 /// Per element, the squared frequencies `sum_b k_b / m` (translation: axial
@@ -448,14 +461,8 @@ fn element_frequencies(
 ) -> Vec<(f64, f64)> {
     let mut k = vec![(0.0f64, 0.0f64); elements.len()];
     for b in constant {
-        let s = &b.section;
-        let area = if closure {
-            s.area.max(b.a_closure)
-        } else {
-            s.area
-        };
-        let k_t = (s.e * area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0));
-        let k_r = (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0);
+        let k_t = translational_stiffness(b, closure);
+        let k_r = rotational_stiffness(b);
         for e in [b.i as usize, b.j as usize] {
             k[e].0 += k_t;
             k[e].1 += k_r;
@@ -560,13 +567,16 @@ fn scale_masses(
 }
 
 /// The refusal of a mass factor above `max_mass_factor`, naming the element
-/// and its stiffest bond (by the same translational stiffness as
-/// [`element_frequencies`]).
-fn mass_factor_error(e: usize, needed: f64, max: f64, constant: &[BondConst]) -> InputError {
-    let stiffness = |b: &BondConst| {
-        let s = &b.section;
-        (s.e * s.area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0))
-    };
+/// and its stiffest bond (by [`translational_stiffness`], as the mass
+/// scaling counts it).
+fn mass_factor_error(
+    e: usize,
+    needed: f64,
+    max: f64,
+    constant: &[BondConst],
+    closure: bool,
+) -> InputError {
+    let stiffness = |b: &BondConst| translational_stiffness(b, closure);
     let mut l0: Vec<f64> = constant.iter().map(|b| b.section.l0).collect();
     l0.sort_by(f64::total_cmp);
     let median_l0 = l0.get(l0.len() / 2).copied().unwrap_or(f64::NAN);
@@ -830,6 +840,7 @@ impl Scene {
                             needed,
                             q.max_mass_factor,
                             &constant,
+                            components.closure,
                         )]);
                     }
                     m
