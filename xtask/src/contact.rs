@@ -183,6 +183,8 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
     ];
     let mut rows = Vec::new();
     let mut high_damage = Vec::new();
+    // Per variant, per cycle: (D, eps0, energy of the cycle) for Figure 5.
+    let mut fig5: Vec<(String, Vec<CyclePoint>)> = Vec::new();
     for (label, r) in &variants {
         if !r.ok() {
             rows.push(vec![label.to_string(), r.outcome()]);
@@ -199,12 +201,14 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 .map_or(f64::NAN, |x| x.w_damage_j + x.w_friction_j)
         };
         let mut prev = 0.0;
+        let mut points = Vec::new();
         let per_cycle: Vec<String> = cs
             .iter()
             .map(|c| {
                 let e = seg_end(2 * c.index - 1);
                 let d = e - prev;
                 prev = e;
+                points.push((1.0 - c.unload_ratio, c.eps0, d));
                 format!(
                     "{}: D {:.2}, eps0 {:.2e}, {:.1} mJ",
                     c.index,
@@ -220,6 +224,7 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             .map(|c| c.eps0)
             .fold(0.0, f64::max);
         high_damage.push((label.to_string(), worst_high));
+        fig5.push((label.to_string(), points));
         rows.push(vec![
             label.to_string(),
             format!("{:.1}", r.runtime()),
@@ -276,6 +281,20 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             &rows
         )
     );
+    let (png, link) = report.figure("cyclic_friction_fig5.png");
+    match friction_figure(&png, &fig5) {
+        Ok(()) => {
+            let _ = writeln!(
+                body,
+                "![Figure 5 with friction]({link})\n\nThe table's cycles as the paper's Figure 5: inelastic \
+                 strain at zero stress (left) and energy dissipated per cycle (right, damage + friction) \
+                 against the macroscopic damage of the cycle, per variant.\n"
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(body, "(Figure 5 with friction not written: {e})\n");
+        }
+    }
     if let (Some(plain), Some(best)) = (
         high_damage.first().map(|h| h.1),
         high_damage.iter().skip(1).map(|h| h.1).reduce(f64::max),
@@ -450,4 +469,50 @@ fn failure_pattern(path: &std::path::Path, runs: &[(&str, &Run)]) -> Result<Vec<
     }
     crate::figures::plot(path, &panels, 560, 520)?;
     Ok(shares)
+}
+
+/// One cycle of a cyclic run: macroscopic damage, inelastic strain at zero
+/// stress, energy dissipated in the cycle (J).
+type CyclePoint = (f64, f64, f64);
+
+/// Figure 5 of the friction variants: per cycle, the inelastic strain and
+/// the energy dissipated, against the macroscopic damage.
+fn friction_figure(
+    path: &std::path::Path,
+    variants: &[(String, Vec<CyclePoint>)],
+) -> Result<(), String> {
+    use crate::figures::{Panel, Series, Style};
+    use plotters::prelude::SeriesLabelPosition;
+    if variants.iter().all(|(_, p)| p.is_empty()) {
+        return Err("no completed cyclic run".into());
+    }
+    let panel = |title: &str, y_desc: &str, pick: fn(&CyclePoint) -> f64| Panel {
+        title: title.into(),
+        x_desc: "macroscopic damage D = 1 - k_unload / k0".into(),
+        y_desc: y_desc.into(),
+        log_x: false,
+        log_y: false,
+        series: variants
+            .iter()
+            .map(|(label, points)| Series {
+                label: label.clone(),
+                points: points.iter().map(|p| (p.0, pick(p))).collect(),
+                style: Style::LinePoints,
+            })
+            .collect(),
+        legend: SeriesLabelPosition::UpperLeft,
+    };
+    crate::figures::plot(
+        path,
+        &[
+            panel(
+                "inelastic strain per cycle",
+                "strain at zero stress (1e-6)",
+                |p| p.1 * 1e6,
+            ),
+            panel("energy dissipated per cycle", "energy (mJ)", |p| p.2 * 1e3),
+        ],
+        620,
+        480,
+    )
 }
