@@ -5,8 +5,9 @@
 //!   `<target>/bench/specimens` lacks it, one to step it), so each size's
 //!   peak memory (`VmHWM`) is its own. It prints the preparation time of the
 //!   fresh preparation (recorded next to the cached specimen), the ns per
-//!   bond-step of the elastic and the full DBM scenes at 1 and 2 threads,
-//!   steps per second, speed-up, the elastic/DBM ratio, the 1-vs-2-thread
+//!   bond-step of the elastic scene and the DBM scene (below onset, `dbm`,
+//!   and stretched past onset, `dbm_loaded`) at 1 and 2 threads, steps per
+//!   second, speed-up, the DBM/elastic ratios, the 1-vs-2-thread
 //!   bit-identity and the memory per element and per bond.
 //! * `--million`: the same at 1,000,000 elements (a few steps).
 //! * Cyclic table (`--cyclic`, or `--quick` at the small size): the paper's
