@@ -73,7 +73,9 @@ impl BondAnchors {
 /// rotations are relative to the chord frame: `theta_iz = u_i . y` (end slope
 /// in the x-y plane, rotation about `z`), `theta_iy = -u_i . z` (rotation
 /// about `y`), and `theta_t` is the twist of end 2 relative to end 1 about `x`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// `Default` is all zeros (no valid beam: a filler for buffers).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BeamKinematics {
     /// Current length `L = |p2 - p1|`.
     pub length: f64,

@@ -23,6 +23,8 @@ use crate::scene::{
 pub const BOND_CHUNK: usize = 512;
 /// Elements per parallel chunk.
 pub const ELEMENT_CHUNK: usize = 256;
+/// Bonds whose kinematics are computed together before their loads.
+const STAGE: usize = 16;
 
 /// What a chunk of the bond pass reports.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -108,19 +110,31 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         .map(|(c, ((loads, histories), closures))| {
             let base = c * BOND_CHUNK;
             let mut st = BondStats::default();
-            for (k, (load, history)) in loads.iter_mut().zip(histories.iter_mut()).enumerate() {
-                let law = if DAMAGE {
-                    Some((&onsets[base + k], &laws[base + k]))
-                } else {
-                    None
-                };
-                let bond = BondRef {
-                    b: &constant[base + k],
-                    law,
-                    history,
-                    closure: &mut closures[k],
-                };
-                *load = bond_loads::<DAMAGE, CLOSURE>(bond, pos, rot, opts, &mut st);
+            let n = loads.len();
+            let mut kins = [BeamKinematics::default(); STAGE];
+            let mut start = 0;
+            while start < n {
+                let len = STAGE.min(n - start);
+                for (k, kin) in kins[..len].iter_mut().enumerate() {
+                    let b = &constant[base + start + k];
+                    let (i, j) = (b.i as usize, b.j as usize);
+                    *kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
+                }
+                for k in start..start + len {
+                    let law = if DAMAGE {
+                        Some((&onsets[base + k], &laws[base + k]))
+                    } else {
+                        None
+                    };
+                    let bond = BondRef {
+                        b: &constant[base + k],
+                        law,
+                        history: &mut histories[k],
+                        closure: &mut closures[k],
+                    };
+                    loads[k] = bond_loads::<DAMAGE, CLOSURE>(bond, &kins[k - start], opts, &mut st);
+                }
+                start += len;
             }
             st
         })
@@ -140,8 +154,7 @@ struct BondRef<'a> {
 #[inline(always)]
 fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
     bond: BondRef,
-    pos: &[DVec3],
-    rot: &[DMat3],
+    kin: &BeamKinematics,
     opts: BondOptions,
     st: &mut BondStats,
 ) -> BondLoads {
@@ -151,11 +164,9 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
         history: state,
         closure,
     } = bond;
-    let (i, j) = (b.i as usize, b.j as usize);
-    let kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
-    let intact = BeamLoads::elastic(&b.section, &kin);
+    let intact = BeamLoads::elastic(&b.section, kin);
     if !DAMAGE {
-        return BondLoads::from_element_loads(&intact.element_loads(&kin));
+        return BondLoads::from_element_loads(&intact.element_loads(kin));
     }
     let (onset, law) = law.expect("damage scenes carry one law per bond");
     let d_prev = state.damage;
@@ -205,7 +216,7 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
                 // largest opening so far last step, so u_n/u_(n+1) is
                 // kappa_before/kappa. Without this the balance drifts by the
                 // opening increment per step (1.6 % at 100 x the paper's rate).
-                let psi0 = BeamEnergy::elastic(&b.section, &kin).total();
+                let psi0 = BeamEnergy::elastic(&b.section, kin).total();
                 let previous = (kappa_before / kappa).clamp(0.0, 1.0);
                 st.w_damage += psi0 * previous * (d - d_prev);
                 state.damage = d;
@@ -231,13 +242,13 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
             moments: opts.moments,
             friction: opts.friction,
         };
-        let c = model.loads(&b.section, &kin, d, closure);
+        let c = model.loads(&b.section, kin, d, closure);
         state.closed = closure.closed;
         st.w_released += c.released;
         st.w_friction += c.friction_work;
         total = total + c.loads;
     }
-    BondLoads::from_element_loads(&total.element_loads(&kin))
+    BondLoads::from_element_loads(&total.element_loads(kin))
 }
 
 /// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
