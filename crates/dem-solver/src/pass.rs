@@ -8,7 +8,7 @@
 //! Per-chunk statistics are collected in chunk order and summed sequentially,
 //! so every result is bit-identical whatever the thread count.
 
-use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads};
+use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, KinematicsInput};
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
@@ -115,10 +115,24 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
             let mut start = 0;
             while start < n {
                 let len = STAGE.min(n - start);
-                for (k, kin) in kins[..len].iter_mut().enumerate() {
+                let input = |k: usize| {
                     let b = &constant[base + start + k];
                     let (i, j) = (b.i as usize, b.j as usize);
-                    *kin = BeamKinematics::new(&b.anchors, pos[i], &rot[i], pos[j], &rot[j]);
+                    KinematicsInput {
+                        anchors: &b.anchors,
+                        p1: pos[i],
+                        r1: &rot[i],
+                        p2: pos[j],
+                        r2: &rot[j],
+                    }
+                };
+                let quads = len / 4 * 4;
+                for q in (0..quads).step_by(4) {
+                    let quad = [input(q), input(q + 1), input(q + 2), input(q + 3)];
+                    BeamKinematics::new_x4(&quad, &mut kins[q..q + 4]);
+                }
+                for (k, kin) in kins[..len].iter_mut().enumerate().skip(quads) {
+                    *kin = input(k).kinematics();
                 }
                 for k in start..start + len {
                     let law = if DAMAGE {
