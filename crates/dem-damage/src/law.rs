@@ -104,18 +104,18 @@ impl ModeParams {
     serde(try_from = "repr::LawRepr", into = "repr::LawRepr")
 )]
 pub struct MixedModeLaw {
-    mode_i: ModeParams,
-    mode_ii: ModeParams,
+    pub(crate) mode_i: ModeParams,
+    pub(crate) mode_ii: ModeParams,
     /// `1 / K_I`, to form `kappa = k_ii / K_I` with a product.
-    inv_k_i: f64,
+    pub(crate) inv_k_i: f64,
     /// `K_II / K_I` of `mode_ii`: the largest `kappa` `mix_with_k_ii` accepts.
     kappa_max: f64,
     /// `(delta_eI / delta_eII)^2`.
-    eps2: f64,
+    pub(crate) eps2: f64,
     /// `2 G_I / (K_I delta_eI^2)`.
-    g_hat_i: f64,
+    pub(crate) g_hat_i: f64,
     /// `2 G_II / (K_I delta_eII^2)`.
-    g_hat_ii: f64,
+    pub(crate) g_hat_ii: f64,
     /// `1 / delta_eI`, `1 / delta_eII`: the eq. 3 shortcut of `damage`.
     onset: OnsetCriterion,
 }
@@ -170,6 +170,22 @@ pub struct MixedMode {
     /// `a = 2 K_m / (2 G_m / delta_em - K_m delta_em)` [1/m], the exponent
     /// factor of eq. 2; finite and positive for every law `new` accepts.
     pub softening_rate: f64,
+}
+
+/// [`MixedMode::damage_trial`] from the three numbers it reads.
+#[inline]
+pub(crate) fn damage_trial(delta_m: f64, delta_em: f64, softening_rate: f64) -> f64 {
+    // Onset (eq. 3) as in `MixedMode::onset`; false for NaN.
+    let onset = delta_m >= delta_em;
+    if !onset {
+        return 0.0;
+    }
+    if delta_m == f64::INFINITY {
+        return 1.0;
+    }
+    let excess = delta_m - delta_em;
+    let d = (excess - delta_em * (-softening_rate * excess).exp_m1()) / delta_m;
+    d.clamp(0.0, 1.0)
 }
 
 /// `d` clamped to `[0, 1]`, NaN counting as 0 (an unknown previous state adds
@@ -470,15 +486,7 @@ impl MixedMode {
     /// it is exactly 0 on the ellipse and `> 0` as soon as `delta_m > delta_em`.
     #[inline]
     pub fn damage_trial(&self) -> f64 {
-        if !self.onset() {
-            return 0.0;
-        }
-        if self.delta_m == f64::INFINITY {
-            return 1.0;
-        }
-        let excess = self.delta_m - self.delta_em;
-        let d = (excess - self.delta_em * (-self.softening_rate * excess).exp_m1()) / self.delta_m;
-        d.clamp(0.0, 1.0)
+        damage_trial(self.delta_m, self.delta_em, self.softening_rate)
     }
 
     /// Irreversible damage `max(d_previous, D_trial)` in `[0, 1]`

@@ -55,9 +55,13 @@
 //!
 //! Features: `serde` derives `Serialize`/`Deserialize` for the data types; a
 //! deserialised [`MixedModeLaw`] is re-validated by [`MixedModeLaw::new`].
+//! `lanes` adds [`lanes::damage_trial_x4`], the law of four bonds at once in
+//! SIMD lanes (bit-identical to the scalar law), with the `wide` dependency.
 #![deny(missing_docs)]
 
 mod error;
+#[cfg(feature = "lanes")]
+pub mod lanes;
 mod law;
 mod material;
 

@@ -3,58 +3,9 @@
 
 mod common;
 
-use dem_damage::{MixedModeLaw, ModeParams};
+use common::{finite, law, log_uniform, opening};
+use dem_damage::MixedModeLaw;
 use proptest::prelude::*;
-
-/// Any finite f64 of any magnitude and sign (normal, subnormal, zero).
-fn finite() -> impl Strategy<Value = f64> {
-    use proptest::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
-    NORMAL | SUBNORMAL | ZERO | POSITIVE | NEGATIVE
-}
-
-/// Openings of a loading history: mostly around the onset scale (`scale`),
-/// with compression, exact zeros, tiny and huge values.
-fn opening(scale: f64) -> impl Strategy<Value = f64> {
-    prop_oneof![
-        6 => (-3.0..300.0_f64).prop_map(move |x| x * scale),
-        1 => Just(0.0),
-        1 => prop_oneof![Just(1e300), Just(-1e300), Just(f64::MAX), Just(-f64::MAX), Just(1e-300), Just(5e-324)],
-        1 => finite(),
-    ]
-}
-
-fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
-    (lo.ln()..hi.ln()).prop_map(f64::exp)
-}
-
-/// Random valid laws, many of them close to the validity limit.
-fn law() -> impl Strategy<Value = MixedModeLaw> {
-    (
-        log_uniform(1e10, 1e16),
-        log_uniform(1e-3, 1e1),
-        log_uniform(1e-9, 1e-5),
-        log_uniform(1e-1, 1e2),
-        log_uniform(1.0 + 1e-6, 1e3),
-        log_uniform(1.0 + 1e-6, 1e3),
-    )
-        .prop_filter_map("mixture invalid", |(k, kappa, de, alpha, ri, rii)| {
-            let k2 = kappa * k;
-            let de2 = alpha * de;
-            MixedModeLaw::new(
-                ModeParams {
-                    stiffness: k,
-                    delta_e: de,
-                    fracture_energy: ri * 0.5 * k * de * de,
-                },
-                ModeParams {
-                    stiffness: k2,
-                    delta_e: de2,
-                    fracture_energy: rii * 0.5 * k2 * de2 * de2,
-                },
-            )
-            .ok()
-        })
-}
 
 fn law_and_history() -> impl Strategy<Value = (MixedModeLaw, Vec<(f64, f64)>)> {
     prop_oneof![law(), Just(common::paper_law())].prop_flat_map(|law| {

@@ -7,7 +7,8 @@
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
 //! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation),
-//! the bond pass and the element pass alone (medians too), and checks that 1
+//! the bond pass, the gather of the bond loads onto the elements and the
+//! element pass (which includes the gather) alone (medians too), and checks that 1
 //! and 2 threads give bit-identical states (a `{"identical": ...}` line, then
 //! a panic when they differ). Each line also has the CPU time of the same
 //! three (`cpu_*`, all threads of the process): on a shared machine it does
@@ -40,6 +41,7 @@ use dem_solver::Simulation;
 use dem_solver::config::{
     ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
 };
+use glam::DVec3;
 
 /// A `kB` field of `/proc/self/status` (0 where there is none).
 fn status_kib(field: &str) -> u64 {
@@ -200,6 +202,7 @@ fn main() {
                 .build()
                 .unwrap();
             let (mut times, mut t_bonds, mut t_elems) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut t_gathers, mut cpu_gathers) = (Vec::new(), Vec::new());
             let (mut cpu_steps, mut cpu_bonds, mut cpu_elems) =
                 (Vec::new(), Vec::new(), Vec::new());
             let mut last = None;
@@ -253,6 +256,15 @@ fn main() {
                         dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
                     }
                     let (tb, cb) = (t.elapsed().as_secs_f64(), cpu_s() - c);
+                    let n = sim.scene.elements.len();
+                    let (mut f, mut tq) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+                    let (t, c) = (Instant::now(), cpu_s());
+                    for _ in 0..steps {
+                        dem_solver::pass::gather_loads(&sim.scene, &mut f, &mut tq);
+                    }
+                    t_gathers.push(t.elapsed().as_secs_f64());
+                    cpu_gathers.push(cpu_s() - c);
+                    std::hint::black_box((&f, &tq));
                     let (t, c) = (Instant::now(), cpu_s());
                     for _ in 0..steps {
                         dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
@@ -267,7 +279,7 @@ fn main() {
             let median_s = median(times);
             let ns = median_s / steps as f64 / specimen.bonds.len() as f64 * 1e9;
             println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}}}",
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}}}",
                 specimen.elements.len(),
                 specimen.bonds.len(),
                 steps as f64 / median_s,
@@ -277,6 +289,8 @@ fn main() {
                 median(cpu_steps) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
                 median(cpu_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
                 median(cpu_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
+                median(t_gathers) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
+                median(cpu_gathers) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
             );
             let last = last.unwrap();
             // Digest of the final positions (FNV-1a over their bits): compares

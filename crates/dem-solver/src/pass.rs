@@ -10,6 +10,7 @@
 
 use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, KinematicsInput};
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
+use dem_damage::lanes::{LawInput, damage_trial_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
@@ -110,95 +111,154 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         .map(|(c, ((loads, histories), closures))| {
             let base = c * BOND_CHUNK;
             let mut st = BondStats::default();
-            let n = loads.len();
-            let mut kins = [BeamKinematics::default(); STAGE];
-            let mut start = 0;
-            while start < n {
-                let len = STAGE.min(n - start);
-                let input = |k: usize| {
-                    let b = &constant[base + start + k];
-                    let (i, j) = (b.i as usize, b.j as usize);
-                    KinematicsInput {
-                        anchors: &b.anchors,
-                        p1: pos[i],
-                        r1: &rot[i],
-                        p2: pos[j],
-                        r2: &rot[j],
+            let mut block = Block::default();
+            for start in (0..loads.len()).step_by(STAGE) {
+                let len = STAGE.min(loads.len() - start);
+                let constant = &constant[base + start..base + start + len];
+                block.kinematics(constant, pos, rot);
+                let (loads, histories) = (&mut loads[start..], &mut histories[start..]);
+                if !DAMAGE {
+                    for (k, b) in constant.iter().enumerate() {
+                        let kin = &block.kin[k];
+                        let intact = BeamLoads::elastic(&b.section, kin);
+                        loads[k] = BondLoads::from_element_loads(&intact.element_loads(kin));
                     }
-                };
-                let quads = len / 4 * 4;
-                for q in (0..quads).step_by(4) {
-                    let quad = [input(q), input(q + 1), input(q + 2), input(q + 3)];
-                    BeamKinematics::new_x4(&quad, &mut kins[q..q + 4]);
+                    continue;
                 }
-                for (k, kin) in kins[..len].iter_mut().enumerate().skip(quads) {
-                    *kin = input(k).kinematics();
-                }
-                for k in start..start + len {
-                    let law = if DAMAGE {
-                        Some((&onsets[base + k], &laws[base + k]))
-                    } else {
-                        None
-                    };
+                let (onsets, laws) = (&onsets[base + start..], &laws[base + start..]);
+                block.onsets(constant, onsets, histories, opts, &mut st);
+                block.damage_trials(laws);
+                let closures = &mut closures[start..];
+                let mut pending = block.pending[..block.n_pending].iter().peekable();
+                for (k, b) in constant.iter().enumerate() {
+                    let trial = pending.next_if(|p| p.k == k);
                     let bond = BondRef {
-                        b: &constant[base + k],
-                        law,
+                        b,
                         history: &mut histories[k],
                         closure: &mut closures[k],
                     };
-                    loads[k] = bond_loads::<DAMAGE, CLOSURE>(bond, &kins[k - start], opts, &mut st);
+                    loads[k] = damaged_loads::<CLOSURE>(
+                        bond,
+                        &block.kin[k],
+                        &block.intact[k],
+                        trial,
+                        opts,
+                        &mut st,
+                    );
                 }
-                start += len;
             }
             st
         })
         .collect_into_vec(out);
 }
 
-/// One bond's data for [`bond_loads`]: `law.1` and `closure` are only read
-/// past onset and with closed lips (the cold parts).
-struct BondRef<'a> {
-    b: &'a BondConst,
-    law: Option<(&'a OnsetCriterion, &'a BondLaw)>,
-    history: &'a mut BondHistory,
-    closure: &'a mut ClosureState,
+/// The bonds of a chunk are evaluated in blocks of [`STAGE`], each stage
+/// over the whole block before the next: the kinematics four at a time
+/// (SIMD lanes), the onset check per bond, the damage law of the bonds past
+/// onset four at a time, then each bond's damage update, closure and loads.
+/// Each bond sees exactly the operations of a bond-by-bond evaluation, in
+/// the same order (the statistics are summed in bond order per quantity),
+/// so the results do not depend on the blocking.
+struct Block {
+    kin: [BeamKinematics; STAGE],
+    intact: [BeamLoads; STAGE],
+    /// The bonds past onset, in block order, with their law inputs: the
+    /// first `n_pending`.
+    pending: [Pending; STAGE],
+    n_pending: usize,
 }
 
-/// Loads of one bond (eq. 1, 2-8, 9-10), updating its history.
-#[inline(always)]
-fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
-    bond: BondRef,
-    kin: &BeamKinematics,
-    opts: BondOptions,
-    st: &mut BondStats,
-) -> BondLoads {
-    let BondRef {
-        b,
-        law,
-        history: state,
-        closure,
-    } = bond;
-    let intact = BeamLoads::elastic(&b.section, kin);
-    if !DAMAGE {
-        return BondLoads::from_element_loads(&intact.element_loads(kin));
+/// A bond past onset: its index in the block and its law's inputs, then
+/// its trial damage.
+#[derive(Clone, Copy, Default)]
+struct Pending {
+    k: usize,
+    delta_i: f64,
+    split: ModeIISplit,
+    /// `kappa_max` before this step and `kappa` now (eq. 3 units).
+    kappa_before: f64,
+    kappa: f64,
+    d_trial: f64,
+}
+
+impl Default for Block {
+    fn default() -> Self {
+        Block {
+            kin: [BeamKinematics::default(); STAGE],
+            intact: [BeamLoads::default(); STAGE],
+            pending: [Pending::default(); STAGE],
+            n_pending: 0,
+        }
     }
-    let (onset, law) = law.expect("damage scenes carry one law per bond");
-    let d_prev = state.damage;
-    if d_prev < 1.0 {
-        let delta_i = kin.elongation(b.section.l0);
-        let delta_sb = kin.curve_excess();
-        let delta_t = kin.torsion_displacement(b.r_beam);
-        let measure = onset.measure(delta_i, delta_sb + delta_t);
-        st.law_evaluations += 1;
-        // kappa = delta_m / delta_em, the normalised opening (eq. 3).
-        let kappa = measure.sqrt();
-        let criticality = kappa / state.kappa_max.max(1.0);
-        let kappa_before = state.kappa_max;
-        state.kappa_max = state.kappa_max.max(kappa);
-        st.criticality = st.criticality.max(criticality);
-        st.critical_bonds += u64::from(criticality >= opts.critical);
-        // Inside the eq. 3 ellipse D_trial is exactly 0: skip the mixed law.
-        if !onset.before_onset(measure) {
+}
+
+impl Block {
+    /// The block's kinematics, four bonds at a time.
+    #[inline(always)]
+    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3]) {
+        #[inline(always)]
+        fn input<'a>(b: &'a BondConst, pos: &[DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
+            let (i, j) = (b.i as usize, b.j as usize);
+            KinematicsInput {
+                anchors: &b.anchors,
+                p1: pos[i],
+                r1: &rot[i],
+                p2: pos[j],
+                r2: &rot[j],
+            }
+        }
+        let quads = constant.len() / 4 * 4;
+        for q in (0..quads).step_by(4) {
+            let b = &constant[q..q + 4];
+            let quad = [
+                input(&b[0], pos, rot),
+                input(&b[1], pos, rot),
+                input(&b[2], pos, rot),
+                input(&b[3], pos, rot),
+            ];
+            BeamKinematics::new_x4(&quad, &mut self.kin[q..q + 4]);
+        }
+        for (kin, b) in self.kin[quads..].iter_mut().zip(&constant[quads..]) {
+            *kin = input(b, pos, rot).kinematics();
+        }
+    }
+
+    /// Intact loads and the eq. 3 onset check of each bond; the bonds past
+    /// onset are queued for the law.
+    #[inline(always)]
+    fn onsets(
+        &mut self,
+        constant: &[BondConst],
+        onsets: &[OnsetCriterion],
+        histories: &mut [BondHistory],
+        opts: BondOptions,
+        st: &mut BondStats,
+    ) {
+        self.n_pending = 0;
+        for (k, b) in constant.iter().enumerate() {
+            let kin = &self.kin[k];
+            let intact = BeamLoads::elastic(&b.section, kin);
+            self.intact[k] = intact;
+            let state = &mut histories[k];
+            if state.damage >= 1.0 {
+                continue;
+            }
+            let delta_i = kin.elongation(b.section.l0);
+            let delta_sb = kin.curve_excess();
+            let delta_t = kin.torsion_displacement(b.r_beam);
+            let measure = onsets[k].measure(delta_i, delta_sb + delta_t);
+            st.law_evaluations += 1;
+            // kappa = delta_m / delta_em, the normalised opening (eq. 3).
+            let kappa = measure.sqrt();
+            let criticality = kappa / state.kappa_max.max(1.0);
+            let kappa_before = state.kappa_max;
+            state.kappa_max = state.kappa_max.max(kappa);
+            st.criticality = st.criticality.max(criticality);
+            st.critical_bonds += u64::from(criticality >= opts.critical);
+            // Inside the eq. 3 ellipse D_trial is exactly 0: skip the mixed law.
+            if onsets[k].before_onset(measure) {
+                continue;
+            }
             let (shear_force, bending_force) = if opts.eq6_norm {
                 (
                     intact.shear_force_norm(),
@@ -207,34 +267,95 @@ fn bond_loads<const DAMAGE: bool, const CLOSURE: bool>(
             } else {
                 (intact.shear_force(), intact.bending_force(kin.length))
             };
-            let split = ModeIISplit {
-                shear_force,
-                bending_force,
-                delta_shear_bending: delta_sb,
-                delta_torsion: delta_t,
+            self.n_pending += 1;
+            self.pending[self.n_pending - 1] = Pending {
+                k,
+                delta_i,
+                split: ModeIISplit {
+                    shear_force,
+                    bending_force,
+                    delta_shear_bending: delta_sb,
+                    delta_torsion: delta_t,
+                },
+                kappa_before,
+                kappa,
+                d_trial: 0.0,
             };
-            let k_ii = law.mode_ii.weighted(&split);
-            let mix = law.law.mix_with_k_ii(delta_i, delta_sb + delta_t, k_ii);
-            let mut d = d_prev.max(mix.damage_trial());
-            if d >= BROKEN_DAMAGE {
-                d = 1.0;
-                st.newly_broken += 1;
+        }
+    }
+
+    /// `D_trial` (eq. 2-8) of the queued bonds, four at a time.
+    #[inline(always)]
+    fn damage_trials(&mut self, laws: &[BondLaw]) {
+        let input = |p: &Pending| {
+            let law = &laws[p.k];
+            LawInput {
+                law: &law.law,
+                mode_ii: &law.mode_ii,
+                delta_i: p.delta_i,
+                split: p.split,
             }
-            if d > d_prev {
-                // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
-                // independent of the current D when locked at closure), with
-                // psi0 taken between the last step and this one: for a beam
-                // of stiffness k, the work the Verlet step books (trapezoid)
-                // minus the change of (1 - D) k u^2/2 is k u_n u_(n+1) dD/2,
-                // not k u_(n+1)^2 dD/2. A bond whose damage grows was at its
-                // largest opening so far last step, so u_n/u_(n+1) is
-                // kappa_before/kappa. Without this the balance drifts by the
-                // opening increment per step (1.6 % at 100 x the paper's rate).
-                let psi0 = BeamEnergy::elastic(&b.section, kin).total();
-                let previous = (kappa_before / kappa).clamp(0.0, 1.0);
-                st.w_damage += psi0 * previous * (d - d_prev);
-                state.damage = d;
+        };
+        let pending = &mut self.pending[..self.n_pending];
+        let quads = pending.len() / 4 * 4;
+        for q in (0..quads).step_by(4) {
+            let p = &pending[q..q + 4];
+            let d = damage_trial_x4(&[input(&p[0]), input(&p[1]), input(&p[2]), input(&p[3])]);
+            for (p, d) in pending[q..q + 4].iter_mut().zip(d) {
+                p.d_trial = d;
             }
+        }
+        for p in &mut pending[quads..] {
+            p.d_trial = input(p).damage_trial();
+        }
+    }
+}
+
+/// One bond's history for [`damaged_loads`]: `closure` is only read with
+/// closed lips (the cold part).
+struct BondRef<'a> {
+    b: &'a BondConst,
+    history: &'a mut BondHistory,
+    closure: &'a mut ClosureState,
+}
+
+/// Loads of one bond of a damage scene (eq. 1, 9-10), updating its damage
+/// with its trial damage `trial` (past onset; eq. 2-8) and its closure history.
+#[inline(always)]
+fn damaged_loads<const CLOSURE: bool>(
+    bond: BondRef,
+    kin: &BeamKinematics,
+    intact: &BeamLoads,
+    trial: Option<&Pending>,
+    opts: BondOptions,
+    st: &mut BondStats,
+) -> BondLoads {
+    let BondRef {
+        b,
+        history: state,
+        closure,
+    } = bond;
+    if let Some(p) = trial {
+        let d_prev = state.damage;
+        let mut d = d_prev.max(p.d_trial);
+        if d >= BROKEN_DAMAGE {
+            d = 1.0;
+            st.newly_broken += 1;
+        }
+        if d > d_prev {
+            // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
+            // independent of the current D when locked at closure), with
+            // psi0 taken between the last step and this one: for a beam
+            // of stiffness k, the work the Verlet step books (trapezoid)
+            // minus the change of (1 - D) k u^2/2 is k u_n u_(n+1) dD/2,
+            // not k u_(n+1)^2 dD/2. A bond whose damage grows was at its
+            // largest opening so far last step, so u_n/u_(n+1) is
+            // kappa_before/kappa. Without this the balance drifts by the
+            // opening increment per step (1.6 % at 100 x the paper's rate).
+            let psi0 = BeamEnergy::elastic(&b.section, kin).total();
+            let previous = (p.kappa_before / p.kappa).clamp(0.0, 1.0);
+            st.w_damage += psi0 * previous * (d - d_prev);
+            state.damage = d;
         }
     }
     let d = state.damage;
@@ -501,16 +622,7 @@ fn update_element(
     st: &mut ElementStats,
 ) {
     let h = 0.5 * ctx.dt;
-    // Gather in the adjacency's fixed order. Branch free: which end an
-    // entry is follows no pattern the predictor learns.
-    let mut f = DVec3::ZERO;
-    let mut t = DVec3::ZERO;
-    for &entry in adj.of(e) {
-        let b = &loads[(entry >> 1) as usize];
-        let side = (entry & 1) as usize;
-        f += b.force(side);
-        t += b.t[side];
-    }
+    let (mut f, mut t) = gather(adj, loads, e);
     if let Some((fc, tc)) = extra {
         f += fc;
         t += tc;
@@ -598,6 +710,40 @@ fn update_element(
     if !(s.x.is_finite() && f.is_finite() && t.is_finite() && s.l.is_finite()) {
         st.first_non_finite = st.first_non_finite.min(e as u32);
     }
+}
+
+/// Force and torque of element `e`'s bonds, summed in the adjacency's fixed
+/// order. Branch free: which end an entry is follows no pattern the
+/// predictor learns.
+#[inline(always)]
+fn gather(adj: &Adjacency, loads: &[BondLoads], e: usize) -> (DVec3, DVec3) {
+    let mut f = DVec3::ZERO;
+    let mut t = DVec3::ZERO;
+    for &entry in adj.of(e) {
+        let b = &loads[(entry >> 1) as usize];
+        let side = (entry & 1) as usize;
+        f += b.force(side);
+        t += b.t[side];
+    }
+    (f, t)
+}
+
+/// The gather of the element pass alone: each element's force and torque
+/// from its bonds' loads of the last bond pass (no contact loads), written
+/// to `force` and `torque`. The step does not call it (the element pass
+/// gathers as it updates); `step_bench` times it, the "load gather" of
+/// the bond-pass cost.
+pub fn gather_loads(scene: &Scene, force: &mut [DVec3], torque: &mut [DVec3]) {
+    let (adj, loads) = (&scene.adjacency, &scene.bonds.loads[..]);
+    force
+        .par_chunks_mut(ELEMENT_CHUNK)
+        .zip(torque.par_chunks_mut(ELEMENT_CHUNK))
+        .enumerate()
+        .for_each(|(c, (f, t))| {
+            for (k, (f, t)) in f.iter_mut().zip(t).enumerate() {
+                (*f, *t) = gather(adj, loads, c * ELEMENT_CHUNK + k);
+            }
+        });
 }
 
 /// Unit quaternion of the rotation vector `phi` (the exponential map). Per

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use dem_damage::{BondGeometry, BondMaterial, MixedModeLaw, ModeParams};
+use proptest::prelude::*;
 
 /// Paper's beam: E_mu 182.29 GPa, L0 2.5 mm, R_beam = 0.6 * 1.25 mm, A_vorono = 1.57 A_beam.
 pub fn paper_geometry() -> BondGeometry {
@@ -99,4 +100,54 @@ pub fn area(law: &MixedModeLaw, beta: f64, r_end: f64) -> f64 {
     }
     let panels = (((r_end - d_em) * a * 10.0).ceil() as usize).max(16);
     gauss(t, 0.0, d_em, 16) + gauss(t, d_em, r_end, panels)
+}
+
+/// Any finite f64 of any magnitude and sign (normal, subnormal, zero).
+pub fn finite() -> impl Strategy<Value = f64> {
+    use proptest::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
+    NORMAL | SUBNORMAL | ZERO | POSITIVE | NEGATIVE
+}
+
+/// Openings of a loading history: mostly around the onset scale (`scale`),
+/// with compression, exact zeros, tiny and huge values.
+pub fn opening(scale: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => (-3.0..300.0_f64).prop_map(move |x| x * scale),
+        1 => Just(0.0),
+        1 => prop_oneof![Just(1e300), Just(-1e300), Just(f64::MAX), Just(-f64::MAX), Just(1e-300), Just(5e-324)],
+        1 => finite(),
+    ]
+}
+
+pub fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    (lo.ln()..hi.ln()).prop_map(f64::exp)
+}
+
+/// Random valid laws, many of them close to the validity limit.
+pub fn law() -> impl Strategy<Value = MixedModeLaw> {
+    (
+        log_uniform(1e10, 1e16),
+        log_uniform(1e-3, 1e1),
+        log_uniform(1e-9, 1e-5),
+        log_uniform(1e-1, 1e2),
+        log_uniform(1.0 + 1e-6, 1e3),
+        log_uniform(1.0 + 1e-6, 1e3),
+    )
+        .prop_filter_map("mixture invalid", |(k, kappa, de, alpha, ri, rii)| {
+            let k2 = kappa * k;
+            let de2 = alpha * de;
+            MixedModeLaw::new(
+                ModeParams {
+                    stiffness: k,
+                    delta_e: de,
+                    fracture_energy: ri * 0.5 * k * de * de,
+                },
+                ModeParams {
+                    stiffness: k2,
+                    delta_e: de2,
+                    fracture_energy: rii * 0.5 * k2 * de2 * de2,
+                },
+            )
+            .ok()
+        })
 }
