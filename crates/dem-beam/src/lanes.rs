@@ -1,9 +1,10 @@
-//! [`BeamKinematics`] of four bonds at once, in SIMD lanes (`wide::f64x4`).
+//! [`BeamKinematics`] and [`BeamLoads`] of four bonds at once, in SIMD
+//! lanes (`wide::f64x4`): [`KinematicsX4`], [`BeamLoadsX4`].
 //!
-//! The kinematics are most of a bond's arithmetic and the same for every
-//! bond: evaluated four at a time they take about half the instructions
-//! (no register shuffles of the scalar `DVec3` code). Each lane performs
-//! exactly the IEEE operations of [`BeamKinematics::new`], in the same order
+//! The kinematics and intact loads are most of a bond's arithmetic and the
+//! same for every bond: evaluated four at a time they take far fewer
+//! instructions (no register shuffles of the scalar `DVec3` code). Each lane
+//! performs exactly the IEEE operations of the scalar code, in the same order
 //! (no fused multiply-add, no reassociation), so every lane is bit-identical
 //! to the scalar result; the two rare branches of the scalar code (a twist
 //! near 180 deg, where the mean transverse axis vanishes; a twist past the
@@ -13,7 +14,7 @@
 use glam::{DMat3, DVec3};
 use wide::f64x4;
 
-use crate::{BeamKinematics, BondAnchors};
+use crate::{BeamKinematics, BeamLoads, BeamSection, BondAnchors};
 
 /// One bond's inputs to [`BeamKinematics::new`].
 #[derive(Clone, Copy, Debug)]
@@ -106,12 +107,28 @@ fn mat_vec(c: [V4; 3], v: V4) -> V4 {
     c[0].scale(v.x).add(c[1].scale(v.y)).add(c[2].scale(v.z))
 }
 
-impl BeamKinematics {
-    /// [`BeamKinematics::new`] of four bonds, written to `out[0..4]`, lane
-    /// for lane bit-identical to it (see the module notes): the solver's bond
-    /// pass evaluates the kinematics of its bonds four at a time.
+/// [`BeamKinematics`] of four bonds, in lanes: built by
+/// [`KinematicsX4::new`], read by [`BeamLoadsX4::elastic`] and the opening
+/// measures without leaving the lanes, or written out per bond.
+#[derive(Clone, Copy)]
+pub struct KinematicsX4 {
+    length: f64x4,
+    x: V4,
+    y: V4,
+    z: V4,
+    theta_1y: f64x4,
+    theta_1z: f64x4,
+    theta_2y: f64x4,
+    theta_2z: f64x4,
+    theta_t: f64x4,
+}
+
+impl KinematicsX4 {
+    /// [`BeamKinematics::new`] of four bonds, lane for lane bit-identical
+    /// to it (see the module notes).
     #[inline(always)]
-    pub fn new_x4(b: &[KinematicsInput; 4], out: &mut [BeamKinematics]) {
+    #[must_use]
+    pub fn new(b: &[KinematicsInput; 4]) -> Self {
         let v = |x: f64x4, y: f64x4, z: f64x4| V4 { x, y, z };
         let p1 = v(
             lanes!(b, |k| k.p1.x),
@@ -206,33 +223,209 @@ impl BeamKinematics {
                     - rr * (f64x4::splat(1.0 / 5.0) - rr * f64x4::splat(1.0 / 7.0))));
         // `-a` is a sign flip, as `a * -1` (also for zeros).
         let neg = f64x4::splat(-1.0);
-        let (theta_1y, theta_1z) = ((u1.dot(z) * neg).to_array(), u1.dot(y).to_array());
-        let (theta_2y, theta_2z) = ((u2.dot(z) * neg).to_array(), u2.dot(y).to_array());
-        let (length, theta_t) = (length.to_array(), theta_t.to_array());
-        let (sin_t, cos_t) = (sin_t.to_array(), cos_t.to_array());
-        let (xx, xy, xz) = (x.x.to_array(), x.y.to_array(), x.z.to_array());
-        let (yx, yy, yz) = (y.x.to_array(), y.y.to_array(), y.z.to_array());
-        let (zx, zy, zz) = (z.x.to_array(), z.y.to_array(), z.z.to_array());
-        for l in 0..4 {
-            out[l] = if y_ok & (1 << l) == 0 {
-                b[l].kinematics()
-            } else {
-                BeamKinematics {
-                    length: length[l],
-                    x: DVec3::new(xx[l], xy[l], xz[l]),
-                    y: DVec3::new(yx[l], yy[l], yz[l]),
-                    z: DVec3::new(zx[l], zy[l], zz[l]),
-                    theta_1y: theta_1y[l],
-                    theta_1z: theta_1z[l],
-                    theta_2y: theta_2y[l],
-                    theta_2z: theta_2z[l],
-                    theta_t: if series & (1 << l) != 0 {
-                        theta_t[l]
-                    } else {
-                        sin_t[l].atan2(cos_t[l])
-                    },
+        let mut k = KinematicsX4 {
+            length,
+            x,
+            y,
+            z,
+            theta_1y: u1.dot(z) * neg,
+            theta_1z: u1.dot(y),
+            theta_2y: u2.dot(z) * neg,
+            theta_2z: u2.dot(y),
+            theta_t,
+        };
+        if y_ok & series != 0b1111 {
+            // The rare lanes: the scalar code's branches.
+            let mut all = [BeamKinematics::default(); 4];
+            k.write(&mut all);
+            let (sin_t, cos_t) = (sin_t.to_array(), cos_t.to_array());
+            for (l, kin) in all.iter_mut().enumerate() {
+                if y_ok & (1 << l) == 0 {
+                    *kin = b[l].kinematics();
+                } else if series & (1 << l) == 0 {
+                    kin.theta_t = sin_t[l].atan2(cos_t[l]);
                 }
+            }
+            k = KinematicsX4::from_lanes(&all);
+        }
+        k
+    }
+
+    /// The lanes of four scalar kinematics.
+    #[inline(always)]
+    fn from_lanes(k: &[BeamKinematics; 4]) -> Self {
+        let f =
+            |g: fn(&BeamKinematics) -> f64| f64x4::from([g(&k[0]), g(&k[1]), g(&k[2]), g(&k[3])]);
+        let v = |g: fn(&BeamKinematics) -> DVec3| V4 {
+            x: f64x4::from([g(&k[0]).x, g(&k[1]).x, g(&k[2]).x, g(&k[3]).x]),
+            y: f64x4::from([g(&k[0]).y, g(&k[1]).y, g(&k[2]).y, g(&k[3]).y]),
+            z: f64x4::from([g(&k[0]).z, g(&k[1]).z, g(&k[2]).z, g(&k[3]).z]),
+        };
+        KinematicsX4 {
+            length: f(|k| k.length),
+            x: v(|k| k.x),
+            y: v(|k| k.y),
+            z: v(|k| k.z),
+            theta_1y: f(|k| k.theta_1y),
+            theta_1z: f(|k| k.theta_1z),
+            theta_2y: f(|k| k.theta_2y),
+            theta_2z: f(|k| k.theta_2z),
+            theta_t: f(|k| k.theta_t),
+        }
+    }
+
+    /// The four bonds' kinematics, written to `out[0..4]`.
+    #[inline(always)]
+    pub fn write(&self, out: &mut [BeamKinematics]) {
+        let (length, theta_t) = (self.length.to_array(), self.theta_t.to_array());
+        let (theta_1y, theta_1z) = (self.theta_1y.to_array(), self.theta_1z.to_array());
+        let (theta_2y, theta_2z) = (self.theta_2y.to_array(), self.theta_2z.to_array());
+        let (x, y, z) = (self.x.lanes(), self.y.lanes(), self.z.lanes());
+        for (l, kin) in out[..4].iter_mut().enumerate() {
+            *kin = BeamKinematics {
+                length: length[l],
+                x: x[l],
+                y: y[l],
+                z: z[l],
+                theta_1y: theta_1y[l],
+                theta_1z: theta_1z[l],
+                theta_2y: theta_2y[l],
+                theta_2z: theta_2z[l],
+                theta_t: theta_t[l],
             };
         }
+    }
+
+    /// [`BeamKinematics::elongation`] of the four bonds (rest lengths `l0`).
+    #[inline(always)]
+    #[must_use]
+    pub fn elongation(&self, l0: [f64; 4]) -> [f64; 4] {
+        (self.length - f64x4::from(l0)).to_array()
+    }
+
+    /// [`BeamKinematics::curve_excess`] of the four bonds.
+    #[inline(always)]
+    #[must_use]
+    pub fn curve_excess(&self) -> [f64; 4] {
+        let (a, b) = (self.theta_1z, self.theta_2z);
+        let (c, e) = (self.theta_1y, self.theta_2y);
+        let two = f64x4::splat(2.0);
+        (self.length / f64x4::splat(30.0)
+            * (two * (a * a + b * b) - a * b + two * (c * c + e * e) - c * e))
+            .to_array()
+    }
+
+    /// [`BeamKinematics::torsion_displacement`] of the four bonds.
+    #[inline(always)]
+    #[must_use]
+    pub fn torsion_displacement(&self, r_beam: [f64; 4]) -> [f64; 4] {
+        (f64x4::from(r_beam) * self.theta_t.abs()).to_array()
+    }
+}
+
+impl V4 {
+    /// The four lanes as vectors.
+    #[inline(always)]
+    fn lanes(&self) -> [DVec3; 4] {
+        let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
+        [0, 1, 2, 3].map(|l| DVec3::new(x[l], y[l], z[l]))
+    }
+
+    #[inline(always)]
+    fn neg(self) -> V4 {
+        V4 {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+/// [`BeamLoads`] of four bonds, in lanes.
+#[derive(Clone, Copy)]
+pub struct BeamLoadsX4 {
+    n: f64x4,
+    mt: f64x4,
+    m1y: f64x4,
+    m1z: f64x4,
+    m2y: f64x4,
+    m2z: f64x4,
+    vy: f64x4,
+    vz: f64x4,
+}
+
+impl BeamLoadsX4 {
+    /// [`BeamLoads::elastic`] of four bonds, lane for lane bit-identical to it.
+    #[inline(always)]
+    #[must_use]
+    pub fn elastic(sections: [&BeamSection; 4], kin: &KinematicsX4) -> Self {
+        let s = |g: fn(&BeamSection) -> f64| {
+            f64x4::from([
+                g(sections[0]),
+                g(sections[1]),
+                g(sections[2]),
+                g(sections[3]),
+            ])
+        };
+        let (l0, e) = (s(|s| s.l0), s(|s| s.e));
+        let one = f64x4::splat(1.0);
+        let two = f64x4::splat(2.0);
+        let inv_l0 = one / l0;
+        let kb = two * e * s(|s| s.i) * inv_l0;
+        let m1z = kb * (two * kin.theta_1z + kin.theta_2z);
+        let m2z = kb * (kin.theta_1z + two * kin.theta_2z);
+        let m1y = kb * (two * kin.theta_1y + kin.theta_2y);
+        let m2y = kb * (kin.theta_1y + two * kin.theta_2y);
+        let inv_l = one / kin.length;
+        BeamLoadsX4 {
+            n: e * s(|s| s.area) * (kin.length - l0) * inv_l0,
+            mt: s(|s| s.g) * s(|s| s.j) * kin.theta_t * inv_l0,
+            m1y,
+            m1z,
+            m2y,
+            m2z,
+            vy: (m1z + m2z) * inv_l,
+            vz: (m1y + m2y) * inv_l,
+        }
+    }
+
+    /// The four bonds' loads, written to `out[0..4]`.
+    #[inline(always)]
+    pub fn write(&self, out: &mut [BeamLoads]) {
+        let a = |v: f64x4| v.to_array();
+        let (n, mt, vy, vz) = (a(self.n), a(self.mt), a(self.vy), a(self.vz));
+        let (m1y, m1z, m2y, m2z) = (a(self.m1y), a(self.m1z), a(self.m2y), a(self.m2z));
+        for (l, loads) in out[..4].iter_mut().enumerate() {
+            *loads = BeamLoads {
+                n: n[l],
+                mt: mt[l],
+                m1y: m1y[l],
+                m1z: m1z[l],
+                m2y: m2y[l],
+                m2z: m2z[l],
+                vy: vy[l],
+                vz: vz[l],
+            };
+        }
+    }
+
+    /// [`BeamLoads::element_loads`] of the four bonds: `(f1, t1, t2)` per
+    /// bond (`f2 = -f1`), lane for lane bit-identical to it.
+    #[inline(always)]
+    #[must_use]
+    pub fn element_loads(&self, kin: &KinematicsX4) -> [(DVec3, DVec3, DVec3); 4] {
+        let f1 = kin
+            .x
+            .scale(self.n)
+            .sub(kin.y.scale(self.vy))
+            .add(kin.z.scale(self.vz));
+        let twist = kin.x.scale(self.mt);
+        let t1 = twist.sub(kin.z.scale(self.m1z)).sub(kin.y.scale(self.m1y));
+        let t2 = twist
+            .neg()
+            .sub(kin.z.scale(self.m2z))
+            .sub(kin.y.scale(self.m2y));
+        let (f1, t1, t2) = (f1.lanes(), t1.lanes(), t2.lanes());
+        [0, 1, 2, 3].map(|l| (f1[l], t1[l], t2[l]))
     }
 }

@@ -11,8 +11,8 @@
 //!   `theta_iy`, `theta_iz` and twist `theta_t`; from it the pseudo-mode
 //!   displacements `delta_I* = L - L0` (eq. 4) and
 //!   `delta_II* = (L_curve - L) + R_beam |theta_t|` (eq. 5).
-//!   [`BeamKinematics::new_x4`] evaluates four bonds at once in SIMD lanes,
-//!   bit-identical to the scalar `new` ([`KinematicsInput`]).
+//!   [`KinematicsX4`] and [`BeamLoadsX4`] evaluate four bonds at once in SIMD
+//!   lanes, bit-identical to the scalar code.
 //! * [`BeamLoads`]: generalised loads `N, Mt, M1y, M1z, M2y, M2z, Vy, Vz` of the
 //!   intact beam, their scaling by `1 - D` (eq. 1), the world-frame forces
 //!   and torques on both elements ([`ElementLoads`]) and the eq. 6 magnitudes.
@@ -68,6 +68,6 @@ mod section;
 
 pub use energy::BeamEnergy;
 pub use kinematics::{BeamKinematics, BondAnchors};
-pub use lanes::KinematicsInput;
+pub use lanes::{BeamLoadsX4, KinematicsInput, KinematicsX4};
 pub use loads::{BeamLoads, ElementLoads};
 pub use section::BeamSection;

@@ -1,9 +1,12 @@
-//! `BeamKinematics::new_x4` against the scalar `BeamKinematics::new`: every
+//! `KinematicsX4` and `BeamLoadsX4` against the scalar `BeamKinematics::new`,
+//! its opening measures and `BeamLoads::elastic` / `element_loads`: every
 //! lane bit for bit, over random bonds in service and the rare cases where
 //! a lane leaves the fast path (a twist past the `atan` series range, a
 //! twist of 180 deg, coincident elements).
 
-use dem_beam::{BeamKinematics, BondAnchors, KinematicsInput};
+use dem_beam::{
+    BeamKinematics, BeamLoads, BeamLoadsX4, BeamSection, BondAnchors, KinematicsInput, KinematicsX4,
+};
 use glam::{DMat3, DQuat, DVec3};
 use proptest::prelude::*;
 
@@ -20,6 +23,8 @@ fn arb_vec(s: f64) -> impl Strategy<Value = DVec3> {
 /// turned by `dq` (small or large, by strategy).
 #[derive(Clone, Debug)]
 struct Bond {
+    section: BeamSection,
+    r_beam: f64,
     anchors: BondAnchors,
     p1: DVec3,
     r1: DMat3,
@@ -40,7 +45,11 @@ fn arb_bond(turn: f64) -> impl Strategy<Value = Bond> {
         .prop_map(|(p1, d, q1, q2, dp, dq1, dq2)| {
             let p2 = p1 + d + DVec3::new(0.3, 0.0, 0.0);
             let anchors = BondAnchors::new(p1, q1, p2, q2);
+            let l0 = (p2 - p1).length();
+            let r_beam = 0.3 * l0 * (1.0 + d.x.abs());
             Bond {
+                section: BeamSection::circular(3e10 * (2.0 + d.y), 0.2 + 0.1 * d.z, r_beam, l0),
+                r_beam,
                 anchors,
                 p1,
                 r1: DMat3::from_quat(dq1 * q1),
@@ -78,6 +87,18 @@ fn bits(k: &BeamKinematics) -> Vec<u64> {
     .collect()
 }
 
+fn bits_of(v: impl IntoIterator<Item = f64>) -> Vec<u64> {
+    v.into_iter()
+        .map(|v| {
+            if v.is_nan() {
+                f64::NAN.to_bits()
+            } else {
+                v.to_bits()
+            }
+        })
+        .collect()
+}
+
 fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
     let quad = [
         input(&bonds[0]),
@@ -85,10 +106,41 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
         input(&bonds[2]),
         input(&bonds[3]),
     ];
+    let lanes = KinematicsX4::new(&quad);
     let mut out = [BeamKinematics::default(); 4];
-    BeamKinematics::new_x4(&quad, &mut out);
+    lanes.write(&mut out);
+    let sections = [0, 1, 2, 3].map(|l| &bonds[l].section);
+    let loads = BeamLoadsX4::elastic(sections, &lanes);
+    let mut loads_out = [BeamLoads::default(); 4];
+    loads.write(&mut loads_out);
+    let element = loads.element_loads(&lanes);
+    let elongation = lanes.elongation([0, 1, 2, 3].map(|l| bonds[l].section.l0));
+    let curve = lanes.curve_excess();
+    let torsion = lanes.torsion_displacement([0, 1, 2, 3].map(|l| bonds[l].r_beam));
     for (l, b) in quad.iter().enumerate() {
-        prop_assert_eq!(bits(&out[l]), bits(&b.kinematics()), "lane {}", l);
+        let kin = b.kinematics();
+        prop_assert_eq!(bits(&out[l]), bits(&kin), "kinematics, lane {}", l);
+        let intact = BeamLoads::elastic(&bonds[l].section, &kin);
+        let e = intact.element_loads(&kin);
+        let l_bits = |x: &BeamLoads| bits_of([x.n, x.mt, x.m1y, x.m1z, x.m2y, x.m2z, x.vy, x.vz]);
+        prop_assert_eq!(l_bits(&loads_out[l]), l_bits(&intact), "loads, lane {}", l);
+        let (f1, t1, t2) = element[l];
+        prop_assert_eq!(
+            bits_of([f1, t1, t2].iter().flat_map(|v| v.to_array())),
+            bits_of([e.f1, e.t1, e.t2].iter().flat_map(|v| v.to_array())),
+            "element loads, lane {}",
+            l
+        );
+        prop_assert_eq!(
+            bits_of([elongation[l], curve[l], torsion[l]]),
+            bits_of([
+                kin.elongation(bonds[l].section.l0),
+                kin.curve_excess(),
+                kin.torsion_displacement(bonds[l].r_beam)
+            ]),
+            "openings, lane {}",
+            l
+        );
     }
     Ok(())
 }
@@ -122,6 +174,8 @@ fn lanes_match_scalar_in_degenerate_lanes() {
     let (p1, p2) = (DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0));
     let anchors = BondAnchors::new(p1, q, p2, q);
     let plain = Bond {
+        section: BeamSection::circular(3e10, 0.2, 0.3, 1.0),
+        r_beam: 0.3,
         anchors,
         p1,
         r1: DMat3::IDENTITY,

@@ -8,7 +8,7 @@
 //! Per-chunk statistics are collected in chunk order and summed sequentially,
 //! so every result is bit-identical whatever the thread count.
 
-use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, KinematicsInput};
+use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, KinematicsInput, KinematicsX4};
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
 use dem_damage::lanes::{LawInput, damage_trial_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
@@ -115,18 +115,14 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
             for start in (0..loads.len()).step_by(STAGE) {
                 let len = STAGE.min(loads.len() - start);
                 let constant = &constant[base + start..base + start + len];
-                block.kinematics(constant, pos, rot);
                 let (loads, histories) = (&mut loads[start..], &mut histories[start..]);
                 if !DAMAGE {
-                    for (k, b) in constant.iter().enumerate() {
-                        let kin = &block.kin[k];
-                        let intact = BeamLoads::elastic(&b.section, kin);
-                        loads[k] = BondLoads::from_element_loads(&intact.element_loads(kin));
-                    }
+                    Block::elastic_loads(constant, pos, rot, loads);
                     continue;
                 }
+                block.kinematics(constant, pos, rot);
                 let (onsets, laws) = (&onsets[base + start..], &laws[base + start..]);
-                block.onsets(constant, onsets, histories, opts, &mut st);
+                block.onsets(len, onsets, histories, opts, &mut st);
                 block.damage_trials(laws);
                 let closures = &mut closures[start..];
                 let mut pending = block.pending[..block.n_pending].iter().peekable();
@@ -162,6 +158,10 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
 struct Block {
     kin: [BeamKinematics; STAGE],
     intact: [BeamLoads; STAGE],
+    /// Openings `delta_I*` (eq. 4), `L_curve - L` and `R_beam |theta_t|` (eq. 5).
+    delta_i: [f64; STAGE],
+    delta_sb: [f64; STAGE],
+    delta_t: [f64; STAGE],
     /// The bonds past onset, in block order, with their law inputs: the
     /// first `n_pending`.
     pending: [Pending; STAGE],
@@ -186,6 +186,9 @@ impl Default for Block {
         Block {
             kin: [BeamKinematics::default(); STAGE],
             intact: [BeamLoads::default(); STAGE],
+            delta_i: [0.0; STAGE],
+            delta_sb: [0.0; STAGE],
+            delta_t: [0.0; STAGE],
             pending: [Pending::default(); STAGE],
             n_pending: 0,
         }
@@ -193,33 +196,56 @@ impl Default for Block {
 }
 
 impl Block {
-    /// The block's kinematics, four bonds at a time.
+    /// The loads of an elastic scene's block: kinematics, intact loads and
+    /// element loads four bonds at a time, in lanes throughout.
     #[inline(always)]
-    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3]) {
-        #[inline(always)]
-        fn input<'a>(b: &'a BondConst, pos: &[DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
-            let (i, j) = (b.i as usize, b.j as usize);
-            KinematicsInput {
-                anchors: &b.anchors,
-                p1: pos[i],
-                r1: &rot[i],
-                p2: pos[j],
-                r2: &rot[j],
-            }
-        }
+    fn elastic_loads(
+        constant: &[BondConst],
+        pos: &[DVec3],
+        rot: &[DMat3],
+        loads: &mut [BondLoads],
+    ) {
         let quads = constant.len() / 4 * 4;
         for q in (0..quads).step_by(4) {
             let b = &constant[q..q + 4];
-            let quad = [
-                input(&b[0], pos, rot),
-                input(&b[1], pos, rot),
-                input(&b[2], pos, rot),
-                input(&b[3], pos, rot),
-            ];
-            BeamKinematics::new_x4(&quad, &mut self.kin[q..q + 4]);
+            let kin = KinematicsX4::new(&quad_input(b, pos, rot));
+            let sections = [&b[0].section, &b[1].section, &b[2].section, &b[3].section];
+            let element = BeamLoadsX4::elastic(sections, &kin).element_loads(&kin);
+            for (load, (f1, t1, t2)) in loads[q..q + 4].iter_mut().zip(element) {
+                *load = BondLoads { f1, t: [t1, t2] };
+            }
         }
-        for (kin, b) in self.kin[quads..].iter_mut().zip(&constant[quads..]) {
-            *kin = input(b, pos, rot).kinematics();
+        for (load, b) in loads[quads..].iter_mut().zip(&constant[quads..]) {
+            let kin = bond_input(b, pos, rot).kinematics();
+            let intact = BeamLoads::elastic(&b.section, &kin);
+            *load = BondLoads::from_element_loads(&intact.element_loads(&kin));
+        }
+    }
+
+    /// The block's kinematics, intact loads and openings (eq. 4-5), four
+    /// bonds at a time.
+    #[inline(always)]
+    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3]) {
+        let quads = constant.len() / 4 * 4;
+        for q in (0..quads).step_by(4) {
+            let b = &constant[q..q + 4];
+            let kin = KinematicsX4::new(&quad_input(b, pos, rot));
+            let sections = [&b[0].section, &b[1].section, &b[2].section, &b[3].section];
+            BeamLoadsX4::elastic(sections, &kin).write(&mut self.intact[q..q + 4]);
+            kin.write(&mut self.kin[q..q + 4]);
+            let l0 = [0, 1, 2, 3].map(|l| b[l].section.l0);
+            let r_beam = [0, 1, 2, 3].map(|l| b[l].r_beam);
+            self.delta_i[q..q + 4].copy_from_slice(&kin.elongation(l0));
+            self.delta_sb[q..q + 4].copy_from_slice(&kin.curve_excess());
+            self.delta_t[q..q + 4].copy_from_slice(&kin.torsion_displacement(r_beam));
+        }
+        for (k, b) in constant.iter().enumerate().skip(quads) {
+            let kin = bond_input(b, pos, rot).kinematics();
+            self.intact[k] = BeamLoads::elastic(&b.section, &kin);
+            self.delta_i[k] = kin.elongation(b.section.l0);
+            self.delta_sb[k] = kin.curve_excess();
+            self.delta_t[k] = kin.torsion_displacement(b.r_beam);
+            self.kin[k] = kin;
         }
     }
 
@@ -228,24 +254,19 @@ impl Block {
     #[inline(always)]
     fn onsets(
         &mut self,
-        constant: &[BondConst],
+        n: usize,
         onsets: &[OnsetCriterion],
         histories: &mut [BondHistory],
         opts: BondOptions,
         st: &mut BondStats,
     ) {
         self.n_pending = 0;
-        for (k, b) in constant.iter().enumerate() {
-            let kin = &self.kin[k];
-            let intact = BeamLoads::elastic(&b.section, kin);
-            self.intact[k] = intact;
+        for k in 0..n {
             let state = &mut histories[k];
             if state.damage >= 1.0 {
                 continue;
             }
-            let delta_i = kin.elongation(b.section.l0);
-            let delta_sb = kin.curve_excess();
-            let delta_t = kin.torsion_displacement(b.r_beam);
+            let (delta_i, delta_sb, delta_t) = (self.delta_i[k], self.delta_sb[k], self.delta_t[k]);
             let measure = onsets[k].measure(delta_i, delta_sb + delta_t);
             st.law_evaluations += 1;
             // kappa = delta_m / delta_em, the normalised opening (eq. 3).
@@ -259,13 +280,11 @@ impl Block {
             if onsets[k].before_onset(measure) {
                 continue;
             }
+            let (intact, length) = (&self.intact[k], self.kin[k].length);
             let (shear_force, bending_force) = if opts.eq6_norm {
-                (
-                    intact.shear_force_norm(),
-                    intact.bending_force_norm(kin.length),
-                )
+                (intact.shear_force_norm(), intact.bending_force_norm(length))
             } else {
-                (intact.shear_force(), intact.bending_force(kin.length))
+                (intact.shear_force(), intact.bending_force(length))
             };
             self.n_pending += 1;
             self.pending[self.n_pending - 1] = Pending {
@@ -309,6 +328,25 @@ impl Block {
             p.d_trial = input(p).damage_trial();
         }
     }
+}
+
+/// The inputs of one bond's kinematics.
+#[inline(always)]
+fn bond_input<'a>(b: &'a BondConst, pos: &[DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
+    let (i, j) = (b.i as usize, b.j as usize);
+    KinematicsInput {
+        anchors: &b.anchors,
+        p1: pos[i],
+        r1: &rot[i],
+        p2: pos[j],
+        r2: &rot[j],
+    }
+}
+
+/// The inputs of four bonds' kinematics.
+#[inline(always)]
+fn quad_input<'a>(b: &'a [BondConst], pos: &[DVec3], rot: &'a [DMat3]) -> [KinematicsInput<'a>; 4] {
+    [0, 1, 2, 3].map(|l| bond_input(&b[l], pos, rot))
 }
 
 /// One bond's history for [`damaged_loads`]: `closure` is only read with
