@@ -399,6 +399,7 @@ fn kernel_tables(sizes: &[Size]) -> String {
                     format!("{}x{}", num(c, "reps"), num(c, "steps")),
                     format!("{ns:.1}"),
                     format!("{:.1}", num(c, "bond_pass_ns_per_bond")),
+                    format!("{:.1}", num(c, "gather_ns_per_bond")),
                     format!("{:.1}", num(c, "element_pass_ns_per_element")),
                     sig(num(c, "steps_per_s"), 4),
                     if threads == 2 {
@@ -431,8 +432,9 @@ fn kernel_tables(sizes: &[Size]) -> String {
          simulation. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
          inside the eq. 3 ellipse, where the damage law is skipped); `dbm_loaded` from a uniform stretch \
          of 2 eps_eI along y, so most bonds are past onset and the damage law (and closure) runs on \
-         every step: the full DBM pass. Bond pass / element pass: each pass alone, \
-         repeated on the state the steps reached. Speed-up: 1-thread time / 2-thread time. \
+         every step: the full DBM pass. Bond pass / gather / element pass: each alone, \
+         repeated on the state the steps reached; the gather (the bond loads summed onto the \
+         elements, `pass::gather_loads`) is also part of the element pass, which integrates. Speed-up: 1-thread time / 2-thread time. \
          DBM / elastic: that scene's time / the elastic time at that thread count. Bit-identical: element positions \
          after the steps, 1 vs 2 threads.\n",
         table(
@@ -461,6 +463,7 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 "reps x steps",
                 "ns / bond-step",
                 "bond pass ns / bond",
+                "gather ns / bond",
                 "element pass ns / element",
                 "steps / s",
                 "speed-up 1 -> 2",
@@ -490,14 +493,15 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
         }
         if s.requested == 50_000 {
             for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
-                let b = s.ns(scene, 2, "bond_pass_ns_per_bond");
+                let b =
+                    s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond");
                 let w = s.ns(scene, 2, "ns_per_bond_step");
                 if !w.is_finite() {
                     continue;
                 }
                 goal(
                     goals,
-                    format!("{what} bond pass, 2 threads, {n} elements"),
+                    format!("{what} bond pass + load gather, 2 threads, {n} elements"),
                     format!("{b:.1} ns / bond-step"),
                     "<= 30 ns",
                     Verdict::of(b <= 30.0),
@@ -523,12 +527,27 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                 );
             }
         }
+        let bond_and_gather = |scene: &str| {
+            s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond")
+        };
         for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
             let r = s.ns(scene, 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
             if r.is_finite() {
                 goal(
                     goals,
-                    format!("elastic faster than {what}, 2 threads, {n} elements"),
+                    format!("elastic faster than {what}, whole step, 2 threads, {n} elements"),
+                    format!("{r:.2}x"),
+                    ">= 1.5x",
+                    Verdict::of(r >= 1.5),
+                );
+            }
+            let r = bond_and_gather(scene) / bond_and_gather("elastic");
+            if r.is_finite() {
+                goal(
+                    goals,
+                    format!(
+                        "elastic faster than {what}, bond pass + gather, 2 threads, {n} elements"
+                    ),
                     format!("{r:.2}x"),
                     ">= 1.5x",
                     Verdict::of(r >= 1.5),
