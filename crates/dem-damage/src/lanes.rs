@@ -1,4 +1,5 @@
-//! The damage law of four bonds at once, in SIMD lanes (feature `lanes`).
+//! The damage law of four bonds at once, in SIMD lanes (feature `lanes`):
+//! [`damage_trial_x4`] past onset, [`onset_x4`] the eq. 3 check.
 //!
 //! Past onset a bond's law is a chain of about a dozen divisions and square
 //! roots (eq. 5-8, 2), which bound its cost; in `wide::f64x4` lanes they
@@ -14,7 +15,7 @@
 use wide::f64x4;
 
 use crate::law::damage_trial;
-use crate::{MIN_PARAMETER, MixedModeLaw, ModeIISplit, ModeIIStiffness};
+use crate::{MIN_PARAMETER, MixedModeLaw, ModeIISplit, ModeIIStiffness, OnsetCriterion};
 
 /// One bond's inputs to [`damage_trial_x4`].
 #[derive(Clone, Copy, Debug)]
@@ -130,4 +131,24 @@ pub fn damage_trial_x4(b: &[LawInput; 4]) -> [f64; 4] {
             damage_trial(delta_m[l], delta_em[l], softening_rate[l])
         }
     })
+}
+
+/// [`OnsetCriterion::measure`] of four bonds at the openings `delta_i`,
+/// `delta_ii`, and its square root, the normalised opening
+/// `kappa = delta_m / delta_em` of eq. 3: lane for lane bit-identical to
+/// `measure` and `measure.sqrt()`.
+#[inline(always)]
+pub fn onset_x4(
+    onsets: [&OnsetCriterion; 4],
+    delta_i: [f64; 4],
+    delta_ii: [f64; 4],
+) -> ([f64; 4], [f64; 4]) {
+    let f = |g: fn(&OnsetCriterion) -> f64| {
+        f64x4::from([g(onsets[0]), g(onsets[1]), g(onsets[2]), g(onsets[3])])
+    };
+    let (delta_i, delta_ii) = (f64x4::from(delta_i), f64x4::from(delta_ii));
+    let x_i = delta_i.simd_gt(f64x4::ZERO).select(delta_i, f64x4::ZERO) * f(|o| o.inv_delta_ei);
+    let x_ii = delta_ii.abs() * f(|o| o.inv_delta_eii);
+    let measure = x_i * x_i + x_ii * x_ii;
+    (measure.to_array(), measure.sqrt().to_array())
 }

@@ -127,8 +127,8 @@ pub struct MixedModeLaw {
 /// [`measure`](Self::measure) is bit for bit [`MixedModeLaw::onset_measure`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OnsetCriterion {
-    inv_delta_ei: f64,
-    inv_delta_eii: f64,
+    pub(crate) inv_delta_ei: f64,
+    pub(crate) inv_delta_eii: f64,
 }
 
 impl OnsetCriterion {

@@ -1,4 +1,4 @@
-//! `lanes::damage_trial_x4` against the scalar law, lane for lane and bit
+//! `lanes::damage_trial_x4` and `lanes::onset_x4` against the scalar law, lane for lane and bit
 //! for bit: random laws and openings (before and past onset, compression,
 //! zeros, tiny and huge values), random eq. 6 splits, and lanes of special
 //! values (NaN, infinities) beside ordinary ones.
@@ -6,7 +6,7 @@
 mod common;
 
 use common::{law, log_uniform, opening};
-use dem_damage::lanes::{LawInput, damage_trial_x4};
+use dem_damage::lanes::{LawInput, damage_trial_x4, onset_x4};
 use dem_damage::{MixedModeLaw, ModeIISplit, ModeIIStiffness};
 use proptest::prelude::*;
 
@@ -59,6 +59,25 @@ fn input(b: &Bond) -> LawInput<'_> {
 }
 
 fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
+    let onsets = [0, 1, 2, 3].map(|l| bonds[l].law.onset_criterion());
+    let delta_ii =
+        [0, 1, 2, 3].map(|l| bonds[l].split.delta_shear_bending + bonds[l].split.delta_torsion);
+    let (measure, kappa) = onset_x4(
+        [&onsets[0], &onsets[1], &onsets[2], &onsets[3]],
+        [0, 1, 2, 3].map(|l| bonds[l].delta_i),
+        delta_ii,
+    );
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    for l in 0..4 {
+        let m = onsets[l].measure(bonds[l].delta_i, delta_ii[l]);
+        prop_assert!(
+            same(measure[l], m) && same(kappa[l], m.sqrt()),
+            "onset, lane {}: {} vs {}",
+            l,
+            measure[l],
+            m
+        );
+    }
     let quad = [
         input(&bonds[0]),
         input(&bonds[1]),

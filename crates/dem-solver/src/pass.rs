@@ -10,7 +10,7 @@
 
 use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, KinematicsInput, KinematicsX4};
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
-use dem_damage::lanes::{LawInput, damage_trial_x4};
+use dem_damage::lanes::{LawInput, damage_trial_x4, onset_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
@@ -260,6 +260,22 @@ impl Block {
         opts: BondOptions,
         st: &mut BondStats,
     ) {
+        // The eq. 3 measure and kappa = delta_m / delta_em, the normalised
+        // opening, four bonds at a time.
+        let (mut measures, mut kappas) = ([0.0; STAGE], [0.0; STAGE]);
+        let quads = n / 4 * 4;
+        for q in (0..quads).step_by(4) {
+            let delta_ii = [0, 1, 2, 3].map(|l| self.delta_sb[q + l] + self.delta_t[q + l]);
+            let o = &onsets[q..q + 4];
+            let delta_i = [0, 1, 2, 3].map(|l| self.delta_i[q + l]);
+            let (m, kappa) = onset_x4([&o[0], &o[1], &o[2], &o[3]], delta_i, delta_ii);
+            measures[q..q + 4].copy_from_slice(&m);
+            kappas[q..q + 4].copy_from_slice(&kappa);
+        }
+        for k in quads..n {
+            measures[k] = onsets[k].measure(self.delta_i[k], self.delta_sb[k] + self.delta_t[k]);
+            kappas[k] = measures[k].sqrt();
+        }
         self.n_pending = 0;
         for k in 0..n {
             let state = &mut histories[k];
@@ -267,10 +283,8 @@ impl Block {
                 continue;
             }
             let (delta_i, delta_sb, delta_t) = (self.delta_i[k], self.delta_sb[k], self.delta_t[k]);
-            let measure = onsets[k].measure(delta_i, delta_sb + delta_t);
+            let (measure, kappa) = (measures[k], kappas[k]);
             st.law_evaluations += 1;
-            // kappa = delta_m / delta_em, the normalised opening (eq. 3).
-            let kappa = measure.sqrt();
             let criticality = kappa / state.kappa_max.max(1.0);
             let kappa_before = state.kappa_max;
             state.kappa_max = state.kappa_max.max(kappa);
