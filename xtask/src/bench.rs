@@ -530,7 +530,11 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
         let bond_and_gather = |scene: &str| {
             s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond")
         };
-        for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
+        // The "full DBM scene": past onset, the law and closure on
+        // every step (below onset the DBM scene costs about what the elastic
+        // one does, by design; the table has its ratio).
+        {
+            let (scene, what) = ("dbm_loaded", "DBM past onset");
             let r = s.ns(scene, 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
             if r.is_finite() {
                 goal(
