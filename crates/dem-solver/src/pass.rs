@@ -1,7 +1,10 @@
 //! The two passes of a step, both parallel over fixed-size chunks.
 //!
 //! * [`bond_pass`]: per bond, kinematics, damage law, closure and the loads on
-//!   both ends, written to the bond (no shared accumulation).
+//!   both ends, written to the bond (no shared accumulation). The bonds of a
+//!   chunk go through it in blocks of 16, stage by stage, with the
+//!   kinematics, intact loads, onset check and damage law of four bonds at
+//!   a time in SIMD lanes (bit-identical to the scalar code).
 //! * [`element_pass`]: per element, gather of its bonds' loads in a fixed
 //!   order, then velocity Verlet (MODEL.md section 5) with damping.
 //!
@@ -24,7 +27,8 @@ use crate::scene::{
 pub const BOND_CHUNK: usize = 512;
 /// Elements per parallel chunk.
 pub const ELEMENT_CHUNK: usize = 256;
-/// Bonds whose kinematics are computed together before their loads.
+/// Bonds per block of the bond pass: each stage runs over the whole block
+/// before the next (see `Block`).
 const STAGE: usize = 16;
 
 /// What a chunk of the bond pass reports.
