@@ -39,14 +39,6 @@ impl KinematicsInput<'_> {
     }
 }
 
-/// The four lanes of one input component, e.g. `lanes!(b, |k| k.p1.x)`.
-macro_rules! lanes {
-    ($b:expr, |$k:ident| $e:expr) => {{
-        let f = |$k: &KinematicsInput| $e;
-        f64x4::from([f(&$b[0]), f(&$b[1]), f(&$b[2]), f(&$b[3])])
-    }};
-}
-
 /// Three components, four lanes.
 #[derive(Clone, Copy)]
 struct V4 {
@@ -56,6 +48,17 @@ struct V4 {
 }
 
 impl V4 {
+    /// The lanes of one vector of four bonds' inputs.
+    #[inline(always)]
+    fn gather(b: &[KinematicsInput; 4], f: fn(&KinematicsInput) -> DVec3) -> V4 {
+        let v = [f(&b[0]), f(&b[1]), f(&b[2]), f(&b[3])];
+        V4 {
+            x: f64x4::from([v[0].x, v[1].x, v[2].x, v[3].x]),
+            y: f64x4::from([v[0].y, v[1].y, v[2].y, v[3].y]),
+            z: f64x4::from([v[0].z, v[1].z, v[2].z, v[3].z]),
+        }
+    }
+
     /// `DVec3::dot`: `(x x' + y y') + z z'`.
     #[inline(always)]
     fn dot(self, o: V4) -> f64x4 {
@@ -129,71 +132,12 @@ impl KinematicsX4 {
     #[inline(always)]
     #[must_use]
     pub fn new(b: &[KinematicsInput; 4]) -> Self {
-        let v = |x: f64x4, y: f64x4, z: f64x4| V4 { x, y, z };
-        let p1 = v(
-            lanes!(b, |k| k.p1.x),
-            lanes!(b, |k| k.p1.y),
-            lanes!(b, |k| k.p1.z),
-        );
-        let p2 = v(
-            lanes!(b, |k| k.p2.x),
-            lanes!(b, |k| k.p2.y),
-            lanes!(b, |k| k.p2.z),
-        );
-        let r1 = [
-            v(
-                lanes!(b, |k| k.r1.x_axis.x),
-                lanes!(b, |k| k.r1.x_axis.y),
-                lanes!(b, |k| k.r1.x_axis.z),
-            ),
-            v(
-                lanes!(b, |k| k.r1.y_axis.x),
-                lanes!(b, |k| k.r1.y_axis.y),
-                lanes!(b, |k| k.r1.y_axis.z),
-            ),
-            v(
-                lanes!(b, |k| k.r1.z_axis.x),
-                lanes!(b, |k| k.r1.z_axis.y),
-                lanes!(b, |k| k.r1.z_axis.z),
-            ),
-        ];
-        let r2 = [
-            v(
-                lanes!(b, |k| k.r2.x_axis.x),
-                lanes!(b, |k| k.r2.x_axis.y),
-                lanes!(b, |k| k.r2.x_axis.z),
-            ),
-            v(
-                lanes!(b, |k| k.r2.y_axis.x),
-                lanes!(b, |k| k.r2.y_axis.y),
-                lanes!(b, |k| k.r2.y_axis.z),
-            ),
-            v(
-                lanes!(b, |k| k.r2.z_axis.x),
-                lanes!(b, |k| k.r2.z_axis.y),
-                lanes!(b, |k| k.r2.z_axis.z),
-            ),
-        ];
-        let a1 = v(
-            lanes!(b, |k| k.anchors.a1.x),
-            lanes!(b, |k| k.anchors.a1.y),
-            lanes!(b, |k| k.anchors.a1.z),
-        );
-        let b1 = v(
-            lanes!(b, |k| k.anchors.b1.x),
-            lanes!(b, |k| k.anchors.b1.y),
-            lanes!(b, |k| k.anchors.b1.z),
-        );
-        let a2 = v(
-            lanes!(b, |k| k.anchors.a2.x),
-            lanes!(b, |k| k.anchors.a2.y),
-            lanes!(b, |k| k.anchors.a2.z),
-        );
-        let b2 = v(
-            lanes!(b, |k| k.anchors.b2.x),
-            lanes!(b, |k| k.anchors.b2.y),
-            lanes!(b, |k| k.anchors.b2.z),
-        );
+        let v = |f: fn(&KinematicsInput) -> DVec3| V4::gather(b, f);
+        let (p1, p2) = (v(|k| k.p1), v(|k| k.p2));
+        let r1 = [v(|k| k.r1.x_axis), v(|k| k.r1.y_axis), v(|k| k.r1.z_axis)];
+        let r2 = [v(|k| k.r2.x_axis), v(|k| k.r2.y_axis), v(|k| k.r2.z_axis)];
+        let (a1, b1) = (v(|k| k.anchors.a1), v(|k| k.anchors.b1));
+        let (a2, b2) = (v(|k| k.anchors.a2), v(|k| k.anchors.b2));
         let one = f64x4::splat(1.0);
         let d = p2.sub(p1);
         let length = d.dot(d).sqrt();

@@ -72,19 +72,13 @@ fn input(b: &Bond) -> KinematicsInput<'_> {
 /// The bits of every field, NaN as one value: the sign and payload of a NaN
 /// follow operand order, which the compiler may choose per inlined copy.
 fn bits(k: &BeamKinematics) -> Vec<u64> {
-    [
-        k.length, k.x.x, k.x.y, k.x.z, k.y.x, k.y.y, k.y.z, k.z.x, k.z.y, k.z.z,
-    ]
-    .into_iter()
-    .chain([k.theta_1y, k.theta_1z, k.theta_2y, k.theta_2z, k.theta_t])
-    .map(|v| {
-        if v.is_nan() {
-            f64::NAN.to_bits()
-        } else {
-            v.to_bits()
-        }
-    })
-    .collect()
+    bits_of(
+        [
+            k.length, k.x.x, k.x.y, k.x.z, k.y.x, k.y.y, k.y.z, k.z.x, k.z.y, k.z.z,
+        ]
+        .into_iter()
+        .chain([k.theta_1y, k.theta_1z, k.theta_2y, k.theta_2z, k.theta_t]),
+    )
 }
 
 fn bits_of(v: impl IntoIterator<Item = f64>) -> Vec<u64> {
@@ -100,12 +94,7 @@ fn bits_of(v: impl IntoIterator<Item = f64>) -> Vec<u64> {
 }
 
 fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
-    let quad = [
-        input(&bonds[0]),
-        input(&bonds[1]),
-        input(&bonds[2]),
-        input(&bonds[3]),
-    ];
+    let quad = bonds.each_ref().map(input);
     let lanes = KinematicsX4::new(&quad);
     let mut out = [BeamKinematics::default(); 4];
     lanes.write(&mut out);

@@ -78,12 +78,7 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
             m
         );
     }
-    let quad = [
-        input(&bonds[0]),
-        input(&bonds[1]),
-        input(&bonds[2]),
-        input(&bonds[3]),
-    ];
+    let quad = bonds.each_ref().map(input);
     let lanes = damage_trial_x4(&quad);
     for (l, q) in quad.iter().enumerate() {
         let scalar = q.damage_trial();
@@ -152,12 +147,7 @@ fn paper_law_past_onset_in_lanes() {
             delta_torsion: 0.02 * x * 7.18e-5 * l0,
         },
     });
-    let quad = [
-        input(&bonds[0]),
-        input(&bonds[1]),
-        input(&bonds[2]),
-        input(&bonds[3]),
-    ];
+    let quad = bonds.each_ref().map(input);
     let d = damage_trial_x4(&quad);
     assert!(
         d[1] > 0.0 && d[1] < d[2] && d[2] < d[3] && d[3] < 1.0,
