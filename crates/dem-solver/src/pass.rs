@@ -153,9 +153,10 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
 }
 
 /// The bonds of a chunk are evaluated in blocks of [`STAGE`], each stage
-/// over the whole block before the next: the kinematics four at a time
-/// (SIMD lanes), the onset check per bond, the damage law of the bonds past
-/// onset four at a time, then each bond's damage update, closure and loads.
+/// over the whole block before the next: the kinematics, intact loads and
+/// openings four at a time (SIMD lanes), the eq. 3 measure four at a time
+/// and the onset check per bond, the damage law of the bonds past onset four
+/// at a time, then each bond's damage update, closure and loads.
 /// Each bond sees exactly the operations of a bond-by-bond evaluation, in
 /// the same order (the statistics are summed in bond order per quantity),
 /// so the results do not depend on the blocking.
@@ -253,8 +254,9 @@ impl Block {
         }
     }
 
-    /// Intact loads and the eq. 3 onset check of each bond; the bonds past
-    /// onset are queued for the law.
+    /// The eq. 3 onset check of each bond (and its criticality and
+    /// `kappa_max`); the bonds past onset are queued for the law with their
+    /// eq. 6 split.
     #[inline(always)]
     fn onsets(
         &mut self,
