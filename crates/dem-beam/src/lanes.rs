@@ -22,11 +22,11 @@ pub struct KinematicsInput<'a> {
     /// The bond's anchors.
     pub anchors: &'a BondAnchors,
     /// Position of element 1.
-    pub p1: DVec3,
+    pub p1: &'a DVec3,
     /// Rotation matrix of element 1 (body to world).
     pub r1: &'a DMat3,
     /// Position of element 2.
-    pub p2: DVec3,
+    pub p2: &'a DVec3,
     /// Rotation matrix of element 2 (body to world).
     pub r2: &'a DMat3,
 }
@@ -35,12 +35,12 @@ impl KinematicsInput<'_> {
     /// The scalar kinematics of this bond.
     #[inline(always)]
     pub fn kinematics(&self) -> BeamKinematics {
-        BeamKinematics::new(self.anchors, self.p1, self.r1, self.p2, self.r2)
+        BeamKinematics::new(self.anchors, *self.p1, self.r1, *self.p2, self.r2)
     }
 }
 
 /// Three components, four lanes.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct V4 {
     x: f64x4,
     y: f64x4,
@@ -113,9 +113,11 @@ fn mat_vec(c: [V4; 3], v: V4) -> V4 {
 /// [`BeamKinematics`] of four bonds, in lanes: built by
 /// [`KinematicsX4::new`], read by [`BeamLoadsX4::elastic`] and the opening
 /// measures without leaving the lanes, or written out per bond.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 pub struct KinematicsX4 {
     length: f64x4,
+    /// `1 / length`, once for the chord axis and the shear forces.
+    inv_length: f64x4,
     x: V4,
     y: V4,
     z: V4,
@@ -133,7 +135,7 @@ impl KinematicsX4 {
     #[must_use]
     pub fn new(b: &[KinematicsInput; 4]) -> Self {
         let v = |f: fn(&KinematicsInput) -> DVec3| V4::gather(b, f);
-        let (p1, p2) = (v(|k| k.p1), v(|k| k.p2));
+        let (p1, p2) = (v(|k| *k.p1), v(|k| *k.p2));
         let r1 = [v(|k| k.r1.x_axis), v(|k| k.r1.y_axis), v(|k| k.r1.z_axis)];
         let r2 = [v(|k| k.r2.x_axis), v(|k| k.r2.y_axis), v(|k| k.r2.z_axis)];
         let (a1, b1) = (v(|k| k.anchors.a1), v(|k| k.anchors.b1));
@@ -141,7 +143,8 @@ impl KinematicsX4 {
         let one = f64x4::splat(1.0);
         let d = p2.sub(p1);
         let length = d.dot(d).sqrt();
-        let x = d.scale(one / length);
+        let inv_length = one / length;
+        let x = d.scale(inv_length);
         let u1 = mat_vec(r1, a1);
         let w1 = mat_vec(r1, b1);
         let u2 = mat_vec(r2, a2);
@@ -169,6 +172,7 @@ impl KinematicsX4 {
         let neg = f64x4::splat(-1.0);
         let mut k = KinematicsX4 {
             length,
+            inv_length,
             x,
             y,
             z,
@@ -180,8 +184,7 @@ impl KinematicsX4 {
         };
         if y_ok & series != 0b1111 {
             // The rare lanes: the scalar code's branches.
-            let mut all = [BeamKinematics::default(); 4];
-            k.write(&mut all);
+            let mut all = [0, 1, 2, 3].map(|l| k.lane(l));
             let (sin_t, cos_t) = (sin_t.to_array(), cos_t.to_array());
             for (l, kin) in all.iter_mut().enumerate() {
                 if y_ok & (1 << l) == 0 {
@@ -205,8 +208,10 @@ impl KinematicsX4 {
             y: f64x4::from([g(&k[0]).y, g(&k[1]).y, g(&k[2]).y, g(&k[3]).y]),
             z: f64x4::from([g(&k[0]).z, g(&k[1]).z, g(&k[2]).z, g(&k[3]).z]),
         };
+        let length = f(|k| k.length);
         KinematicsX4 {
-            length: f(|k| k.length),
+            length,
+            inv_length: f64x4::splat(1.0) / length,
             x: v(|k| k.x),
             y: v(|k| k.y),
             z: v(|k| k.z),
@@ -218,25 +223,22 @@ impl KinematicsX4 {
         }
     }
 
-    /// The four bonds' kinematics, written to `out[0..4]`.
+    /// Lane `l` (`0..4`): that bond's [`BeamKinematics`].
     #[inline(always)]
-    pub fn write(&self, out: &mut [BeamKinematics]) {
-        let (length, theta_t) = (self.length.to_array(), self.theta_t.to_array());
-        let (theta_1y, theta_1z) = (self.theta_1y.to_array(), self.theta_1z.to_array());
-        let (theta_2y, theta_2z) = (self.theta_2y.to_array(), self.theta_2z.to_array());
-        let (x, y, z) = (self.x.lanes(), self.y.lanes(), self.z.lanes());
-        for (l, kin) in out[..4].iter_mut().enumerate() {
-            *kin = BeamKinematics {
-                length: length[l],
-                x: x[l],
-                y: y[l],
-                z: z[l],
-                theta_1y: theta_1y[l],
-                theta_1z: theta_1z[l],
-                theta_2y: theta_2y[l],
-                theta_2z: theta_2z[l],
-                theta_t: theta_t[l],
-            };
+    #[must_use]
+    pub fn lane(&self, l: usize) -> BeamKinematics {
+        let f = |v: &f64x4| v.as_array()[l];
+        let v = |v: &V4| DVec3::new(f(&v.x), f(&v.y), f(&v.z));
+        BeamKinematics {
+            length: f(&self.length),
+            x: v(&self.x),
+            y: v(&self.y),
+            z: v(&self.z),
+            theta_1y: f(&self.theta_1y),
+            theta_1z: f(&self.theta_1z),
+            theta_2y: f(&self.theta_2y),
+            theta_2z: f(&self.theta_2z),
+            theta_t: f(&self.theta_t),
         }
     }
 
@@ -302,28 +304,19 @@ impl BeamLoadsX4 {
     /// [`BeamLoads::elastic`] of four bonds, lane for lane bit-identical to it.
     #[inline(always)]
     #[must_use]
-    pub fn elastic(sections: [&BeamSection; 4], kin: &KinematicsX4) -> Self {
-        let s = |g: fn(&BeamSection) -> f64| {
-            f64x4::from([
-                g(sections[0]),
-                g(sections[1]),
-                g(sections[2]),
-                g(sections[3]),
-            ])
-        };
-        let (l0, e) = (s(|s| s.l0), s(|s| s.e));
-        let one = f64x4::splat(1.0);
+    pub fn elastic(section: &SectionX4, kin: &KinematicsX4) -> Self {
+        let (l0, e) = (section.l0, section.e);
         let two = f64x4::splat(2.0);
-        let inv_l0 = one / l0;
-        let kb = two * e * s(|s| s.i) * inv_l0;
+        let inv_l0 = section.inv_l0;
+        let kb = two * e * section.i * inv_l0;
         let m1z = kb * (two * kin.theta_1z + kin.theta_2z);
         let m2z = kb * (kin.theta_1z + two * kin.theta_2z);
         let m1y = kb * (two * kin.theta_1y + kin.theta_2y);
         let m2y = kb * (kin.theta_1y + two * kin.theta_2y);
-        let inv_l = one / kin.length;
+        let inv_l = kin.inv_length;
         BeamLoadsX4 {
-            n: e * s(|s| s.area) * (kin.length - l0) * inv_l0,
-            mt: s(|s| s.g) * s(|s| s.j) * kin.theta_t * inv_l0,
+            n: e * section.area * (kin.length - l0) * inv_l0,
+            mt: section.g * section.j * kin.theta_t * inv_l0,
             m1y,
             m1z,
             m2y,
@@ -333,31 +326,63 @@ impl BeamLoadsX4 {
         }
     }
 
-    /// The four bonds' loads, written to `out[0..4]`.
+    /// Lane `l` (`0..4`): that bond's [`BeamLoads`].
     #[inline(always)]
-    pub fn write(&self, out: &mut [BeamLoads]) {
-        let a = |v: f64x4| v.to_array();
-        let (n, mt, vy, vz) = (a(self.n), a(self.mt), a(self.vy), a(self.vz));
-        let (m1y, m1z, m2y, m2z) = (a(self.m1y), a(self.m1z), a(self.m2y), a(self.m2z));
-        for (l, loads) in out[..4].iter_mut().enumerate() {
-            *loads = BeamLoads {
-                n: n[l],
-                mt: mt[l],
-                m1y: m1y[l],
-                m1z: m1z[l],
-                m2y: m2y[l],
-                m2z: m2z[l],
-                vy: vy[l],
-                vz: vz[l],
-            };
+    #[must_use]
+    pub fn lane(&self, l: usize) -> BeamLoads {
+        let f = |v: &f64x4| v.as_array()[l];
+        BeamLoads {
+            n: f(&self.n),
+            mt: f(&self.mt),
+            m1y: f(&self.m1y),
+            m1z: f(&self.m1z),
+            m2y: f(&self.m2y),
+            m2z: f(&self.m2z),
+            vy: f(&self.vy),
+            vz: f(&self.vz),
         }
     }
 
-    /// [`BeamLoads::element_loads`] of the four bonds: `(f1, t1, t2)` per
-    /// bond (`f2 = -f1`), lane for lane bit-identical to it.
+    /// [`BeamLoads::shear_force`] of the four bonds (eq. 6).
     #[inline(always)]
     #[must_use]
-    pub fn element_loads(&self, kin: &KinematicsX4) -> [(DVec3, DVec3, DVec3); 4] {
+    pub fn shear_force(&self) -> [f64; 4] {
+        (self.vy.abs() + self.vz.abs()).to_array()
+    }
+
+    /// [`BeamLoads::bending_force`] of the four bonds over their current
+    /// lengths (eq. 6).
+    #[inline(always)]
+    #[must_use]
+    pub fn bending_force(&self, kin: &KinematicsX4) -> [f64; 4] {
+        let half = f64x4::splat(0.5);
+        let t_y = half * (self.m1y.abs() + self.m2y.abs());
+        let t_z = half * (self.m1z.abs() + self.m2z.abs());
+        ((t_y + t_z) / kin.length).to_array()
+    }
+
+    /// [`BeamLoads::shear_force_norm`] of the four bonds.
+    #[inline(always)]
+    #[must_use]
+    pub fn shear_force_norm(&self) -> [f64; 4] {
+        (self.vy * self.vy + self.vz * self.vz).sqrt().to_array()
+    }
+
+    /// [`BeamLoads::bending_force_norm`] of the four bonds over their current
+    /// lengths.
+    #[inline(always)]
+    #[must_use]
+    pub fn bending_force_norm(&self, kin: &KinematicsX4) -> [f64; 4] {
+        let m1 = (self.m1y * self.m1y + self.m1z * self.m1z).sqrt();
+        let m2 = (self.m2y * self.m2y + self.m2z * self.m2z).sqrt();
+        (f64x4::splat(0.5) * (m1 + m2) / kin.length).to_array()
+    }
+
+    /// [`BeamLoads::element_loads`] of the four bonds, lane for lane
+    /// bit-identical to it.
+    #[inline(always)]
+    #[must_use]
+    pub fn element_loads(&self, kin: &KinematicsX4) -> ElementLoadsX4 {
         let f1 = kin
             .x
             .scale(self.n)
@@ -369,7 +394,96 @@ impl BeamLoadsX4 {
             .neg()
             .sub(kin.z.scale(self.m2z))
             .sub(kin.y.scale(self.m2y));
-        let (f1, t1, t2) = (f1.lanes(), t1.lanes(), t2.lanes());
+        ElementLoadsX4 { f1, t1, t2 }
+    }
+}
+
+/// The [`BeamSection`]s of four bonds, in lanes.
+#[derive(Clone, Copy)]
+pub struct SectionX4 {
+    e: f64x4,
+    g: f64x4,
+    area: f64x4,
+    i: f64x4,
+    j: f64x4,
+    l0: f64x4,
+    /// `1 / l0`, once for the loads and the energy.
+    inv_l0: f64x4,
+}
+
+impl SectionX4 {
+    /// Gathers four sections into lanes.
+    #[inline(always)]
+    #[must_use]
+    pub fn new(sections: [&BeamSection; 4]) -> Self {
+        let s = |g: fn(&BeamSection) -> f64| {
+            f64x4::from([
+                g(sections[0]),
+                g(sections[1]),
+                g(sections[2]),
+                g(sections[3]),
+            ])
+        };
+        SectionX4 {
+            e: s(|s| s.e),
+            g: s(|s| s.g),
+            area: s(|s| s.area),
+            i: s(|s| s.i),
+            j: s(|s| s.j),
+            l0: s(|s| s.l0),
+            inv_l0: f64x4::splat(1.0) / s(|s| s.l0),
+        }
+    }
+}
+
+/// [`crate::ElementLoads`] of four bonds in lanes: `(f1, t1, t2)` per bond,
+/// `f2 = -f1`.
+#[derive(Clone, Copy, Default)]
+pub struct ElementLoadsX4 {
+    f1: V4,
+    t1: V4,
+    t2: V4,
+}
+
+impl ElementLoadsX4 {
+    /// Every component of lane `l` times `factor[l]` (the solver passes
+    /// `1 - D`, paper eq. 1).
+    #[inline(always)]
+    #[must_use]
+    pub fn scaled(&self, factor: [f64; 4]) -> Self {
+        let s = f64x4::from(factor);
+        ElementLoadsX4 {
+            f1: self.f1.scale(s),
+            t1: self.t1.scale(s),
+            t2: self.t2.scale(s),
+        }
+    }
+
+    /// `(f1, t1, t2)` of each lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn lanes(&self) -> [(DVec3, DVec3, DVec3); 4] {
+        let (f1, t1, t2) = (self.f1.lanes(), self.t1.lanes(), self.t2.lanes());
         [0, 1, 2, 3].map(|l| (f1[l], t1[l], t2[l]))
     }
+}
+
+/// [`crate::BeamEnergy::elastic`]`(..).total()` of four bonds, lane for lane
+/// bit-identical to it: the `psi0` of the dissipation (MODEL.md section 3).
+#[inline(always)]
+#[must_use]
+pub fn elastic_energy_x4(section: &SectionX4, kin: &KinematicsX4) -> [f64; 4] {
+    let (half, two) = (f64x4::splat(0.5), f64x4::splat(2.0));
+    let inv_l0 = section.inv_l0;
+    let dl = kin.length - section.l0;
+    let plane = |a: f64x4, b: f64x4| a * a + a * b + b * b;
+    let axial = half * section.e * section.area * dl * dl * inv_l0;
+    let torsion = half * section.g * section.j * kin.theta_t * kin.theta_t * inv_l0;
+    let bending = two
+        * section.e
+        * section.i
+        * inv_l0
+        * (plane(kin.theta_1z, kin.theta_2z) + plane(kin.theta_1y, kin.theta_2y));
+    // As BeamEnergy::total: (axial + torsion) + bending.
+    (axial + torsion + bending).to_array()
 }

@@ -68,6 +68,8 @@ mod section;
 
 pub use energy::BeamEnergy;
 pub use kinematics::{BeamKinematics, BondAnchors};
-pub use lanes::{BeamLoadsX4, KinematicsInput, KinematicsX4};
+pub use lanes::{
+    BeamLoadsX4, ElementLoadsX4, KinematicsInput, KinematicsX4, SectionX4, elastic_energy_x4,
+};
 pub use loads::{BeamLoads, ElementLoads};
 pub use section::BeamSection;

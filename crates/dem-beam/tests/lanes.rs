@@ -1,11 +1,13 @@
-//! `KinematicsX4` and `BeamLoadsX4` against the scalar `BeamKinematics::new`,
-//! its opening measures and `BeamLoads::elastic` / `element_loads`: every
+//! `KinematicsX4`, `BeamLoadsX4` and `elastic_energy_x4` against the scalar
+//! `BeamKinematics::new`, its opening measures, `BeamLoads::elastic` /
+//! `element_loads` (also scaled), the eq. 6 forces and `BeamEnergy`: every
 //! lane bit for bit, over random bonds in service and the rare cases where
 //! a lane leaves the fast path (a twist past the `atan` series range, a
 //! twist of 180 deg, coincident elements).
 
 use dem_beam::{
-    BeamKinematics, BeamLoads, BeamLoadsX4, BeamSection, BondAnchors, KinematicsInput, KinematicsX4,
+    BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, BeamSection, BondAnchors, KinematicsInput,
+    KinematicsX4, SectionX4, elastic_energy_x4,
 };
 use glam::{DMat3, DQuat, DVec3};
 use proptest::prelude::*;
@@ -62,9 +64,9 @@ fn arb_bond(turn: f64) -> impl Strategy<Value = Bond> {
 fn input(b: &Bond) -> KinematicsInput<'_> {
     KinematicsInput {
         anchors: &b.anchors,
-        p1: b.p1,
+        p1: &b.p1,
         r1: &b.r1,
-        p2: b.p2,
+        p2: &b.p2,
         r2: &b.r2,
     }
 }
@@ -96,13 +98,20 @@ fn bits_of(v: impl IntoIterator<Item = f64>) -> Vec<u64> {
 fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
     let quad = bonds.each_ref().map(input);
     let lanes = KinematicsX4::new(&quad);
-    let mut out = [BeamKinematics::default(); 4];
-    lanes.write(&mut out);
-    let sections = [0, 1, 2, 3].map(|l| &bonds[l].section);
-    let loads = BeamLoadsX4::elastic(sections, &lanes);
-    let mut loads_out = [BeamLoads::default(); 4];
-    loads.write(&mut loads_out);
-    let element = loads.element_loads(&lanes);
+    let out = [0, 1, 2, 3].map(|l| lanes.lane(l));
+    let section = SectionX4::new([0, 1, 2, 3].map(|l| &bonds[l].section));
+    let loads = BeamLoadsX4::elastic(&section, &lanes);
+    let loads_out = [0, 1, 2, 3].map(|l| loads.lane(l));
+    let element = loads.element_loads(&lanes).lanes();
+    let eq6 = [
+        loads.shear_force(),
+        loads.bending_force(&lanes),
+        loads.shear_force_norm(),
+        loads.bending_force_norm(&lanes),
+    ];
+    let psi0 = elastic_energy_x4(&section, &lanes);
+    let factor = [0.25, 1.0, 0.0, 0.7];
+    let scaled = loads.element_loads(&lanes).scaled(factor).lanes();
     let elongation = lanes.elongation([0, 1, 2, 3].map(|l| bonds[l].section.l0));
     let curve = lanes.curve_excess();
     let torsion = lanes.torsion_displacement([0, 1, 2, 3].map(|l| bonds[l].r_beam));
@@ -118,6 +127,35 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
             bits_of([f1, t1, t2].iter().flat_map(|v| v.to_array())),
             bits_of([e.f1, e.t1, e.t2].iter().flat_map(|v| v.to_array())),
             "element loads, lane {}",
+            l
+        );
+        let (g1, s1, s2) = scaled[l];
+        let s = factor[l];
+        prop_assert_eq!(
+            bits_of([g1, s1, s2].iter().flat_map(|v| v.to_array())),
+            bits_of(
+                [e.f1 * s, e.t1 * s, e.t2 * s]
+                    .iter()
+                    .flat_map(|v| v.to_array())
+            ),
+            "scaled element loads, lane {}",
+            l
+        );
+        prop_assert_eq!(
+            bits_of(eq6.map(|f| f[l])),
+            bits_of([
+                intact.shear_force(),
+                intact.bending_force(kin.length),
+                intact.shear_force_norm(),
+                intact.bending_force_norm(kin.length)
+            ]),
+            "eq. 6 forces, lane {}",
+            l
+        );
+        prop_assert_eq!(
+            bits_of([psi0[l]]),
+            bits_of([BeamEnergy::elastic(&bonds[l].section, &kin).total()]),
+            "elastic energy, lane {}",
             l
         );
         prop_assert_eq!(

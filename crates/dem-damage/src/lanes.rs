@@ -1,5 +1,6 @@
 //! The damage law of four bonds at once, in SIMD lanes (feature `lanes`):
-//! [`damage_trial_x4`] past onset, [`onset_x4`] the eq. 3 check.
+//! [`damage_trial_x4`] past onset (and [`damage_trial_lanes`] for a short
+//! quad), [`onset_x4`] the eq. 3 check.
 //!
 //! Past onset a bond's law is a chain of about a dozen divisions and square
 //! roots (eq. 5-8, 2), which bound its cost; in `wide::f64x4` lanes they
@@ -66,6 +67,14 @@ fn share(x: f64x4, y: f64x4, both_zero: f64x4) -> f64x4 {
 /// [`LawInput::damage_trial`] of four bonds, lane for lane bit-identical to it.
 #[inline(always)]
 pub fn damage_trial_x4(b: &[LawInput; 4]) -> [f64; 4] {
+    damage_trial_lanes(b, 4)
+}
+
+/// [`damage_trial_x4`] of the first `n` lanes (`n <= 4`; the others are
+/// 0): a short last quad, its missing lanes filled with copies of a used
+/// one, costs the vector part of the law once and no scalar evaluation.
+#[inline(always)]
+pub fn damage_trial_lanes(b: &[LawInput; 4], n: usize) -> [f64; 4] {
     let zero = f64x4::ZERO;
     let one = f64x4::splat(1.0);
     let delta_i = lanes!(b, |k| k.delta_i);
@@ -124,13 +133,15 @@ pub fn damage_trial_x4(b: &[LawInput; 4]) -> [f64; 4] {
     let regular = regular.to_bitmask();
     let (delta_m, delta_em) = (delta_m.to_array(), delta_em.to_array());
     let softening_rate = softening_rate.to_array();
-    std::array::from_fn(|l| {
-        if regular & (1 << l) == 0 {
+    let mut d = [0.0; 4];
+    for (l, d) in d.iter_mut().enumerate().take(n) {
+        *d = if regular & (1 << l) == 0 {
             b[l].damage_trial()
         } else {
             damage_trial(delta_m[l], delta_em[l], softening_rate[l])
-        }
-    })
+        };
+    }
+    d
 }
 
 /// [`OnsetCriterion::measure`] of four bonds at the openings `delta_i`,

@@ -1,12 +1,12 @@
-//! `lanes::damage_trial_x4` and `lanes::onset_x4` against the scalar law, lane for lane and bit
-//! for bit: random laws and openings (before and past onset, compression,
-//! zeros, tiny and huge values), random eq. 6 splits, and lanes of special
+//! `lanes::damage_trial_x4` (and `damage_trial_lanes`) and `lanes::onset_x4`
+//! against the scalar law, lane for lane and bit for bit: random laws and
+//! openings (before and past onset, compression, zeros, tiny and huge values), random eq. 6 splits, and lanes of special
 //! values (NaN, infinities) beside ordinary ones.
 
 mod common;
 
 use common::{law, log_uniform, opening};
-use dem_damage::lanes::{LawInput, damage_trial_x4, onset_x4};
+use dem_damage::lanes::{LawInput, damage_trial_lanes, damage_trial_x4, onset_x4};
 use dem_damage::{MixedModeLaw, ModeIISplit, ModeIIStiffness};
 use proptest::prelude::*;
 
@@ -90,6 +90,20 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
             lanes[l],
             scalar
         );
+    }
+    // A short quad: the first n lanes as in full, the rest 0.
+    for n in 0..4 {
+        let short = damage_trial_lanes(&quad, n);
+        for l in 0..4 {
+            let expected = if l < n { lanes[l] } else { 0.0 };
+            prop_assert_eq!(
+                short[l].to_bits(),
+                expected.to_bits(),
+                "{} lanes, lane {}",
+                n,
+                l
+            );
+        }
     }
     Ok(())
 }

@@ -11,9 +11,12 @@
 //! Per-chunk statistics are collected in chunk order and summed sequentially,
 //! so every result is bit-identical whatever the thread count.
 
-use dem_beam::{BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, KinematicsInput, KinematicsX4};
+use dem_beam::{
+    BeamEnergy, BeamKinematics, BeamLoadsX4, ElementLoads, ElementLoadsX4, KinematicsInput,
+    KinematicsX4, SectionX4, elastic_energy_x4,
+};
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
-use dem_damage::lanes::{LawInput, damage_trial_x4, onset_x4};
+use dem_damage::lanes::{LawInput, damage_trial_lanes, onset_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
@@ -112,65 +115,72 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         .zip(bonds.history.par_chunks_mut(BOND_CHUNK))
         .zip(bonds.closure.par_chunks_mut(BOND_CHUNK))
         .enumerate()
-        .map(|(c, ((loads, histories), closures))| {
-            let base = c * BOND_CHUNK;
-            let mut st = BondStats::default();
-            let mut block = Block::default();
-            for start in (0..loads.len()).step_by(STAGE) {
-                let len = STAGE.min(loads.len() - start);
-                let constant = &constant[base + start..base + start + len];
-                let (loads, histories) = (&mut loads[start..], &mut histories[start..]);
-                if !DAMAGE {
-                    Block::elastic_loads(constant, pos, rot, loads);
-                    continue;
-                }
-                block.kinematics(constant, pos, rot);
-                let (onsets, laws) = (&onsets[base + start..], &laws[base + start..]);
-                block.onsets(len, onsets, histories, opts, &mut st);
-                block.damage_trials(laws);
-                let closures = &mut closures[start..];
-                let mut pending = block.pending[..block.n_pending].iter().peekable();
-                for (k, b) in constant.iter().enumerate() {
-                    let trial = pending.next_if(|p| p.k == k);
-                    let bond = BondRef {
-                        b,
-                        history: &mut histories[k],
-                        closure: &mut closures[k],
-                    };
-                    loads[k] = damaged_loads::<CLOSURE>(
-                        bond,
-                        &block.kin[k],
-                        &block.intact[k],
-                        trial,
+        // One block per worker job, not per chunk: it is a few kB to zero.
+        .map_init(
+            Block::default,
+            |block, (c, ((loads, histories), closures))| {
+                let base = c * BOND_CHUNK;
+                let mut st = BondStats::default();
+                for start in (0..loads.len()).step_by(STAGE) {
+                    let len = STAGE.min(loads.len() - start);
+                    let constant = &constant[base + start..base + start + len];
+                    let loads = &mut loads[start..start + len];
+                    if !DAMAGE {
+                        Block::elastic_loads(constant, pos, rot, loads);
+                        continue;
+                    }
+                    let histories = &mut histories[start..start + len];
+                    block.kinematics(constant, pos, rot, opts.eq6_norm);
+                    let (onsets, laws) = (&onsets[base + start..], &laws[base + start..]);
+                    block.onsets(len, onsets, histories, opts, &mut st);
+                    block.damage_trials(laws);
+                    let closures = &mut closures[start..start + len];
+                    block.update::<CLOSURE>(
+                        (constant, pos, rot),
+                        histories,
+                        closures,
                         opts,
                         &mut st,
                     );
+                    block.write_loads(histories, loads);
                 }
-            }
-            st
-        })
+                st
+            },
+        )
         .collect_into_vec(out);
 }
 
+/// Quads of lanes in a block.
+const QUADS: usize = STAGE / 4;
+
 /// The bonds of a chunk are evaluated in blocks of [`STAGE`], each stage
-/// over the whole block before the next: the kinematics, intact loads and
-/// openings four at a time (SIMD lanes), the eq. 3 measure four at a time
-/// and the onset check per bond, the damage law of the bonds past onset four
-/// at a time, then each bond's damage update, closure and loads.
-/// Each bond sees exactly the operations of a bond-by-bond evaluation, in
-/// the same order (the statistics are summed in bond order per quantity),
-/// so the results do not depend on the blocking.
+/// over the whole block before the next: the kinematics, intact loads,
+/// openings, eq. 6 forces and stored energy four at a time (SIMD lanes), the
+/// eq. 3 measure four at a time and the onset check per bond, the damage law
+/// of the bonds past onset four at a time, each bond's damage update and
+/// closure, then the loads, `(1 - D)` times the intact ones four at a time
+/// (plus the closure loads of the bonds that have them).
+/// Each bond sees the same operations whatever the blocking and the thread
+/// count (the statistics are summed in bond order per quantity).
 struct Block {
-    kin: [BeamKinematics; STAGE],
-    intact: [BeamLoads; STAGE],
+    /// The intact beams' element loads, four bonds per entry.
+    intact: [ElementLoadsX4; QUADS],
     /// Openings `delta_I*` (eq. 4), `L_curve - L` and `R_beam |theta_t|` (eq. 5).
     delta_i: [f64; STAGE],
     delta_sb: [f64; STAGE],
     delta_t: [f64; STAGE],
+    /// The eq. 6 shear and bending forces of the intact beams.
+    shear_force: [f64; STAGE],
+    bending_force: [f64; STAGE],
+    /// Stored energy `psi0` of the intact beams.
+    psi0: [f64; STAGE],
     /// The bonds past onset, in block order, with their law inputs: the
     /// first `n_pending`.
     pending: [Pending; STAGE],
     n_pending: usize,
+    /// The closure loads of the bonds whose closure acts: the first `n_closure`.
+    closure: [(usize, ElementLoads); STAGE],
+    n_closure: usize,
 }
 
 /// A bond past onset: its index in the block and its law's inputs, then
@@ -189,13 +199,17 @@ struct Pending {
 impl Default for Block {
     fn default() -> Self {
         Block {
-            kin: [BeamKinematics::default(); STAGE],
-            intact: [BeamLoads::default(); STAGE],
+            intact: [ElementLoadsX4::default(); QUADS],
             delta_i: [0.0; STAGE],
             delta_sb: [0.0; STAGE],
             delta_t: [0.0; STAGE],
+            shear_force: [0.0; STAGE],
+            bending_force: [0.0; STAGE],
+            psi0: [0.0; STAGE],
             pending: [Pending::default(); STAGE],
             n_pending: 0,
+            closure: [(0, ElementLoads::default()); STAGE],
+            n_closure: 0,
         }
     }
 }
@@ -210,47 +224,47 @@ impl Block {
         rot: &[DMat3],
         loads: &mut [BondLoads],
     ) {
-        let quads = constant.len() / 4 * 4;
-        for q in (0..quads).step_by(4) {
-            let b = &constant[q..q + 4];
+        for (q, loads) in loads.chunks_mut(4).enumerate() {
+            let b = quad(constant, q);
             let kin = KinematicsX4::new(&quad_input(b, pos, rot));
-            let sections = [&b[0].section, &b[1].section, &b[2].section, &b[3].section];
-            let element = BeamLoadsX4::elastic(sections, &kin).element_loads(&kin);
-            for (load, (f1, t1, t2)) in loads[q..q + 4].iter_mut().zip(element) {
-                *load = BondLoads { f1, t: [t1, t2] };
-            }
-        }
-        for (load, b) in loads[quads..].iter_mut().zip(&constant[quads..]) {
-            let kin = bond_input(b, pos, rot).kinematics();
-            let intact = BeamLoads::elastic(&b.section, &kin);
-            *load = BondLoads::from_element_loads(&intact.element_loads(&kin));
+            let section =
+                SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
+            let element = BeamLoadsX4::elastic(&section, &kin).element_loads(&kin);
+            write_quad(&element, loads);
         }
     }
 
-    /// The block's kinematics, intact loads and openings (eq. 4-5), four
-    /// bonds at a time.
+    /// The block's kinematics, intact element loads, openings (eq. 4-5),
+    /// eq. 6 forces (`norm`: the rotation-invariant reading) and stored
+    /// energies, four bonds at a time.
     #[inline(always)]
-    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3]) {
-        let quads = constant.len() / 4 * 4;
-        for q in (0..quads).step_by(4) {
-            let b = &constant[q..q + 4];
+    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3], norm: bool) {
+        for q in 0..constant.len().div_ceil(4) {
+            let b = quad(constant, q);
             let kin = KinematicsX4::new(&quad_input(b, pos, rot));
-            let sections = [&b[0].section, &b[1].section, &b[2].section, &b[3].section];
-            BeamLoadsX4::elastic(sections, &kin).write(&mut self.intact[q..q + 4]);
-            kin.write(&mut self.kin[q..q + 4]);
-            let l0 = [0, 1, 2, 3].map(|l| b[l].section.l0);
-            let r_beam = [0, 1, 2, 3].map(|l| b[l].r_beam);
-            self.delta_i[q..q + 4].copy_from_slice(&kin.elongation(l0));
-            self.delta_sb[q..q + 4].copy_from_slice(&kin.curve_excess());
-            self.delta_t[q..q + 4].copy_from_slice(&kin.torsion_displacement(r_beam));
-        }
-        for (k, b) in constant.iter().enumerate().skip(quads) {
-            let kin = bond_input(b, pos, rot).kinematics();
-            self.intact[k] = BeamLoads::elastic(&b.section, &kin);
-            self.delta_i[k] = kin.elongation(b.section.l0);
-            self.delta_sb[k] = kin.curve_excess();
-            self.delta_t[k] = kin.torsion_displacement(b.r_beam);
-            self.kin[k] = kin;
+            let section =
+                SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
+            let intact = BeamLoadsX4::elastic(&section, &kin);
+            let (shear, bending) = if norm {
+                (intact.shear_force_norm(), intact.bending_force_norm(&kin))
+            } else {
+                (intact.shear_force(), intact.bending_force(&kin))
+            };
+            let lanes = 4 * q..4 * q + 4;
+            self.shear_force[lanes.clone()].copy_from_slice(&shear);
+            self.bending_force[lanes.clone()].copy_from_slice(&bending);
+            self.psi0[lanes.clone()].copy_from_slice(&elastic_energy_x4(&section, &kin));
+            let l0 = [
+                b[0].section.l0,
+                b[1].section.l0,
+                b[2].section.l0,
+                b[3].section.l0,
+            ];
+            self.delta_i[lanes.clone()].copy_from_slice(&kin.elongation(l0));
+            self.delta_sb[lanes.clone()].copy_from_slice(&kin.curve_excess());
+            let r_beam = [b[0].r_beam, b[1].r_beam, b[2].r_beam, b[3].r_beam];
+            self.delta_t[lanes].copy_from_slice(&kin.torsion_displacement(r_beam));
+            self.intact[q] = intact.element_loads(&kin);
         }
     }
 
@@ -288,7 +302,6 @@ impl Block {
             if state.damage >= 1.0 {
                 continue;
             }
-            let (delta_i, delta_sb, delta_t) = (self.delta_i[k], self.delta_sb[k], self.delta_t[k]);
             let (measure, kappa) = (measures[k], kappas[k]);
             st.law_evaluations += 1;
             let criticality = kappa / state.kappa_max.max(1.0);
@@ -300,21 +313,15 @@ impl Block {
             if onsets[k].before_onset(measure) {
                 continue;
             }
-            let (intact, length) = (&self.intact[k], self.kin[k].length);
-            let (shear_force, bending_force) = if opts.eq6_norm {
-                (intact.shear_force_norm(), intact.bending_force_norm(length))
-            } else {
-                (intact.shear_force(), intact.bending_force(length))
-            };
             self.n_pending += 1;
             self.pending[self.n_pending - 1] = Pending {
                 k,
-                delta_i,
+                delta_i: self.delta_i[k],
                 split: ModeIISplit {
-                    shear_force,
-                    bending_force,
-                    delta_shear_bending: delta_sb,
-                    delta_torsion: delta_t,
+                    shear_force: self.shear_force[k],
+                    bending_force: self.bending_force[k],
+                    delta_shear_bending: self.delta_sb[k],
+                    delta_torsion: self.delta_t[k],
                 },
                 kappa_before,
                 kappa,
@@ -323,7 +330,8 @@ impl Block {
         }
     }
 
-    /// `D_trial` (eq. 2-8) of the queued bonds, four at a time.
+    /// `D_trial` (eq. 2-8) of the queued bonds, four at a time (a short
+    /// last quad too).
     #[inline(always)]
     fn damage_trials(&mut self, laws: &[BondLaw]) {
         let input = |p: &Pending| {
@@ -336,112 +344,159 @@ impl Block {
             }
         };
         let pending = &mut self.pending[..self.n_pending];
-        let quads = pending.len() / 4 * 4;
-        for q in (0..quads).step_by(4) {
-            let p = &pending[q..q + 4];
-            let d = damage_trial_x4(&[input(&p[0]), input(&p[1]), input(&p[2]), input(&p[3])]);
-            for (p, d) in pending[q..q + 4].iter_mut().zip(d) {
+        let n = pending.len();
+        for q in 0..n.div_ceil(4) {
+            // A short last quad repeats its last bond in the missing lanes.
+            let p = |l: usize| input(&pending[(4 * q + l).min(n - 1)]);
+            let lanes = (n - 4 * q).min(4);
+            let d = damage_trial_lanes(&[p(0), p(1), p(2), p(3)], lanes);
+            for (p, d) in pending[4 * q..4 * q + lanes].iter_mut().zip(d) {
                 p.d_trial = d;
             }
         }
-        for p in &mut pending[quads..] {
-            p.d_trial = input(p).damage_trial();
+    }
+
+    /// Each bond's damage update (with its trial damage, past onset) and
+    /// closure (eq. 9-10): the closure loads of those whose closure acts.
+    #[inline(always)]
+    fn update<const CLOSURE: bool>(
+        &mut self,
+        (constant, pos, rot): (&[BondConst], &[DVec3], &[DMat3]),
+        histories: &mut [BondHistory],
+        closures: &mut [ClosureState],
+        opts: BondOptions,
+        st: &mut BondStats,
+    ) {
+        let mut pending = self.pending[..self.n_pending].iter().peekable();
+        self.n_closure = 0;
+        for (k, b) in constant.iter().enumerate() {
+            let state = &mut histories[k];
+            if let Some(p) = pending.next_if(|p| p.k == k) {
+                update_damage(state, p, self.psi0[k], st);
+            }
+            let d = state.damage;
+            // The closure model has nothing to do for a bond in tension with
+            // open lips, nor for an undamaged bond whose lips stay as they
+            // were: its lips closed with D_c = 0 (D never decreases), so it
+            // carries no closure load and releases nothing. Most bonds, most
+            // steps: their closure history is not even read.
+            let compressed = self.delta_i[k] < 0.0;
+            let closure_acts = if d > 0.0 {
+                compressed || state.closed
+            } else {
+                compressed != state.closed
+            };
+            if CLOSURE && closure_acts {
+                let model = ClosureModel {
+                    a_vorono: b.a_closure,
+                    moments: opts.moments,
+                    friction: opts.friction,
+                };
+                // Its kinematics again, scalar (bit-identical to the lanes):
+                // cheaper than keeping every bond's for the few that close.
+                let kin = bond_input(b, pos, rot).kinematics();
+                let closure = &mut closures[k];
+                let c = model.loads(&b.section, &kin, d, closure);
+                state.closed = closure.closed;
+                st.w_released += c.released;
+                st.w_friction += c.friction_work;
+                self.closure[self.n_closure] = (k, c.loads.element_loads(&kin));
+                self.n_closure += 1;
+            }
         }
     }
+
+    /// The block's loads (eq. 1, 9): `(1 - D)` times the intact element
+    /// loads, four bonds at a time, plus the closure loads.
+    #[inline(always)]
+    fn write_loads(&self, histories: &[BondHistory], loads: &mut [BondLoads]) {
+        let last = histories.len() - 1;
+        for (q, loads) in loads.chunks_mut(4).enumerate() {
+            // From the histories, each D alone: one vector load of four
+            // values just stored one by one would stall (no store forwarding).
+            let f = |l: usize| 1.0 - histories[(4 * q + l).min(last)].damage;
+            let factor = [f(0), f(1), f(2), f(3)];
+            write_quad(&self.intact[q].scaled(factor), loads);
+        }
+        for (k, c) in &self.closure[..self.n_closure] {
+            let load = &mut loads[*k];
+            load.f1 += c.f1;
+            load.t[0] += c.t1;
+            load.t[1] += c.t2;
+        }
+    }
+}
+
+/// The `q`-th four bonds of a block; past its end, the last bond again (the
+/// lanes of a short quad compute it and are not written back).
+#[inline(always)]
+fn quad(constant: &[BondConst], q: usize) -> [&BondConst; 4] {
+    let last = constant.len() - 1;
+    let at = |l: usize| &constant[(4 * q + l).min(last)];
+    [at(0), at(1), at(2), at(3)]
+}
+
+/// The first `loads.len()` (at most four) lanes of `element`, stored.
+#[inline(always)]
+fn write_quad(element: &ElementLoadsX4, loads: &mut [BondLoads]) {
+    for (load, (f1, t1, t2)) in loads.iter_mut().zip(element.lanes()) {
+        *load = BondLoads { f1, t: [t1, t2] };
+    }
+}
+
+/// The inputs of four bonds' kinematics (written out: `array::map` is not
+/// always inlined here).
+#[inline(always)]
+fn quad_input<'a>(
+    b: [&'a BondConst; 4],
+    pos: &'a [DVec3],
+    rot: &'a [DMat3],
+) -> [KinematicsInput<'a>; 4] {
+    [
+        bond_input(b[0], pos, rot),
+        bond_input(b[1], pos, rot),
+        bond_input(b[2], pos, rot),
+        bond_input(b[3], pos, rot),
+    ]
 }
 
 /// The inputs of one bond's kinematics.
 #[inline(always)]
-fn bond_input<'a>(b: &'a BondConst, pos: &[DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
+fn bond_input<'a>(b: &'a BondConst, pos: &'a [DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
     let (i, j) = (b.i as usize, b.j as usize);
     KinematicsInput {
         anchors: &b.anchors,
-        p1: pos[i],
+        p1: &pos[i],
         r1: &rot[i],
-        p2: pos[j],
+        p2: &pos[j],
         r2: &rot[j],
     }
 }
 
-/// The inputs of four bonds' kinematics.
+/// A bond's damage update with its trial damage (past onset; eq. 2-8) and
+/// the dissipation it books, `psi0` the intact beam's stored energy.
 #[inline(always)]
-fn quad_input<'a>(b: &'a [BondConst], pos: &[DVec3], rot: &'a [DMat3]) -> [KinematicsInput<'a>; 4] {
-    [0, 1, 2, 3].map(|l| bond_input(&b[l], pos, rot))
-}
-
-/// One bond's history for [`damaged_loads`]: `closure` is only read with
-/// closed lips (the cold part).
-struct BondRef<'a> {
-    b: &'a BondConst,
-    history: &'a mut BondHistory,
-    closure: &'a mut ClosureState,
-}
-
-/// Loads of one bond of a damage scene (eq. 1, 9-10), updating its damage
-/// with its trial damage `trial` (past onset; eq. 2-8) and its closure history.
-#[inline(always)]
-fn damaged_loads<const CLOSURE: bool>(
-    bond: BondRef,
-    kin: &BeamKinematics,
-    intact: &BeamLoads,
-    trial: Option<&Pending>,
-    opts: BondOptions,
-    st: &mut BondStats,
-) -> BondLoads {
-    let BondRef {
-        b,
-        history: state,
-        closure,
-    } = bond;
-    if let Some(p) = trial {
-        let d_prev = state.damage;
-        let mut d = d_prev.max(p.d_trial);
-        if d >= BROKEN_DAMAGE {
-            d = 1.0;
-            st.newly_broken += 1;
-        }
-        if d > d_prev {
-            // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
-            // independent of the current D when locked at closure), with
-            // psi0 taken between the last step and this one: for a beam
-            // of stiffness k, the work the Verlet step books (trapezoid)
-            // minus the change of (1 - D) k u^2/2 is k u_n u_(n+1) dD/2,
-            // not k u_(n+1)^2 dD/2. A bond whose damage grows was at its
-            // largest opening so far last step, so u_n/u_(n+1) is
-            // kappa_before/kappa. Without this the balance drifts by the
-            // opening increment per step (1.6 % at 100 x the paper's rate).
-            let psi0 = BeamEnergy::elastic(&b.section, kin).total();
-            let previous = (p.kappa_before / p.kappa).clamp(0.0, 1.0);
-            st.w_damage += psi0 * previous * (d - d_prev);
-            state.damage = d;
-        }
+fn update_damage(state: &mut BondHistory, p: &Pending, psi0: f64, st: &mut BondStats) {
+    let d_prev = state.damage;
+    let mut d = d_prev.max(p.d_trial);
+    if d >= BROKEN_DAMAGE {
+        d = 1.0;
+        st.newly_broken += 1;
     }
-    let d = state.damage;
-    let mut total = intact.scaled(1.0 - d);
-    // The closure model has nothing to do for a bond in tension with open
-    // lips, nor for an undamaged bond whose lips stay as they were: its lips
-    // closed with D_c = 0 (D never decreases), so it carries no closure load
-    // and releases nothing. Most bonds, most steps: their closure history
-    // is not even read.
-    let compressed = kin.length < b.section.l0;
-    let closure_acts = if d > 0.0 {
-        compressed || state.closed
-    } else {
-        compressed != state.closed
-    };
-    if CLOSURE && closure_acts {
-        let model = ClosureModel {
-            a_vorono: b.a_closure,
-            moments: opts.moments,
-            friction: opts.friction,
-        };
-        let c = model.loads(&b.section, kin, d, closure);
-        state.closed = closure.closed;
-        st.w_released += c.released;
-        st.w_friction += c.friction_work;
-        total = total + c.loads;
+    if d > d_prev {
+        // Dissipation = -dpsi/dD dD with psi = (1 - D) psi0 (+ closure,
+        // independent of the current D when locked at closure), with
+        // psi0 taken between the last step and this one: for a beam
+        // of stiffness k, the work the Verlet step books (trapezoid)
+        // minus the change of (1 - D) k u^2/2 is k u_n u_(n+1) dD/2,
+        // not k u_(n+1)^2 dD/2. A bond whose damage grows was at its
+        // largest opening so far last step, so u_n/u_(n+1) is
+        // kappa_before/kappa. Without this the balance drifts by the
+        // opening increment per step (1.6 % at 100 x the paper's rate).
+        let previous = (p.kappa_before / p.kappa).clamp(0.0, 1.0);
+        st.w_damage += psi0 * previous * (d - d_prev);
+        state.damage = d;
     }
-    BondLoads::from_element_loads(&total.element_loads(kin))
 }
 
 /// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
