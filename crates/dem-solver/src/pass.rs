@@ -3,8 +3,9 @@
 //! * [`bond_pass`]: per bond, kinematics, damage law, closure and the loads on
 //!   both ends, written to the bond (no shared accumulation). The bonds of a
 //!   chunk go through it in blocks of 16, stage by stage, with the
-//!   kinematics, intact loads, onset check and damage law of four bonds at
-//!   a time in SIMD lanes (bit-identical to the scalar code).
+//!   kinematics, intact loads, onset check, damage law and the `(1 - D)`
+//!   loads of four bonds at a time in SIMD lanes (each lane bit-identical
+//!   to the scalar functions).
 //! * [`element_pass`]: per element, gather of its bonds' loads in a fixed
 //!   order, then velocity Verlet (MODEL.md section 5) with damping.
 //!
