@@ -131,9 +131,10 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
                         continue;
                     }
                     let histories = &mut histories[start..start + len];
-                    block.kinematics(constant, pos, rot, opts.eq6_norm);
-                    let (onsets, laws) = (&onsets[base + start..], &laws[base + start..]);
-                    block.onsets(len, onsets, histories, opts, &mut st);
+                    let onsets = &onsets[base + start..base + start + len];
+                    block.kinematics(constant, onsets, pos, rot, opts.eq6_norm);
+                    let laws = &laws[base + start..];
+                    block.onsets(onsets, histories, opts, &mut st);
                     block.damage_trials(laws);
                     let closures = &mut closures[start..start + len];
                     block.update::<CLOSURE>(
@@ -156,11 +157,12 @@ const QUADS: usize = STAGE / 4;
 
 /// The bonds of a chunk are evaluated in blocks of [`STAGE`], each stage
 /// over the whole block before the next: the kinematics, intact loads,
-/// openings, eq. 6 forces and stored energy four at a time (SIMD lanes), the
-/// eq. 3 measure four at a time and the onset check per bond, the damage law
-/// of the bonds past onset four at a time, each bond's damage update and
-/// closure, then the loads, `(1 - D)` times the intact ones four at a time
-/// (plus the closure loads of the bonds that have them).
+/// openings and eq. 3 measure four at a time (SIMD lanes; the eq. 6 forces
+/// and stored energy too where a bond of the four is past onset), the onset
+/// check per bond, the damage law of the bonds past onset four at a time,
+/// each bond's damage update and closure, then the loads, `(1 - D)` times
+/// the intact ones four at a time (plus the closure loads of the bonds that
+/// have them).
 /// Each bond sees the same operations whatever the blocking and the thread
 /// count (the statistics are summed in bond order per quantity).
 struct Block {
@@ -170,10 +172,14 @@ struct Block {
     delta_i: [f64; STAGE],
     delta_sb: [f64; STAGE],
     delta_t: [f64; STAGE],
-    /// The eq. 6 shear and bending forces of the intact beams.
+    /// The eq. 3 measure and `kappa`, its square root.
+    measure: [f64; STAGE],
+    kappa: [f64; STAGE],
+    /// The eq. 6 shear and bending forces of the intact beams (set for the
+    /// quads with a bond past onset).
     shear_force: [f64; STAGE],
     bending_force: [f64; STAGE],
-    /// Stored energy `psi0` of the intact beams.
+    /// Stored energy `psi0` of the intact beams (as the eq. 6 forces).
     psi0: [f64; STAGE],
     /// The bonds past onset, in block order, with their law inputs: the
     /// first `n_pending`.
@@ -204,6 +210,8 @@ impl Default for Block {
             delta_i: [0.0; STAGE],
             delta_sb: [0.0; STAGE],
             delta_t: [0.0; STAGE],
+            measure: [0.0; STAGE],
+            kappa: [0.0; STAGE],
             shear_force: [0.0; STAGE],
             bending_force: [0.0; STAGE],
             psi0: [0.0; STAGE],
@@ -235,36 +243,55 @@ impl Block {
         }
     }
 
-    /// The block's kinematics, intact element loads, openings (eq. 4-5),
-    /// eq. 6 forces (`norm`: the rotation-invariant reading) and stored
-    /// energies, four bonds at a time.
+    /// The block's kinematics, intact element loads, openings (eq. 4-5) and
+    /// eq. 3 measure, four bonds at a time; for the quads with a bond past
+    /// onset also the eq. 6 forces (`norm`: the rotation-invariant reading)
+    /// and stored energies, which only the law and the dissipation read.
     #[inline(always)]
-    fn kinematics(&mut self, constant: &[BondConst], pos: &[DVec3], rot: &[DMat3], norm: bool) {
+    fn kinematics(
+        &mut self,
+        constant: &[BondConst],
+        onsets: &[OnsetCriterion],
+        pos: &[DVec3],
+        rot: &[DMat3],
+        norm: bool,
+    ) {
         for q in 0..constant.len().div_ceil(4) {
             let b = quad(constant, q);
             let kin = KinematicsX4::new(&quad_input(b, pos, rot));
             let section =
                 SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
             let intact = BeamLoadsX4::elastic(&section, &kin);
-            let (shear, bending) = if norm {
-                (intact.shear_force_norm(), intact.bending_force_norm(&kin))
-            } else {
-                (intact.shear_force(), intact.bending_force(&kin))
-            };
-            let lanes = 4 * q..4 * q + 4;
-            self.shear_force[lanes.clone()].copy_from_slice(&shear);
-            self.bending_force[lanes.clone()].copy_from_slice(&bending);
-            self.psi0[lanes.clone()].copy_from_slice(&elastic_energy_x4(&section, &kin));
             let l0 = [
                 b[0].section.l0,
                 b[1].section.l0,
                 b[2].section.l0,
                 b[3].section.l0,
             ];
-            self.delta_i[lanes.clone()].copy_from_slice(&kin.elongation(l0));
-            self.delta_sb[lanes.clone()].copy_from_slice(&kin.curve_excess());
             let r_beam = [b[0].r_beam, b[1].r_beam, b[2].r_beam, b[3].r_beam];
-            self.delta_t[lanes].copy_from_slice(&kin.torsion_displacement(r_beam));
+            let (delta_i, delta_sb) = (kin.elongation(l0), kin.curve_excess());
+            let delta_t = kin.torsion_displacement(r_beam);
+            // The eq. 3 measure and kappa = delta_m / delta_em, the
+            // normalised opening.
+            let o = quad(onsets, q);
+            let delta_ii = [0, 1, 2, 3].map(|l| delta_sb[l] + delta_t[l]);
+            let (measure, kappa) = onset_x4(o, delta_i, delta_ii);
+            let lanes = 4 * q..4 * q + 4;
+            if (0..4).any(|l| !o[l].before_onset(measure[l])) {
+                let (shear, bending) = if norm {
+                    (intact.shear_force_norm(), intact.bending_force_norm(&kin))
+                } else {
+                    (intact.shear_force(), intact.bending_force(&kin))
+                };
+                self.shear_force[lanes.clone()].copy_from_slice(&shear);
+                self.bending_force[lanes.clone()].copy_from_slice(&bending);
+                self.psi0[lanes.clone()].copy_from_slice(&elastic_energy_x4(&section, &kin));
+            }
+            self.delta_i[lanes.clone()].copy_from_slice(&delta_i);
+            self.delta_sb[lanes.clone()].copy_from_slice(&delta_sb);
+            self.delta_t[lanes.clone()].copy_from_slice(&delta_t);
+            self.measure[lanes.clone()].copy_from_slice(&measure);
+            self.kappa[lanes].copy_from_slice(&kappa);
             self.intact[q] = intact.element_loads(&kin);
         }
     }
@@ -275,35 +302,17 @@ impl Block {
     #[inline(always)]
     fn onsets(
         &mut self,
-        n: usize,
         onsets: &[OnsetCriterion],
         histories: &mut [BondHistory],
         opts: BondOptions,
         st: &mut BondStats,
     ) {
-        // The eq. 3 measure and kappa = delta_m / delta_em, the normalised
-        // opening, four bonds at a time.
-        let (mut measures, mut kappas) = ([0.0; STAGE], [0.0; STAGE]);
-        let quads = n / 4 * 4;
-        for q in (0..quads).step_by(4) {
-            let delta_ii = [0, 1, 2, 3].map(|l| self.delta_sb[q + l] + self.delta_t[q + l]);
-            let o = &onsets[q..q + 4];
-            let delta_i = [0, 1, 2, 3].map(|l| self.delta_i[q + l]);
-            let (m, kappa) = onset_x4([&o[0], &o[1], &o[2], &o[3]], delta_i, delta_ii);
-            measures[q..q + 4].copy_from_slice(&m);
-            kappas[q..q + 4].copy_from_slice(&kappa);
-        }
-        for k in quads..n {
-            measures[k] = onsets[k].measure(self.delta_i[k], self.delta_sb[k] + self.delta_t[k]);
-            kappas[k] = measures[k].sqrt();
-        }
         self.n_pending = 0;
-        for k in 0..n {
-            let state = &mut histories[k];
+        for (k, state) in histories.iter_mut().enumerate() {
             if state.damage >= 1.0 {
                 continue;
             }
-            let (measure, kappa) = (measures[k], kappas[k]);
+            let (measure, kappa) = (self.measure[k], self.kappa[k]);
             st.law_evaluations += 1;
             let criticality = kappa / state.kappa_max.max(1.0);
             let kappa_before = state.kappa_max;
@@ -428,12 +437,12 @@ impl Block {
     }
 }
 
-/// The `q`-th four bonds of a block; past its end, the last bond again (the
-/// lanes of a short quad compute it and are not written back).
+/// The `q`-th four entries of a block's slice; past its end, the last
+/// again (the lanes of a short quad compute it and are not written back).
 #[inline(always)]
-fn quad(constant: &[BondConst], q: usize) -> [&BondConst; 4] {
-    let last = constant.len() - 1;
-    let at = |l: usize| &constant[(4 * q + l).min(last)];
+fn quad<T>(of: &[T], q: usize) -> [&T; 4] {
+    let last = of.len() - 1;
+    let at = |l: usize| &of[(4 * q + l).min(last)];
     [at(0), at(1), at(2), at(3)]
 }
 
