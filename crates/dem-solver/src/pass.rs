@@ -819,12 +819,14 @@ fn update_element(
         l = l1;
         st.w_damping_start += w;
         *s.l = l;
-        // Implicit-midpoint orientation update (one predictor), body frame.
+        // Implicit-midpoint orientation update (one predictor), body frame:
+        // q_mid = q exp(w_body h), and the body view of l at q_mid is
+        // q_mid^-1 l = exp(w_body h)^-1 (R^T l), without forming q_mid.
         let q = *s.q;
-        let w_body = (s.r.transpose() * l) * inv_inertia;
-        let q_mid = q * quat_exp(w_body * h);
-        let w_mid = (q_mid.inverse() * l) * inv_inertia;
-        let q_new = (q * quat_exp(w_mid * ctx.dt)).normalize();
+        let l_body = s.r.transpose() * l;
+        let half_turn = quat_exp((l_body * inv_inertia) * h);
+        let w_mid = (half_turn.inverse() * l_body) * inv_inertia;
+        let q_new = renormalized(q * quat_exp(w_mid * ctx.dt));
         *s.q = q_new;
         *s.r = DMat3::from_quat(q_new);
     } else {
@@ -883,6 +885,15 @@ fn quat_exp(phi: DVec3) -> DQuat {
     } else {
         DQuat::from_scaled_axis(phi)
     }
+}
+
+/// `q / |q|` for a `q` within round-off of unit length (a product of unit
+/// quaternions): one Newton step on `1 / |q|`, `q (3 - |q|^2) / 2`, whose
+/// error is the square of `|q|^2 - 1`, without the square root and the
+/// division.
+#[inline(always)]
+fn renormalized(q: DQuat) -> DQuat {
+    q * (0.5 * (3.0 - q.length_squared()))
 }
 
 #[inline(always)]
@@ -959,6 +970,24 @@ pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn renormalized_is_unit_to_round_off() {
+        for k in 0..200 {
+            let a = k as f64 * 0.37;
+            let q = DQuat::from_axis_angle(DVec3::new(a.sin(), a.cos(), 0.3).normalize(), a);
+            // Off unit length by up to a few hundred ulps, as a product
+            // of unit quaternions drifts.
+            let off = q * (1.0 + (k as f64 - 100.0) * 1e-14);
+            let r = renormalized(off);
+            assert!(
+                (r.length() - 1.0).abs() <= 4.0 * f64::EPSILON,
+                "{k}: {}",
+                r.length()
+            );
+            assert!((r - q).length() <= 8.0 * f64::EPSILON, "{k}");
+        }
+    }
 
     #[test]
     fn quat_exp_series_matches_the_exponential() {
