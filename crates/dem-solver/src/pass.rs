@@ -429,10 +429,7 @@ impl Block {
             write_quad(&self.intact[q].scaled(factor), loads);
         }
         for (k, c) in &self.closure[..self.n_closure] {
-            let load = &mut loads[*k];
-            load.f1 += c.f1;
-            load.t[0] += c.t1;
-            load.t[1] += c.t2;
+            loads[*k].add(c);
         }
     }
 }
@@ -450,7 +447,7 @@ fn quad<T>(of: &[T], q: usize) -> [&T; 4] {
 #[inline(always)]
 fn write_quad(element: &ElementLoadsX4, loads: &mut [BondLoads]) {
     for (load, (f1, t1, t2)) in loads.iter_mut().zip(element.lanes()) {
-        *load = BondLoads { f1, t: [t1, t2] };
+        *load = BondLoads::new(f1, t1, t2);
     }
 }
 
@@ -845,10 +842,9 @@ fn gather(adj: &Adjacency, loads: &[BondLoads], e: usize) -> (DVec3, DVec3) {
     let mut f = DVec3::ZERO;
     let mut t = DVec3::ZERO;
     for &entry in adj.of(e) {
-        let b = &loads[(entry >> 1) as usize];
-        let side = (entry & 1) as usize;
-        f += b.force(side);
-        t += b.t[side];
+        let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
+        f += side.force;
+        t += side.torque;
     }
     (f, t)
 }
@@ -960,7 +956,7 @@ pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
                 let d = el.position[b.j as usize] - el.position[b.i as usize];
-                w += dem_closure::prestress::bond_virial(d, -bonds.loads[k].f1) * 0.5;
+                w += dem_closure::prestress::bond_virial(d, -bonds.loads[k].f1()) * 0.5;
             }
             dem_closure::prestress::symmetric(w) * (1.0 / volume[e])
         })

@@ -846,7 +846,7 @@ impl Simulation {
             .map(|&entry| {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
-                let f = bonds.loads[k].f1.length();
+                let f = bonds.loads[k].f1().length();
                 let st = bonds.state(k);
                 (
                     if f.is_finite() { f } else { f64::INFINITY },

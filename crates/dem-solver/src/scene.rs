@@ -188,45 +188,76 @@ pub struct BondState {
     pub closure: ClosureState,
 }
 
+/// One element's share of a bond's loads, world frame: the record the
+/// gather adds for one adjacency entry (48 bytes, read whole).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SideLoads {
+    /// Force on the element (N).
+    pub force: DVec3,
+    /// Torque on the element about its centre (N m).
+    pub torque: DVec3,
+}
+
 /// World-frame loads of one bond on its two elements, as the bond pass
-/// stores them for the gather: the force on element 2 is `-f1` (action =
-/// reaction, [`ElementLoads::f2`]), so it is not stored (72 bytes, not 96).
+/// stores them for the gather: indexed by the side of an adjacency entry
+/// (0: element 1, 1: element 2), `side[1].force = -side[0].force` (action =
+/// reaction). Each side is stored whole (96 bytes, not the 72 that `f1`,
+/// `t1`, `t2` need), so that the gather reads one record per entry and
+/// applies no sign.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondLoads {
-    /// Force on element 1 (N); element 2 gets `-f1`.
-    pub f1: DVec3,
-    /// Torques on element 1 and element 2 about their centres (N m),
-    /// indexed by the side of an adjacency entry.
-    pub t: [DVec3; 2],
+    /// The loads on element 1 and on element 2.
+    pub side: [SideLoads; 2],
 }
 
 impl BondLoads {
-    /// `+1` for side 0 (element 1), `-1` for side 1: `f1 * SIGN[side]` is
-    /// the force on that side, bit for bit the `f2 = -f1` of [`ElementLoads`].
-    pub const SIGN: [f64; 2] = [1.0, -1.0];
-
-    /// The compact form of [`ElementLoads`].
+    /// The loads of force `f1` on element 1 (`-f1` on element 2) and
+    /// torques `t1`, `t2`.
     #[inline(always)]
-    pub fn from_element_loads(e: &ElementLoads) -> Self {
+    pub fn new(f1: DVec3, t1: DVec3, t2: DVec3) -> Self {
         BondLoads {
-            f1: e.f1,
-            t: [e.t1, e.t2],
+            side: [
+                SideLoads {
+                    force: f1,
+                    torque: t1,
+                },
+                SideLoads {
+                    force: -f1,
+                    torque: t2,
+                },
+            ],
         }
     }
 
-    /// Force on the element of `side` (0: element 1, 1: element 2).
+    /// The stored form of [`ElementLoads`].
     #[inline(always)]
-    pub fn force(&self, side: usize) -> DVec3 {
-        self.f1 * Self::SIGN[side]
+    pub fn from_element_loads(e: &ElementLoads) -> Self {
+        Self::new(e.f1, e.t1, e.t2)
+    }
+
+    /// Force on element 1 (N).
+    #[inline(always)]
+    pub fn f1(&self) -> DVec3 {
+        self.side[0].force
+    }
+
+    /// Adds `e` (e.g. a closure model's loads) to both sides.
+    #[inline(always)]
+    pub fn add(&mut self, e: &ElementLoads) {
+        // -(a + b) = -a + -b exactly: side 1 stays -side 0.
+        self.side[0].force += e.f1;
+        self.side[1].force += -e.f1;
+        self.side[0].torque += e.t1;
+        self.side[1].torque += e.t2;
     }
 
     /// The loads on both elements.
     pub fn element_loads(&self) -> ElementLoads {
         ElementLoads {
-            f1: self.f1,
-            t1: self.t[0],
-            f2: -self.f1,
-            t2: self.t[1],
+            f1: self.side[0].force,
+            t1: self.side[0].torque,
+            f2: self.side[1].force,
+            t2: self.side[1].torque,
         }
     }
 }
