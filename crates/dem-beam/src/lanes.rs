@@ -242,11 +242,12 @@ impl KinematicsX4 {
         }
     }
 
-    /// [`BeamKinematics::elongation`] of the four bonds (rest lengths `l0`).
+    /// [`BeamKinematics::elongation`] of the four bonds (rest lengths those
+    /// of `section`).
     #[inline(always)]
     #[must_use]
-    pub fn elongation(&self, l0: [f64; 4]) -> [f64; 4] {
-        (self.length - f64x4::from(l0)).to_array()
+    pub fn elongation(&self, section: &SectionX4) -> [f64; 4] {
+        (self.length - section.l0).to_array()
     }
 
     /// [`BeamKinematics::curve_excess`] of the four bonds.

@@ -112,7 +112,7 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
     let psi0 = elastic_energy_x4(&section, &lanes);
     let factor = [0.25, 1.0, 0.0, 0.7];
     let scaled = loads.element_loads(&lanes).scaled(factor).lanes();
-    let elongation = lanes.elongation([0, 1, 2, 3].map(|l| bonds[l].section.l0));
+    let elongation = lanes.elongation(&section);
     let curve = lanes.curve_excess();
     let torsion = lanes.torsion_displacement([0, 1, 2, 3].map(|l| bonds[l].r_beam));
     for (l, b) in quad.iter().enumerate() {

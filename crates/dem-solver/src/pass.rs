@@ -262,14 +262,8 @@ impl Block {
             let section =
                 SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
             let intact = BeamLoadsX4::elastic(&section, &kin);
-            let l0 = [
-                b[0].section.l0,
-                b[1].section.l0,
-                b[2].section.l0,
-                b[3].section.l0,
-            ];
             let r_beam = [b[0].r_beam, b[1].r_beam, b[2].r_beam, b[3].r_beam];
-            let (delta_i, delta_sb) = (kin.elongation(l0), kin.curve_excess());
+            let (delta_i, delta_sb) = (kin.elongation(&section), kin.curve_excess());
             let delta_t = kin.torsion_displacement(r_beam);
             // The eq. 3 measure and kappa = delta_m / delta_em, the
             // normalised opening.
