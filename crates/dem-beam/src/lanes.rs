@@ -425,14 +425,15 @@ impl SectionX4 {
                 g(sections[3]),
             ])
         };
+        let l0 = s(|s| s.l0);
         SectionX4 {
             e: s(|s| s.e),
             g: s(|s| s.g),
             area: s(|s| s.area),
             i: s(|s| s.i),
             j: s(|s| s.j),
-            l0: s(|s| s.l0),
-            inv_l0: f64x4::splat(1.0) / s(|s| s.l0),
+            l0,
+            inv_l0: f64x4::splat(1.0) / l0,
         }
     }
 }

@@ -229,12 +229,6 @@ impl BondLoads {
         }
     }
 
-    /// The stored form of [`ElementLoads`].
-    #[inline(always)]
-    pub fn from_element_loads(e: &ElementLoads) -> Self {
-        Self::new(e.f1, e.t1, e.t2)
-    }
-
     /// Force on element 1 (N).
     #[inline(always)]
     pub fn f1(&self) -> DVec3 {
