@@ -181,26 +181,18 @@ struct Block {
     bending_force: [f64; STAGE],
     /// Stored energy `psi0` of the intact beams (as the eq. 6 forces).
     psi0: [f64; STAGE],
-    /// The bonds past onset, in block order, with their law inputs: the
-    /// first `n_pending`.
-    pending: [Pending; STAGE],
+    /// `kappa_max` of each bond before this step (eq. 3 units).
+    kappa_before: [f64; STAGE],
+    /// The bonds past onset, in block order (their index in the block),
+    /// and their trial damage: the first `n_pending`. Appended without a
+    /// branch: whether a bond is past onset is as good as random along the
+    /// bonds, a branch on it a misprediction every few bonds.
+    pending: [usize; STAGE],
+    d_trial: [f64; STAGE],
     n_pending: usize,
     /// The closure loads of the bonds whose closure acts: the first `n_closure`.
     closure: [(usize, ElementLoads); STAGE],
     n_closure: usize,
-}
-
-/// A bond past onset: its index in the block and its law's inputs, then
-/// its trial damage.
-#[derive(Clone, Copy, Default)]
-struct Pending {
-    k: usize,
-    delta_i: f64,
-    split: ModeIISplit,
-    /// `kappa_max` before this step and `kappa` now (eq. 3 units).
-    kappa_before: f64,
-    kappa: f64,
-    d_trial: f64,
 }
 
 impl Default for Block {
@@ -215,7 +207,9 @@ impl Default for Block {
             shear_force: [0.0; STAGE],
             bending_force: [0.0; STAGE],
             psi0: [0.0; STAGE],
-            pending: [Pending::default(); STAGE],
+            kappa_before: [0.0; STAGE],
+            pending: [0; STAGE],
+            d_trial: [0.0; STAGE],
             n_pending: 0,
             closure: [(0, ElementLoads::default()); STAGE],
             n_closure: 0,
@@ -291,8 +285,7 @@ impl Block {
     }
 
     /// The eq. 3 onset check of each bond (and its criticality and
-    /// `kappa_max`); the bonds past onset are queued for the law with their
-    /// eq. 6 split.
+    /// `kappa_max`); the bonds past onset are queued for the law.
     #[inline(always)]
     fn onsets(
         &mut self,
@@ -309,28 +302,14 @@ impl Block {
             let (measure, kappa) = (self.measure[k], self.kappa[k]);
             st.law_evaluations += 1;
             let criticality = kappa / state.kappa_max.max(1.0);
-            let kappa_before = state.kappa_max;
+            self.kappa_before[k] = state.kappa_max;
             state.kappa_max = state.kappa_max.max(kappa);
             st.criticality = st.criticality.max(criticality);
             st.critical_bonds += u64::from(criticality >= opts.critical);
-            // Inside the eq. 3 ellipse D_trial is exactly 0: skip the mixed law.
-            if onsets[k].before_onset(measure) {
-                continue;
-            }
-            self.n_pending += 1;
-            self.pending[self.n_pending - 1] = Pending {
-                k,
-                delta_i: self.delta_i[k],
-                split: ModeIISplit {
-                    shear_force: self.shear_force[k],
-                    bending_force: self.bending_force[k],
-                    delta_shear_bending: self.delta_sb[k],
-                    delta_torsion: self.delta_t[k],
-                },
-                kappa_before,
-                kappa,
-                d_trial: 0.0,
-            };
+            // Inside the eq. 3 ellipse D_trial is exactly 0: the mixed law
+            // is skipped (the entry written here is overwritten by the next).
+            self.pending[self.n_pending] = k;
+            self.n_pending += usize::from(!onsets[k].before_onset(measure));
         }
     }
 
@@ -338,30 +317,33 @@ impl Block {
     /// last quad too).
     #[inline(always)]
     fn damage_trials(&mut self, laws: &[BondLaw]) {
-        let input = |p: &Pending| {
-            let law = &laws[p.k];
+        let input = |k: usize| {
+            let law = &laws[k];
             LawInput {
                 law: &law.law,
                 mode_ii: &law.mode_ii,
-                delta_i: p.delta_i,
-                split: p.split,
+                delta_i: self.delta_i[k],
+                split: ModeIISplit {
+                    shear_force: self.shear_force[k],
+                    bending_force: self.bending_force[k],
+                    delta_shear_bending: self.delta_sb[k],
+                    delta_torsion: self.delta_t[k],
+                },
             }
         };
-        let pending = &mut self.pending[..self.n_pending];
-        let n = pending.len();
+        let n = self.n_pending;
         for q in 0..n.div_ceil(4) {
             // A short last quad repeats its last bond in the missing lanes.
-            let p = |l: usize| input(&pending[(4 * q + l).min(n - 1)]);
+            let p = |l: usize| input(self.pending[(4 * q + l).min(n - 1)]);
             let lanes = (n - 4 * q).min(4);
             let d = damage_trial_lanes(&[p(0), p(1), p(2), p(3)], lanes);
-            for (p, d) in pending[4 * q..4 * q + lanes].iter_mut().zip(d) {
-                p.d_trial = d;
-            }
+            self.d_trial[4 * q..4 * q + lanes].copy_from_slice(&d[..lanes]);
         }
     }
 
-    /// Each bond's damage update (with its trial damage, past onset) and
-    /// closure (eq. 9-10): the closure loads of those whose closure acts.
+    /// The damage update of the bonds past onset (with their trial
+    /// damage), then each bond's closure (eq. 9-10): the closure loads of
+    /// those whose closure acts.
     #[inline(always)]
     fn update<const CLOSURE: bool>(
         &mut self,
@@ -371,26 +353,28 @@ impl Block {
         opts: BondOptions,
         st: &mut BondStats,
     ) {
-        let mut pending = self.pending[..self.n_pending].iter().peekable();
+        let pending = self.pending[..self.n_pending].iter();
+        for (&k, &d_trial) in pending.zip(&self.d_trial) {
+            let kappa = (self.kappa_before[k], self.kappa[k]);
+            update_damage(&mut histories[k], d_trial, kappa, self.psi0[k], st);
+        }
         self.n_closure = 0;
+        if !CLOSURE {
+            return;
+        }
         for (k, b) in constant.iter().enumerate() {
             let state = &mut histories[k];
-            if let Some(p) = pending.next_if(|p| p.k == k) {
-                update_damage(state, p, self.psi0[k], st);
-            }
             let d = state.damage;
             // The closure model has nothing to do for a bond in tension with
             // open lips, nor for an undamaged bond whose lips stay as they
             // were: its lips closed with D_c = 0 (D never decreases), so it
             // carries no closure load and releases nothing. Most bonds, most
-            // steps: their closure history is not even read.
-            let compressed = self.delta_i[k] < 0.0;
-            let closure_acts = if d > 0.0 {
-                compressed || state.closed
-            } else {
-                compressed != state.closed
-            };
-            if CLOSURE && closure_acts {
+            // steps: their closure history is not even read. Written
+            // without branches (`&`, `|` on bools): `d > 0` and the sign
+            // of the opening are as good as random along the bonds.
+            let (compressed, closed) = (self.delta_i[k] < 0.0, state.closed);
+            let closure_acts = (closed & ((d > 0.0) | !compressed)) | (!closed & compressed);
+            if closure_acts {
                 let model = ClosureModel {
                     a_vorono: b.a_closure,
                     moments: opts.moments,
@@ -475,11 +459,18 @@ fn bond_input<'a>(b: &'a BondConst, pos: &'a [DVec3], rot: &'a [DMat3]) -> Kinem
 }
 
 /// A bond's damage update with its trial damage (past onset; eq. 2-8) and
-/// the dissipation it books, `psi0` the intact beam's stored energy.
+/// the dissipation it books: `kappa` its `kappa_max` before this step and
+/// its normalised opening now, `psi0` the intact beam's stored energy.
 #[inline(always)]
-fn update_damage(state: &mut BondHistory, p: &Pending, psi0: f64, st: &mut BondStats) {
+fn update_damage(
+    state: &mut BondHistory,
+    d_trial: f64,
+    (kappa_before, kappa): (f64, f64),
+    psi0: f64,
+    st: &mut BondStats,
+) {
     let d_prev = state.damage;
-    let mut d = d_prev.max(p.d_trial);
+    let mut d = d_prev.max(d_trial);
     if d >= BROKEN_DAMAGE {
         d = 1.0;
         st.newly_broken += 1;
@@ -494,7 +485,7 @@ fn update_damage(state: &mut BondHistory, p: &Pending, psi0: f64, st: &mut BondS
         // largest opening so far last step, so u_n/u_(n+1) is
         // kappa_before/kappa. Without this the balance drifts by the
         // opening increment per step (1.6 % at 100 x the paper's rate).
-        let previous = (p.kappa_before / p.kappa).clamp(0.0, 1.0);
+        let previous = (kappa_before / kappa).clamp(0.0, 1.0);
         st.w_damage += psi0 * previous * (d - d_prev);
         state.damage = d;
     }
