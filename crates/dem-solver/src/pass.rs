@@ -110,8 +110,8 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
     let (pos, rot) = (&el.position[..], &el.rotation[..]);
     let constant = &bonds.constant[..];
     let (onsets, laws) = (&bonds.onset[..], &bonds.law[..]);
-    bonds
-        .loads
+    // Without the zero record past the last bond.
+    bonds.loads[..constant.len()]
         .par_chunks_mut(BOND_CHUNK)
         .zip(bonds.history.par_chunks_mut(BOND_CHUNK))
         .zip(bonds.closure.par_chunks_mut(BOND_CHUNK))
@@ -821,15 +821,19 @@ fn update_element(
 
 /// Force and torque of element `e`'s bonds, summed in the adjacency's fixed
 /// order. Branch free: which end an entry is follows no pattern the
-/// predictor learns.
+/// predictor learns, and neither does the number of bonds of the next
+/// element: the padded row is summed in whole groups of four, most rows
+/// two (adding the zero record's `+0.0` leaves the sum's bits as they are).
 #[inline(always)]
 fn gather(adj: &Adjacency, loads: &[BondLoads], e: usize) -> (DVec3, DVec3) {
     let mut f = DVec3::ZERO;
     let mut t = DVec3::ZERO;
-    for &entry in adj.of(e) {
-        let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
-        f += side.force;
-        t += side.torque;
+    for group in adj.padded(e).chunks_exact(Adjacency::GROUP) {
+        for &entry in group {
+            let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
+            f += side.force;
+            t += side.torque;
+        }
     }
     (f, t)
 }
@@ -968,6 +972,69 @@ mod tests {
             );
             assert!((r - q).length() <= 8.0 * f64::EPSILON, "{k}");
         }
+    }
+
+    #[test]
+    fn gather_sums_each_row_in_order_whatever_its_length() {
+        // Element 0 bonded to 1..=10 (three groups), 2..=10 once (the
+        // two groups of a short row), 11 to nothing.
+        let q = DQuat::IDENTITY;
+        let section = dem_beam::BeamSection::circular(30e9, 0.2, 1e-3, 1e-2);
+        let bond = |i: u32, j: u32| crate::scene::BondConst {
+            i,
+            j,
+            anchors: dem_beam::BondAnchors::new(DVec3::ZERO, q, DVec3::X, q),
+            section,
+            r_beam: 1e-3,
+            a_closure: section.area,
+        };
+        let mut constant: Vec<_> = (1..=10).map(|j| bond(0, j)).collect();
+        constant.push(bond(1, 2));
+        let adj = Adjacency::build(12, &constant);
+        let v = |k: usize, c: f64| DVec3::new(k as f64 + c, 0.1 * c - k as f64, 1e-3 * c);
+        let mut loads: Vec<_> = (0..constant.len())
+            .map(|k| BondLoads::new(v(k, 0.3), v(k, 1.7), v(k, -2.9)))
+            .collect();
+        loads.push(BondLoads::default());
+        let zero = (constant.len() as u32) << 1;
+        for e in 0..12 {
+            let row = adj.of(e);
+            let mut ends: Vec<_> = (0..constant.len())
+                .flat_map(|k| {
+                    let b = &constant[k];
+                    [(b.i, 0), (b.j, 1)].map(|(el, side)| (el, ((k as u32) << 1) | side))
+                })
+                .filter(|&(el, _)| el as usize == e)
+                .map(|(_, entry)| entry)
+                .collect();
+            ends.sort();
+            assert_eq!(row, &ends[..], "element {e}: its bonds, in bond order");
+            let padded = adj.padded(e);
+            let (g, min) = (Adjacency::GROUP, Adjacency::GROUP * Adjacency::MIN_GROUPS);
+            assert_eq!(padded.len() % g, 0, "element {e}: whole groups");
+            assert!(padded.len() >= min && padded.len() >= row.len(), "{e}");
+            assert!(padded.len() == min || padded.len() - row.len() < g, "{e}");
+            assert_eq!(&padded[..row.len()], row);
+            assert!(padded[row.len()..].iter().all(|&p| p == zero), "{e}");
+            let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
+            for &entry in row {
+                let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
+                f += side.force;
+                t += side.torque;
+            }
+            // The same bits as the plain sum over the bonds.
+            let (fg, tg) = gather(&adj, &loads, e);
+            assert_eq!(
+                fg.to_array().map(f64::to_bits),
+                f.to_array().map(f64::to_bits)
+            );
+            assert_eq!(
+                tg.to_array().map(f64::to_bits),
+                t.to_array().map(f64::to_bits)
+            );
+        }
+        assert_eq!(adj.padded(0).len(), 12);
+        assert_eq!(adj.padded(11), &[zero; 8]);
     }
 
     #[test]

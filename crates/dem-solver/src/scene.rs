@@ -289,7 +289,9 @@ pub struct Bonds {
     pub history: Vec<BondHistory>,
     /// Closure histories, one per bond (untouched without closure).
     pub closure: Vec<ClosureState>,
-    /// Loads on both elements written by the last bond pass.
+    /// Loads on both elements written by the last bond pass, one per bond,
+    /// then one zero record: the padding entries of the [`Adjacency`]
+    /// rows point at it.
     pub loads: Vec<BondLoads>,
 }
 
@@ -335,28 +337,45 @@ impl Bonds {
 
 /// For each element, its bonds in a fixed order: `(bond << 1) | side`, side 0
 /// = the bond's `i` end. Compressed rows: element `e` owns
-/// `entries[start[e]..start[e + 1]]`. Gathering in this order makes the
+/// `entries[start[e]..start[e + 1]]`, its `len[e]` bonds padded to a whole
+/// number (at least [`Adjacency::MIN_GROUPS`]) of groups of
+/// [`Adjacency::GROUP`] with entries of the zero record `loads[bonds]` of
+/// [`Bonds::loads`] (see `pass::gather`). Gathering in this order makes the
 /// summed loads independent of the thread count.
 #[derive(Clone, Debug, Default)]
 pub struct Adjacency {
     /// Row starts, `len = elements + 1`.
     pub start: Vec<u32>,
+    /// Bonds per element (the row without its padding).
+    pub len: Vec<u32>,
     /// Entries.
     pub entries: Vec<u32>,
 }
 
 impl Adjacency {
-    fn build(n_elements: usize, constant: &[BondConst]) -> Self {
-        let mut count = vec![0u32; n_elements + 1];
+    /// Entries the gather sums per group.
+    pub const GROUP: usize = 4;
+    /// Groups per row at least: most elements have 5 to 8 bonds, so that
+    /// most rows have the same two groups (the gather's loop count is then
+    /// predictable).
+    pub const MIN_GROUPS: usize = 2;
+
+    pub(crate) fn build(n_elements: usize, constant: &[BondConst]) -> Self {
+        let mut len = vec![0u32; n_elements];
         for b in constant {
-            count[b.i as usize + 1] += 1;
-            count[b.j as usize + 1] += 1;
+            len[b.i as usize] += 1;
+            len[b.j as usize] += 1;
         }
+        let padded =
+            |n: u32| (n as usize).div_ceil(Self::GROUP).max(Self::MIN_GROUPS) * Self::GROUP;
+        let mut start = vec![0u32; n_elements + 1];
         for e in 0..n_elements {
-            count[e + 1] += count[e];
+            start[e + 1] = start[e] + padded(len[e]) as u32;
         }
-        let mut fill = count.clone();
-        let mut entries = vec![0u32; 2 * constant.len()];
+        // Every entry the zero record's until a bond fills it.
+        let zero = (constant.len() as u32) << 1;
+        let mut entries = vec![zero; start[n_elements] as usize];
+        let mut fill = start.clone();
         for (k, b) in constant.iter().enumerate() {
             for (side, e) in [(0u32, b.i), (1, b.j)] {
                 entries[fill[e as usize] as usize] = ((k as u32) << 1) | side;
@@ -364,7 +383,8 @@ impl Adjacency {
             }
         }
         Adjacency {
-            start: count,
+            start,
+            len,
             entries,
         }
     }
@@ -372,6 +392,14 @@ impl Adjacency {
     /// Bonds of element `e`.
     #[inline]
     pub fn of(&self, e: usize) -> &[u32] {
+        let start = self.start[e] as usize;
+        &self.entries[start..start + self.len[e] as usize]
+    }
+
+    /// The row of element `e` with its padding: whole groups of
+    /// [`GROUP`](Self::GROUP) entries.
+    #[inline]
+    pub fn padded(&self, e: usize) -> &[u32] {
         &self.entries[self.start[e] as usize..self.start[e + 1] as usize]
     }
 }
@@ -937,7 +965,7 @@ impl Scene {
             bonds: Bonds {
                 history: vec![BondHistory::default(); nb],
                 closure: vec![ClosureState::default(); nb],
-                loads: vec![BondLoads::default(); nb],
+                loads: vec![BondLoads::default(); nb + 1],
                 onset: law.iter().map(|l| l.law.onset_criterion()).collect(),
                 constant,
                 law,

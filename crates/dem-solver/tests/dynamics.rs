@@ -7,7 +7,7 @@ use dem_damage::BondMaterial;
 use dem_solver::config::{DampingSpec, PlatenSpec};
 use dem_solver::pass::{self, Drive, bond_pass, element_pass, sum_bond_stats, sum_element_stats};
 use dem_solver::scene::{
-    BondConst, BondLaw, Components, Elements, Scene, SceneParams, max_frequency,
+    BondConst, BondLaw, BondLoads, Components, Elements, Scene, SceneParams, max_frequency,
 };
 use glam::{DQuat, DVec3};
 
@@ -335,6 +335,10 @@ fn an_elastic_scene_evaluates_no_damage_law() {
         } else {
             assert_eq!(scene.bonds.history[0].damage, 0.0);
         }
+        // One load record per bond, then the zero record the adjacency's
+        // padding points at, which no bond pass writes.
+        assert_ne!(scene.bonds.loads[0], BondLoads::default());
+        assert_eq!(scene.bonds.loads[1..], [BondLoads::default()]);
     }
 }
 
