@@ -748,12 +748,13 @@ fn update_element(
             st.reaction_bottom += f.y;
         }
     }
-    if role & role::GAUGE_ANY != 0 {
-        for (k, (flag, axis)) in role::GAUGES.iter().enumerate() {
-            if role & flag != 0 {
-                st.gauge[k] += s.x[*axis];
-            }
-        }
+    // Every element adds to every gauge sum, `+0.0` where it is not in the
+    // set (which leaves the sum's bits as they are): the side layers are
+    // scattered along the element order, and a branch on them mispredicted
+    // for about one element in four.
+    for (k, (flag, axis)) in role::GAUGES.iter().enumerate() {
+        let member = 0u64.wrapping_sub(u64::from(role & flag != 0));
+        st.gauge[k] += f64::from_bits(s.x[*axis].to_bits() & member);
     }
 
     // Translation: the free components get the two half kicks.
