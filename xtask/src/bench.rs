@@ -397,6 +397,10 @@ fn kernel_tables(sizes: &[Size]) -> String {
                     scene.into(),
                     threads.to_string(),
                     format!("{}x{}", num(c, "reps"), num(c, "steps")),
+                    match c.get("past_onset_fraction").and_then(Value::as_f64) {
+                        Some(f) => format!("{:.1}", 100.0 * f),
+                        None => "–".into(),
+                    },
                     format!("{ns:.1}"),
                     format!("{:.1}", num(c, "bond_pass_ns_per_bond")),
                     format!("{:.1}", num(c, "gather_ns_per_bond")),
@@ -431,8 +435,10 @@ fn kernel_tables(sizes: &[Size]) -> String {
          pass, element pass, controller) / (steps x bonds), median of the repetitions, each on a fresh \
          simulation. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
          inside the eq. 3 ellipse, where the damage law is skipped); `dbm_loaded` from a uniform stretch \
-         of 2 eps_eI along y, so most bonds are past onset and the damage law (and closure) runs on \
-         every step: the full DBM pass. Bond pass / gather / element pass: each alone, \
+         of 2 eps_eI along y, so that the bonds along y are past onset and the damage law runs on \
+         them every step (and the closure where lips touch): every stage of the DBM pass. Past \
+         onset: the bonds outside the eq. 3 ellipse on the last bond pass, in per cent of all \
+         (`BondStats::past_onset`). Bond pass / gather / element pass: each alone, \
          repeated on the state the steps reached; the gather (the bond loads summed onto the \
          elements, `pass::gather_loads`) is also part of the element pass, which integrates. Speed-up: 1-thread time / 2-thread time. \
          DBM / elastic: that scene's time / the elastic time at that thread count. Bit-identical: element positions \
@@ -461,6 +467,7 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 "scene",
                 "threads",
                 "reps x steps",
+                "past onset (%)",
                 "ns / bond-step",
                 "bond pass ns / bond",
                 "gather ns / bond",

@@ -2,7 +2,8 @@
 //! threads, on a prepared prism of N elements (prepared once, cached). The
 //! DBM scene is timed twice: `dbm` from the unloaded state (below onset the
 //! damage law is skipped) and `dbm_loaded` from a uniform stretch of
-//! 2 eps_eI along y (most bonds past onset: the law runs on every step).
+//! 2 eps_eI along y (about a fifth of the bonds past onset, where the law
+//! runs on every step; `past_onset_fraction` says how many).
 //!
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
@@ -179,9 +180,10 @@ fn main() {
         .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
     let mut states = Vec::new();
     // `dbm_loaded`: the DBM scene stretched along y by PRESTRETCH x eps_eI
-    // before the steps, so that most bonds are past onset and every step
-    // evaluates the damage law (and closure where lips touch): the cost of
-    // the full DBM pass. `dbm` steps the unloaded specimen, where the law
+    // before the steps, so that the bonds along y are past onset (about a
+    // fifth of all: `past_onset_fraction`, counted on the last bond pass)
+    // and every step evaluates the damage law for them (and the closure
+    // where lips touch): every stage of the DBM pass runs. `dbm` steps the unloaded specimen, where the law
     // is skipped inside the eq. 3 ellipse.
     const PRESTRETCH: f64 = 2.0;
     let scenes = [
@@ -207,6 +209,7 @@ fn main() {
                 (Vec::new(), Vec::new(), Vec::new());
             let mut last = None;
             let mut rss_scene = None;
+            let mut past_onset = 0.0;
             for _ in 0..reps {
                 let before = status_kib("VmRSS:");
                 let mut sim = Simulation::new(
@@ -256,6 +259,8 @@ fn main() {
                         dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
                     }
                     let (tb, cb) = (t.elapsed().as_secs_f64(), cpu_s() - c);
+                    past_onset = dem_solver::pass::sum_bond_stats(&bs).past_onset as f64
+                        / sim.scene.bonds.constant.len() as f64;
                     let n = sim.scene.elements.len();
                     let (mut f, mut tq) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
                     let (t, c) = (Instant::now(), cpu_s());
@@ -279,7 +284,7 @@ fn main() {
             let median_s = median(times);
             let ns = median_s / steps as f64 / specimen.bonds.len() as f64 * 1e9;
             println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}}}",
+                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {past_onset:.4}}}",
                 specimen.elements.len(),
                 specimen.bonds.len(),
                 steps as f64 / median_s,

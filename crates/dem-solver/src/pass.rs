@@ -44,8 +44,11 @@ pub struct BondStats {
     pub w_released: f64,
     /// Energy dissipated by crack-lip friction (J).
     pub w_friction: f64,
-    /// Evaluations of the damage law.
+    /// Evaluations of the damage law (onset checks of the unbroken bonds).
     pub law_evaluations: u64,
+    /// Bonds past onset (outside the eq. 3 ellipse), whose mixed law
+    /// (eq. 2-8) was evaluated.
+    pub past_onset: u64,
     /// Bonds that broke in this pass.
     pub newly_broken: u64,
     /// Largest bond criticality `kappa / max(1, kappa_max)`, `kappa = delta_m / delta_em`
@@ -62,6 +65,7 @@ impl BondStats {
         self.w_released += o.w_released;
         self.w_friction += o.w_friction;
         self.law_evaluations += o.law_evaluations;
+        self.past_onset += o.past_onset;
         self.newly_broken += o.newly_broken;
         self.criticality = self.criticality.max(o.criticality);
         self.critical_bonds += o.critical_bonds;
@@ -311,6 +315,7 @@ impl Block {
             self.pending[self.n_pending] = k;
             self.n_pending += usize::from(!onsets[k].before_onset(measure));
         }
+        st.past_onset += self.n_pending as u64;
     }
 
     /// `D_trial` (eq. 2-8) of the queued bonds, four at a time (a short

@@ -324,6 +324,7 @@ fn an_elastic_scene_evaluates_no_damage_law() {
         bond_pass(&mut scene, &mut bs);
         let stats = sum_bond_stats(&bs);
         assert_eq!(stats.law_evaluations, u64::from(damage));
+        assert_eq!(stats.past_onset, u64::from(damage));
         if damage {
             // A strain of 4e-4 is past the onset 7.18e-5: the law damaged the bond.
             assert!(scene.bonds.history[0].damage > 0.0);
