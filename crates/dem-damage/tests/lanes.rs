@@ -171,3 +171,43 @@ fn paper_law_past_onset_in_lanes() {
         assert_eq!(d[l].to_bits(), q.damage_trial().to_bits());
     }
 }
+
+/// The ends of eq. 2 in the lanes: exactly on the ellipse, an opening so
+/// large that `delta_m` overflows (finite inputs, `D = 1`), and a rate so
+/// steep that `expm1` saturates, each beside an ordinary lane.
+#[test]
+fn eq2_ends_in_lanes_match_the_scalar_law() {
+    let law = common::paper_law();
+    let k = law.mix(1.0, 0.0).k_m;
+    let mode_ii = ModeIIStiffness {
+        k_shear: 0.3 * k,
+        k_bending: 0.2 * k,
+        k_torsion: 0.1 * k,
+    };
+    let de = law.mode_i().delta_e;
+    let bond = |delta_i: f64, d_sb: f64| Bond {
+        law,
+        mode_ii,
+        delta_i,
+        split: ModeIISplit {
+            shear_force: 3.0,
+            bending_force: 1.0,
+            delta_shear_bending: d_sb,
+            delta_torsion: 0.0,
+        },
+    };
+    let bonds = [
+        bond(de, 0.0),
+        bond(f64::MAX, f64::MAX),
+        bond(1e6 * de, 0.0),
+        bond(3.0 * de, 0.0),
+    ];
+    let quad = bonds.each_ref().map(input);
+    let d = damage_trial_x4(&quad);
+    assert_eq!(d[0], 0.0, "on the ellipse");
+    assert_eq!(d[1], 1.0, "delta_m overflows");
+    assert!(d[2] > 0.999 && d[3] > 0.0 && d[3] < d[2], "{d:?}");
+    for (l, q) in quad.iter().enumerate() {
+        assert_eq!(d[l].to_bits(), q.damage_trial().to_bits(), "lane {l}");
+    }
+}
