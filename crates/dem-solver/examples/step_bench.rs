@@ -183,8 +183,8 @@ fn main() {
     // before the steps, so that the bonds along y are past onset (about a
     // fifth of all: `past_onset_fraction`, counted on the last bond pass)
     // and every step evaluates the damage law for them (and the closure
-    // where lips touch): every stage of the DBM pass runs. `dbm` steps the unloaded specimen, where the law
-    // is skipped inside the eq. 3 ellipse.
+    // where lips touch): every stage of the DBM pass runs. `dbm` steps the
+    // unloaded specimen, where the law is skipped inside the eq. 3 ellipse.
     const PRESTRETCH: f64 = 2.0;
     let scenes = [
         ("elastic", ModelSpec::default(), 0.0),

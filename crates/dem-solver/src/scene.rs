@@ -55,8 +55,6 @@ pub mod role {
     pub const SIDE_Z_HIGH: u8 = 128;
     /// Platen element (either layer).
     pub const PLATEN: u8 = BOTTOM | TOP;
-    /// Any gauge set.
-    pub const GAUGE_ANY: u8 = !PLATEN;
     /// The gauge sets and the coordinate each one measures, in the order of
     /// the element pass's sums: (lower, upper) pairs along y, x, z.
     pub const GAUGES: [(u8, usize); 6] = [
