@@ -138,10 +138,8 @@ proptest! {
     }
 }
 
-/// Past onset the law runs in the lanes (not only the scalar fallback), and
-/// damages: the property test above is not vacuous.
-#[test]
-fn paper_law_past_onset_in_lanes() {
+/// The paper's law with mode II* stiffnesses below its `K_II`.
+fn paper_bond_law() -> (MixedModeLaw, ModeIIStiffness) {
     let law = common::paper_law();
     let k = law.mix(1.0, 0.0).k_m;
     let mode_ii = ModeIIStiffness {
@@ -149,6 +147,14 @@ fn paper_law_past_onset_in_lanes() {
         k_bending: 0.2 * k,
         k_torsion: 0.1 * k,
     };
+    (law, mode_ii)
+}
+
+/// Past onset the law runs in the lanes (not only the scalar fallback), and
+/// damages: the property test above is not vacuous.
+#[test]
+fn paper_law_past_onset_in_lanes() {
+    let (law, mode_ii) = paper_bond_law();
     let l0 = 2.5e-3;
     let bonds = [1.0, 2.0, 5.0, 20.0].map(|x| Bond {
         law,
@@ -177,13 +183,7 @@ fn paper_law_past_onset_in_lanes() {
 /// steep that `expm1` saturates, each beside an ordinary lane.
 #[test]
 fn eq2_ends_in_lanes_match_the_scalar_law() {
-    let law = common::paper_law();
-    let k = law.mix(1.0, 0.0).k_m;
-    let mode_ii = ModeIIStiffness {
-        k_shear: 0.3 * k,
-        k_bending: 0.2 * k,
-        k_torsion: 0.1 * k,
-    };
+    let (law, mode_ii) = paper_bond_law();
     let de = law.mode_i().delta_e;
     let bond = |delta_i: f64, d_sb: f64| Bond {
         law,
