@@ -242,16 +242,6 @@ impl BondLoads {
         self.side[0].torque += e.t1;
         self.side[1].torque += e.t2;
     }
-
-    /// The loads on both elements.
-    pub fn element_loads(&self) -> ElementLoads {
-        ElementLoads {
-            f1: self.side[0].force,
-            t1: self.side[0].torque,
-            f2: self.side[1].force,
-            t2: self.side[1].torque,
-        }
-    }
 }
 
 /// The part of a bond's history the bond pass reads and writes every step
