@@ -1,9 +1,10 @@
 //! The damage law of four bonds at once, in SIMD lanes (feature `lanes`):
 //! [`damage_trial_x4`] past onset (and [`damage_trial_lanes`] for a short
-//! quad), [`onset_x4`] the eq. 3 check.
+//! quad), [`onset_x4`] the eq. 3 check. [`PastOnsetLaw`] packs the numbers
+//! of a law that the lanes read.
 //!
 //! Past onset a bond's law is a chain of about a dozen divisions and square
-//! roots (eq. 5-8, 2), which bound its cost; in `wide::f64x4` lanes they
+//! roots (eq. 5-8, 2); in `wide::f64x4` lanes they
 //! are done two or four at a time. Each lane performs exactly the IEEE
 //! operations of the scalar [`ModeIIStiffness::weighted`],
 //! [`MixedModeLaw::mix_with_k_ii`] and [`MixedMode::damage_trial`], in the
@@ -18,13 +19,53 @@ use wide::f64x4;
 use crate::law::damage_trial;
 use crate::{MIN_PARAMETER, MixedModeLaw, ModeIISplit, ModeIIStiffness, OnsetCriterion};
 
+/// The numbers of one bond's law that [`damage_trial_x4`] reads, packed
+/// together (72 bytes, from its [`MixedModeLaw`] and [`ModeIIStiffness`]):
+/// `K_I^-1`, the law's `K_II`, `delta_eI`, `eps^2`, the two `g_hat` of
+/// eq. 2 and the three mode II* stiffnesses of eq. 5-6.
+///
+/// Why apart: a solver reads a bond's law only past onset, a few bonds in
+/// a block, where the whole law and its stiffnesses span three cache lines
+/// (152 bytes, most of them not read here); packed, one or two.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PastOnsetLaw {
+    inv_k_i: f64,
+    k_ii: f64,
+    delta_ei: f64,
+    eps2: f64,
+    g_hat_i: f64,
+    g_hat_ii: f64,
+    k_shear: f64,
+    k_bending: f64,
+    k_torsion: f64,
+}
+
+impl PastOnsetLaw {
+    /// The packed numbers of `law` with the mode II* stiffnesses `mode_ii`.
+    pub fn new(law: &MixedModeLaw, mode_ii: &ModeIIStiffness) -> Self {
+        PastOnsetLaw {
+            inv_k_i: law.inv_k_i,
+            k_ii: law.mode_ii.stiffness,
+            delta_ei: law.mode_i.delta_e,
+            eps2: law.eps2,
+            g_hat_i: law.g_hat_i,
+            g_hat_ii: law.g_hat_ii,
+            k_shear: mode_ii.k_shear,
+            k_bending: mode_ii.k_bending,
+            k_torsion: mode_ii.k_torsion,
+        }
+    }
+}
+
 /// One bond's inputs to [`damage_trial_x4`].
 #[derive(Clone, Copy, Debug)]
 pub struct LawInput<'a> {
-    /// The bond's law.
+    /// The bond's law: read only by the lanes left to the scalar code.
     pub law: &'a MixedModeLaw,
-    /// Its mode II* stiffnesses.
+    /// Its mode II* stiffnesses (as `law`).
     pub mode_ii: &'a ModeIIStiffness,
+    /// `PastOnsetLaw::new(law, mode_ii)`, which the lanes read.
+    pub packed: &'a PastOnsetLaw,
     /// Mode I* opening `delta_I*` (eq. 4) \[m\].
     pub delta_i: f64,
     /// What eq. 6 reads; the mode II* opening is
@@ -75,6 +116,11 @@ pub fn damage_trial_x4(b: &[LawInput; 4]) -> [f64; 4] {
 /// one, costs the vector part of the law once and no scalar evaluation.
 #[inline(always)]
 pub fn damage_trial_lanes(b: &[LawInput; 4], n: usize) -> [f64; 4] {
+    debug_assert!(
+        b.iter()
+            .all(|k| *k.packed == PastOnsetLaw::new(k.law, k.mode_ii)),
+        "packed law of another law"
+    );
     let zero = f64x4::ZERO;
     let one = f64x4::splat(1.0);
     let delta_i = lanes!(b, |k| k.delta_i);
@@ -100,15 +146,15 @@ pub fn damage_trial_lanes(b: &[LawInput; 4], n: usize) -> [f64; 4] {
 
     // Eq. 5-6: K_II = (1 - f_t) K_sb + f_t K_torsion, K_sb = w K_shear + (1 - w) K_bending.
     let w_shear = share(shear, bending, f64x4::splat(0.5));
-    let k_sb = w_shear * lanes!(b, |k| k.mode_ii.k_shear)
-        + (one - w_shear) * lanes!(b, |k| k.mode_ii.k_bending);
+    let k_sb = w_shear * lanes!(b, |k| k.packed.k_shear)
+        + (one - w_shear) * lanes!(b, |k| k.packed.k_bending);
     let f_torsion = share(d_t_abs, d_sb_abs, zero);
-    let k_ii = (one - f_torsion) * k_sb + f_torsion * lanes!(b, |k| k.mode_ii.k_torsion);
+    let k_ii = (one - f_torsion) * k_sb + f_torsion * lanes!(b, |k| k.packed.k_torsion);
     // kappa = clamp(k_ii, MIN_PARAMETER, K_II of the law) / K_I.
     let kappa = k_ii
         .max(f64x4::splat(MIN_PARAMETER))
-        .min(lanes!(b, |k| k.law.mode_ii.stiffness))
-        * lanes!(b, |k| k.law.inv_k_i);
+        .min(lanes!(b, |k| k.packed.k_ii))
+        * lanes!(b, |k| k.packed.inv_k_i);
 
     // Eq. 7-8 (mix_kappa): the direction scaled by the larger component.
     let mode_i_first = d_i.simd_ge(d_ii);
@@ -123,11 +169,12 @@ pub fn damage_trial_lanes(b: &[LawInput; 4], n: usize) -> [f64; 4] {
     let delta_m = big * n2.sqrt();
 
     // state(): delta_em, K_m, G_m and the softening rate of eq. 2.
-    let eps2_s2 = lanes!(b, |k| k.law.eps2) * s2;
+    let eps2_s2 = lanes!(b, |k| k.packed.eps2) * s2;
     let q = c2 + eps2_s2;
-    let delta_em = lanes!(b, |k| k.law.mode_i.delta_e) / q.sqrt();
+    let delta_em = lanes!(b, |k| k.packed.delta_ei) / q.sqrt();
     let k_hat = (c2 + kappa * kappa * s2).sqrt();
-    let rho = (c2 * lanes!(b, |k| k.law.g_hat_i) + s2 * lanes!(b, |k| k.law.g_hat_ii)) / k_hat;
+    let rho =
+        (c2 * lanes!(b, |k| k.packed.g_hat_i) + s2 * lanes!(b, |k| k.packed.g_hat_ii)) / k_hat;
     let softening_rate = f64x4::splat(2.0) / ((rho - one) * delta_em);
 
     let regular = regular.to_bitmask();

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{law, log_uniform, opening};
-use dem_damage::lanes::{LawInput, damage_trial_lanes, damage_trial_x4, onset_x4};
+use dem_damage::lanes::{LawInput, PastOnsetLaw, damage_trial_lanes, damage_trial_x4, onset_x4};
 use dem_damage::{MixedModeLaw, ModeIISplit, ModeIIStiffness};
 use proptest::prelude::*;
 
@@ -19,7 +19,7 @@ struct Bond {
     split: ModeIISplit,
 }
 
-fn bond() -> impl Strategy<Value = Bond> {
+fn bond() -> BoxedStrategy<Bond> {
     (
         prop_oneof![law(), Just(common::paper_law())],
         prop::array::uniform3(log_uniform(1e-3, 1.0)),
@@ -47,15 +47,25 @@ fn bond() -> impl Strategy<Value = Bond> {
                 },
             }
         })
+        .boxed()
 }
 
-fn input(b: &Bond) -> LawInput<'_> {
-    LawInput {
-        law: &b.law,
-        mode_ii: &b.mode_ii,
-        delta_i: b.delta_i,
-        split: b.split,
-    }
+/// The packed laws of four bonds, for [`quad`].
+fn packed(bonds: &[Bond; 4]) -> [PastOnsetLaw; 4] {
+    bonds
+        .each_ref()
+        .map(|b| PastOnsetLaw::new(&b.law, &b.mode_ii))
+}
+
+/// The law inputs of four bonds, with their packed laws `packed(bonds)`.
+fn quad<'a>(bonds: &'a [Bond; 4], packed: &'a [PastOnsetLaw; 4]) -> [LawInput<'a>; 4] {
+    [0, 1, 2, 3].map(|l| LawInput {
+        law: &bonds[l].law,
+        mode_ii: &bonds[l].mode_ii,
+        packed: &packed[l],
+        delta_i: bonds[l].delta_i,
+        split: bonds[l].split,
+    })
 }
 
 fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
@@ -78,7 +88,8 @@ fn assert_lanes_match(bonds: &[Bond; 4]) -> Result<(), TestCaseError> {
             m
         );
     }
-    let quad = bonds.each_ref().map(input);
+    let packed = packed(bonds);
+    let quad = quad(bonds, &packed);
     let lanes = damage_trial_x4(&quad);
     for (l, q) in quad.iter().enumerate() {
         let scalar = q.damage_trial();
@@ -167,7 +178,8 @@ fn paper_law_past_onset_in_lanes() {
             delta_torsion: 0.02 * x * 7.18e-5 * l0,
         },
     });
-    let quad = bonds.each_ref().map(input);
+    let packed = packed(&bonds);
+    let quad = quad(&bonds, &packed);
     let d = damage_trial_x4(&quad);
     assert!(
         d[1] > 0.0 && d[1] < d[2] && d[2] < d[3] && d[3] < 1.0,
@@ -202,7 +214,8 @@ fn eq2_ends_in_lanes_match_the_scalar_law() {
         bond(1e6 * de, 0.0),
         bond(3.0 * de, 0.0),
     ];
-    let quad = bonds.each_ref().map(input);
+    let packed = packed(&bonds);
+    let quad = quad(&bonds, &packed);
     let d = damage_trial_x4(&quad);
     assert_eq!(d[0], 0.0, "on the ellipse");
     assert_eq!(d[1], 1.0, "delta_m overflows");

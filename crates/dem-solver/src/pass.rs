@@ -17,7 +17,7 @@ use dem_beam::{
     KinematicsX4, SectionX4, elastic_energy_x4,
 };
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
-use dem_damage::lanes::{LawInput, damage_trial_lanes, onset_x4};
+use dem_damage::lanes::{LawInput, PastOnsetLaw, damage_trial_lanes, onset_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
@@ -113,7 +113,7 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
 ) {
     let (pos, rot) = (&el.position[..], &el.rotation[..]);
     let constant = &bonds.constant[..];
-    let (onsets, laws) = (&bonds.onset[..], &bonds.law[..]);
+    let (onsets, laws) = (&bonds.onset[..], (&bonds.law[..], &bonds.packed_law[..]));
     // Without the zero record past the last bond.
     bonds.loads[..constant.len()]
         .par_chunks_mut(BOND_CHUNK)
@@ -137,7 +137,7 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
                     let histories = &mut histories[start..start + len];
                     let onsets = &onsets[base + start..base + start + len];
                     block.kinematics(constant, onsets, pos, rot, opts.eq6_norm);
-                    let laws = &laws[base + start..];
+                    let laws = (&laws.0[base + start..], &laws.1[base + start..]);
                     block.onsets(onsets, histories, opts, &mut st);
                     block.damage_trials(laws);
                     let closures = &mut closures[start..start + len];
@@ -321,12 +321,13 @@ impl Block {
     /// `D_trial` (eq. 2-8) of the queued bonds, four at a time (a short
     /// last quad too).
     #[inline(always)]
-    fn damage_trials(&mut self, laws: &[BondLaw]) {
+    fn damage_trials(&mut self, (laws, packed): (&[BondLaw], &[PastOnsetLaw])) {
         let input = |k: usize| {
             let law = &laws[k];
             LawInput {
                 law: &law.law,
                 mode_ii: &law.mode_ii,
+                packed: &packed[k],
                 delta_i: self.delta_i[k],
                 split: ModeIISplit {
                     shear_force: self.shear_force[k],

@@ -8,6 +8,7 @@
 use dem_beam::{BeamSection, BondAnchors, ElementLoads};
 use dem_closure::closure::{ClosureMoments, ClosureState};
 use dem_closure::prestress::RestLength;
+use dem_damage::lanes::PastOnsetLaw;
 use dem_damage::{
     AreaRatio, BondGeometry, BondMaterial, MixedModeLaw, ModeIIFactors, ModeIIStiffness,
     OnsetCriterion, SnapBack,
@@ -271,8 +272,14 @@ pub struct Bonds {
     /// Onset criteria (eq. 3) of the laws, one per bond in damage scenes,
     /// empty otherwise: `law[k].law.onset_criterion()`.
     pub onset: Vec<OnsetCriterion>,
-    /// Laws, one per bond in damage scenes, empty otherwise.
+    /// Laws, one per bond in damage scenes, empty otherwise. The bond
+    /// pass reads their packed numbers ([`Bonds::packed_law`]) past onset,
+    /// the laws themselves only for the rare inputs the lanes leave to the
+    /// scalar law.
     pub law: Vec<BondLaw>,
+    /// `PastOnsetLaw::new(&law[k].law, &law[k].mode_ii)`, one per bond in
+    /// damage scenes: what the law reads past onset, packed.
+    pub packed_law: Vec<PastOnsetLaw>,
     /// Damage and opening histories, one per bond.
     pub history: Vec<BondHistory>,
     /// Closure histories, one per bond (untouched without closure).
@@ -955,6 +962,10 @@ impl Scene {
                 closure: vec![ClosureState::default(); nb],
                 loads: vec![BondLoads::default(); nb + 1],
                 onset: law.iter().map(|l| l.law.onset_criterion()).collect(),
+                packed_law: law
+                    .iter()
+                    .map(|l| PastOnsetLaw::new(&l.law, &l.mode_ii))
+                    .collect(),
                 constant,
                 law,
             },
