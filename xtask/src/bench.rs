@@ -433,7 +433,9 @@ fn kernel_tables(sizes: &[Size]) -> String {
          divided by the count. Specimen / scene: resident memory the loaded specimen and the first \
          simulation added.\n\n{}\nns per bond-step: wall time of whole steps (`Simulation::step`: bond \
          pass, element pass, controller) / (steps x bonds), median of the repetitions, each on a fresh \
-         simulation. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
+         simulation after a 20 ms warm-up, taken round robin over the six configurations (one \
+         repetition of each, then the next), so that a burst of load on the shared machine falls on \
+         all of them alike. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
          inside the eq. 3 ellipse, where the damage law is skipped); `dbm_loaded` from a uniform stretch \
          of 2 eps_eI along y, so that the bonds along y are past onset and the damage law runs on \
          them every step (and the closure where lips touch): every stage of the DBM pass. Past \

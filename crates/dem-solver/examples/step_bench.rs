@@ -7,7 +7,8 @@
 //!
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
-//! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation),
+//! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation,
+//! taken round robin over the configurations),
 //! the bond pass, the gather of the bond loads onto the elements and the
 //! element pass (which includes the gather) alone (medians too), and checks that 1
 //! and 2 threads give bit-identical states (a `{"identical": ...}` line, then
@@ -43,6 +44,23 @@ use dem_solver::config::{
     ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
 };
 use glam::DVec3;
+
+/// What the repetitions of one configuration measured (s), and its last
+/// state.
+#[derive(Default)]
+struct Samples {
+    times: Vec<f64>,
+    cpu_steps: Vec<f64>,
+    t_bonds: Vec<f64>,
+    cpu_bonds: Vec<f64>,
+    t_gathers: Vec<f64>,
+    cpu_gathers: Vec<f64>,
+    t_elems: Vec<f64>,
+    cpu_elems: Vec<f64>,
+    last: Option<Vec<DVec3>>,
+    rss_scene: Option<u64>,
+    past_onset: f64,
+}
 
 /// A `kB` field of `/proc/self/status` (0 where there is none).
 fn status_kib(field: &str) -> u64 {
@@ -178,7 +196,6 @@ fn main() {
     let only: Option<Vec<String>> = std::env::var("STEP_BENCH_ONLY")
         .ok()
         .map(|o| o.split(',').map(|s| s.trim().to_string()).collect());
-    let mut states = Vec::new();
     // `dbm_loaded`: the DBM scene stretched along y by PRESTRETCH x eps_eI
     // before the steps, so that the bonds along y are past onset (about a
     // fifth of all: `past_onset_fraction`, counted on the last bond pass)
@@ -191,126 +208,152 @@ fn main() {
         ("dbm", dbm.clone(), 0.0),
         ("dbm_loaded", dbm, PRESTRETCH * 7.18e-5),
     ];
-    for (name, model, stretch) in scenes {
-        for threads in [1usize, 2] {
+    // One pool per thread count, shared by the scenes: a pool's idle
+    // workers spin a while before they sleep, and a switch of pools at
+    // every configuration let them take time from the next one.
+    let pools = [1usize, 2].map(|n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    });
+    // The configurations, thread count first, each with what its
+    // repetitions measure.
+    let mut configs = Vec::new();
+    for (pool, threads) in pools.iter().zip([1usize, 2]) {
+        for (name, model, stretch) in &scenes {
             if only
                 .as_ref()
                 .is_some_and(|o| !o.contains(&format!("{name}:{threads}")))
             {
                 continue;
             }
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            let (mut times, mut t_bonds, mut t_elems) = (Vec::new(), Vec::new(), Vec::new());
-            let (mut t_gathers, mut cpu_gathers) = (Vec::new(), Vec::new());
-            let (mut cpu_steps, mut cpu_bonds, mut cpu_elems) =
-                (Vec::new(), Vec::new(), Vec::new());
-            let mut last = None;
-            let mut rss_scene = None;
-            let mut past_onset = 0.0;
-            for _ in 0..reps {
-                let before = status_kib("VmRSS:");
-                let mut sim = Simulation::new(
-                    &specimen,
-                    &material,
-                    &model,
-                    &SolverSpec::default(),
-                    &loading,
-                )
-                .unwrap();
-                if stretch > 0.0 {
-                    let p = &mut sim.scene.elements.position;
-                    let (lo, hi) = p
-                        .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                            (l.min(x.y), h.max(x.y))
-                        });
-                    let mid = 0.5 * (lo + hi);
-                    for x in p.iter_mut() {
-                        x.y += stretch * (x.y - mid);
-                    }
-                }
-                if rss_scene.is_none() {
-                    rss_scene = Some(status_kib("VmRSS:").saturating_sub(before));
-                }
-                let c = cpu_s();
-                let t = pool.install(|| {
-                    let t = Instant::now();
-                    for _ in 0..steps {
-                        sim.step(false).unwrap();
-                    }
-                    t.elapsed().as_secs_f64()
-                });
-                times.push(t);
-                cpu_steps.push(cpu_s() - c);
-                last = Some(sim.scene.elements.position.clone());
-                // The two passes alone, on the state the steps reached.
-                let (mut bs, mut es) = (Vec::new(), Vec::new());
-                let (t_bond, t_elem) = pool.install(|| {
-                    let drive = dem_solver::pass::Drive {
-                        platens_active: true,
-                        top_velocity: 0.0,
-                        complete_kick: true,
-                    };
-                    let (t, c) = (Instant::now(), cpu_s());
-                    for _ in 0..steps {
-                        dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
-                    }
-                    let (tb, cb) = (t.elapsed().as_secs_f64(), cpu_s() - c);
-                    past_onset = dem_solver::pass::sum_bond_stats(&bs).past_onset as f64
-                        / sim.scene.bonds.constant.len() as f64;
-                    let n = sim.scene.elements.len();
-                    let (mut f, mut tq) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
-                    let (t, c) = (Instant::now(), cpu_s());
-                    for _ in 0..steps {
-                        dem_solver::pass::gather_loads(&sim.scene, &mut f, &mut tq);
-                    }
-                    t_gathers.push(t.elapsed().as_secs_f64());
-                    cpu_gathers.push(cpu_s() - c);
-                    std::hint::black_box((&f, &tq));
-                    let (t, c) = (Instant::now(), cpu_s());
-                    for _ in 0..steps {
-                        dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
-                    }
-                    cpu_bonds.push(cb);
-                    cpu_elems.push(cpu_s() - c);
-                    (tb, t.elapsed().as_secs_f64())
-                });
-                t_bonds.push(t_bond);
-                t_elems.push(t_elem);
-            }
-            let median_s = median(times);
-            let ns = median_s / steps as f64 / specimen.bonds.len() as f64 * 1e9;
-            println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {past_onset:.4}}}",
-                specimen.elements.len(),
-                specimen.bonds.len(),
-                steps as f64 / median_s,
-                median(t_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                median(t_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
-                rss_scene.unwrap_or(0),
-                median(cpu_steps) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                median(cpu_bonds) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                median(cpu_elems) / steps as f64 / specimen.elements.len() as f64 * 1e9,
-                median(t_gathers) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                median(cpu_gathers) / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-            );
-            let last = last.unwrap();
-            // Digest of the final positions (FNV-1a over their bits): compares
-            // builds, where the identity check below compares thread counts.
-            let digest = last
-                .iter()
-                .flat_map(|p| p.to_array())
-                .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
-                    (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
-                });
-            println!(
-                "{{\"digest\": {{\"scene\": \"{name}\", \"threads\": {threads}, \"positions\": \"{digest:016x}\"}}}}"
-            );
-            states.push((name, threads, last));
+            configs.push((*name, model, *stretch, threads, pool, Samples::default()));
         }
+    }
+    // Round robin: repetition r of every configuration before repetition
+    // r + 1 of any, so that a burst of load on the shared machine falls on
+    // all configurations alike rather than on one (the ratios between
+    // them, speed-ups and DBM / elastic, are taken from the same minutes).
+    for _ in 0..reps {
+        for (_, model, stretch, _, pool, acc) in configs.iter_mut() {
+            let before = status_kib("VmRSS:");
+            let mut sim = Simulation::new(
+                &specimen,
+                &material,
+                model,
+                &SolverSpec::default(),
+                &loading,
+            )
+            .unwrap();
+            if *stretch > 0.0 {
+                let p = &mut sim.scene.elements.position;
+                let (lo, hi) = p
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                        (l.min(x.y), h.max(x.y))
+                    });
+                let mid = 0.5 * (lo + hi);
+                for x in p.iter_mut() {
+                    x.y += *stretch * (x.y - mid);
+                }
+            }
+            if acc.rss_scene.is_none() {
+                acc.rss_scene = Some(status_kib("VmRSS:").saturating_sub(before));
+            }
+            // Warm-up: 20 ms of gathers (which change no state) wake the
+            // pool's workers, asleep while the other pool ran; without it
+            // the first configuration after a switch of pools ran up to
+            // 1.4x slower.
+            let n = sim.scene.elements.len();
+            let (mut f, mut tq) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+            pool.install(|| {
+                let t = Instant::now();
+                while t.elapsed().as_secs_f64() < 0.02 {
+                    dem_solver::pass::gather_loads(&sim.scene, &mut f, &mut tq);
+                }
+            });
+            let c = cpu_s();
+            let t = pool.install(|| {
+                let t = Instant::now();
+                for _ in 0..steps {
+                    sim.step(false).unwrap();
+                }
+                t.elapsed().as_secs_f64()
+            });
+            acc.times.push(t);
+            acc.cpu_steps.push(cpu_s() - c);
+            acc.last = Some(sim.scene.elements.position.clone());
+            // The two passes alone, on the state the steps reached.
+            let (mut bs, mut es) = (Vec::new(), Vec::new());
+            pool.install(|| {
+                let drive = dem_solver::pass::Drive {
+                    platens_active: true,
+                    top_velocity: 0.0,
+                    complete_kick: true,
+                };
+                let (t, c) = (Instant::now(), cpu_s());
+                for _ in 0..steps {
+                    dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
+                }
+                acc.t_bonds.push(t.elapsed().as_secs_f64());
+                acc.cpu_bonds.push(cpu_s() - c);
+                acc.past_onset = dem_solver::pass::sum_bond_stats(&bs).past_onset as f64
+                    / sim.scene.bonds.constant.len() as f64;
+                let (t, c) = (Instant::now(), cpu_s());
+                for _ in 0..steps {
+                    dem_solver::pass::gather_loads(&sim.scene, &mut f, &mut tq);
+                }
+                acc.t_gathers.push(t.elapsed().as_secs_f64());
+                acc.cpu_gathers.push(cpu_s() - c);
+                std::hint::black_box((&f, &tq));
+                let (t, c) = (Instant::now(), cpu_s());
+                for _ in 0..steps {
+                    dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
+                }
+                acc.t_elems.push(t.elapsed().as_secs_f64());
+                acc.cpu_elems.push(cpu_s() - c);
+            });
+        }
+    }
+    // Printed scene by scene, as before the round robin.
+    let scene_index = |name: &str| scenes.iter().position(|s| s.0 == name);
+    configs.sort_by_key(|c| (scene_index(c.0), c.3));
+    let mut states = Vec::new();
+    for (name, _, _, threads, _, acc) in configs {
+        let per_bond = |t: Vec<f64>| median(t) / steps as f64 / specimen.bonds.len() as f64 * 1e9;
+        let per_element =
+            |t: Vec<f64>| median(t) / steps as f64 / specimen.elements.len() as f64 * 1e9;
+        let median_s = median(acc.times.clone());
+        println!(
+            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {:.4}}}",
+            specimen.elements.len(),
+            specimen.bonds.len(),
+            per_bond(acc.times),
+            steps as f64 / median_s,
+            per_bond(acc.t_bonds),
+            per_element(acc.t_elems),
+            acc.rss_scene.unwrap_or(0),
+            per_bond(acc.cpu_steps),
+            per_bond(acc.cpu_bonds),
+            per_element(acc.cpu_elems),
+            per_bond(acc.t_gathers),
+            per_bond(acc.cpu_gathers),
+            acc.past_onset,
+        );
+        let last = acc.last.unwrap();
+        // Digest of the final positions (FNV-1a over their bits): compares
+        // builds, where the identity check below compares thread counts.
+        let digest = last
+            .iter()
+            .flat_map(|p| p.to_array())
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+                (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
+            });
+        println!(
+            "{{\"digest\": {{\"scene\": \"{name}\", \"threads\": {threads}, \"positions\": \"{digest:016x}\"}}}}"
+        );
+        states.push((name, threads, last));
     }
     let mut identical = Vec::new();
     for name in ["elastic", "dbm", "dbm_loaded"] {
