@@ -25,8 +25,9 @@ use crate::{MIN_PARAMETER, MixedModeLaw, ModeIISplit, ModeIIStiffness, OnsetCrit
 /// eq. 2 and the three mode II* stiffnesses of eq. 5-6.
 ///
 /// Why apart: a solver reads a bond's law only past onset, a few bonds in
-/// a block, where the whole law and its stiffnesses span three cache lines
-/// (152 bytes, most of them not read here); packed, one or two.
+/// a block of neighbours. The 9 numbers lie over 120 of the 128 bytes of
+/// a law with its stiffnesses (two or three cache lines per bond); packed,
+/// neighbours past onset share lines too.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PastOnsetLaw {
     inv_k_i: f64,
