@@ -208,9 +208,10 @@ fn main() {
         ("dbm", dbm.clone(), 0.0),
         ("dbm_loaded", dbm, PRESTRETCH * 7.18e-5),
     ];
-    // One pool per thread count, shared by the scenes: a pool's idle
-    // workers spin a while before they sleep, and a switch of pools at
-    // every configuration let them take time from the next one.
+    // One pool per thread count, shared by the scenes: with a pool per
+    // configuration, each 2-thread configuration of the round robin ran
+    // up to 1.7x slower (5k, whole step), a cost of switching pools that
+    // this and the warm-up below remove.
     let pools = [1usize, 2].map(|n| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)

@@ -113,7 +113,8 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
 ) {
     let (pos, rot) = (&el.position[..], &el.rotation[..]);
     let constant = &bonds.constant[..];
-    let (onsets, laws) = (&bonds.onset[..], (&bonds.law[..], &bonds.packed_law[..]));
+    let onsets = &bonds.onset[..];
+    let (laws, packed) = (&bonds.law[..], &bonds.packed_law[..]);
     // Without the zero record past the last bond.
     bonds.loads[..constant.len()]
         .par_chunks_mut(BOND_CHUNK)
@@ -137,9 +138,9 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
                     let histories = &mut histories[start..start + len];
                     let onsets = &onsets[base + start..base + start + len];
                     block.kinematics(constant, onsets, pos, rot, opts.eq6_norm);
-                    let laws = (&laws.0[base + start..], &laws.1[base + start..]);
                     block.onsets(onsets, histories, opts, &mut st);
-                    block.damage_trials(laws);
+                    let at = base + start;
+                    block.damage_trials(&laws[at..], &packed[at..]);
                     let closures = &mut closures[start..start + len];
                     block.update::<CLOSURE>(
                         (constant, pos, rot),
@@ -321,7 +322,7 @@ impl Block {
     /// `D_trial` (eq. 2-8) of the queued bonds, four at a time (a short
     /// last quad too).
     #[inline(always)]
-    fn damage_trials(&mut self, (laws, packed): (&[BondLaw], &[PastOnsetLaw])) {
+    fn damage_trials(&mut self, laws: &[BondLaw], packed: &[PastOnsetLaw]) {
         let input = |k: usize| {
             let law = &laws[k];
             LawInput {
