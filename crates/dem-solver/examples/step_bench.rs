@@ -210,7 +210,7 @@ fn main() {
     ];
     // One pool per thread count, shared by the scenes: with a pool per
     // configuration, each 2-thread configuration of the round robin ran
-    // up to 1.7x slower (5k, whole step), a cost of switching pools that
+    // up to 1.5x slower (5k, whole step), a cost of switching pools that
     // this and the warm-up below remove.
     let pools = [1usize, 2].map(|n| {
         rayon::ThreadPoolBuilder::new()
