@@ -11,8 +11,12 @@
 //! series range of `atan`) are taken by recomputing that lane with the
 //! scalar code.
 
+use std::ops::{Add, Neg, Sub};
+
 use glam::{DMat3, DVec3};
 use wide::f64x4;
+
+use crate::simd::{V4, mat_vec};
 
 use crate::{BeamKinematics, BeamLoads, BeamSection, BondAnchors};
 
@@ -39,77 +43,6 @@ impl KinematicsInput<'_> {
     }
 }
 
-/// Three components, four lanes.
-#[derive(Clone, Copy, Default)]
-struct V4 {
-    x: f64x4,
-    y: f64x4,
-    z: f64x4,
-}
-
-impl V4 {
-    /// The lanes of one vector of four bonds' inputs.
-    #[inline(always)]
-    fn gather(b: &[KinematicsInput; 4], f: fn(&KinematicsInput) -> DVec3) -> V4 {
-        let v = [f(&b[0]), f(&b[1]), f(&b[2]), f(&b[3])];
-        V4 {
-            x: f64x4::from([v[0].x, v[1].x, v[2].x, v[3].x]),
-            y: f64x4::from([v[0].y, v[1].y, v[2].y, v[3].y]),
-            z: f64x4::from([v[0].z, v[1].z, v[2].z, v[3].z]),
-        }
-    }
-
-    /// `DVec3::dot`: `(x x' + y y') + z z'`.
-    #[inline(always)]
-    fn dot(self, o: V4) -> f64x4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-
-    /// `DVec3::cross`.
-    #[inline(always)]
-    fn cross(self, o: V4) -> V4 {
-        V4 {
-            x: self.y * o.z - o.y * self.z,
-            y: self.z * o.x - o.z * self.x,
-            z: self.x * o.y - o.x * self.y,
-        }
-    }
-
-    #[inline(always)]
-    fn scale(self, s: f64x4) -> V4 {
-        V4 {
-            x: self.x * s,
-            y: self.y * s,
-            z: self.z * s,
-        }
-    }
-
-    #[inline(always)]
-    fn sub(self, o: V4) -> V4 {
-        V4 {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
-
-    #[inline(always)]
-    fn add(self, o: V4) -> V4 {
-        V4 {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-}
-
-/// `DMat3 * DVec3` for four matrices (columns `c0, c1, c2`) and vectors:
-/// `(c0 v.x + c1 v.y) + c2 v.z`, as glam evaluates it.
-#[inline(always)]
-fn mat_vec(c: [V4; 3], v: V4) -> V4 {
-    c[0].scale(v.x).add(c[1].scale(v.y)).add(c[2].scale(v.z))
-}
-
 /// [`BeamKinematics`] of four bonds, in lanes: built by
 /// [`KinematicsX4::new`], read by [`BeamLoadsX4::elastic`] and the opening
 /// measures without leaving the lanes, or written out per bond.
@@ -134,7 +67,7 @@ impl KinematicsX4 {
     #[inline(always)]
     #[must_use]
     pub fn new(b: &[KinematicsInput; 4]) -> Self {
-        let v = |f: fn(&KinematicsInput) -> DVec3| V4::gather(b, f);
+        let v = |f: fn(&KinematicsInput) -> DVec3| V4::from_fn(|l| f(&b[l]));
         let (p1, p2) = (v(|k| *k.p1), v(|k| *k.p2));
         let r1 = [v(|k| k.r1.x_axis), v(|k| k.r1.y_axis), v(|k| k.r1.z_axis)];
         let r2 = [v(|k| k.r2.x_axis), v(|k| k.r2.y_axis), v(|k| k.r2.z_axis)];
@@ -145,10 +78,10 @@ impl KinematicsX4 {
         let length = d.dot(d).sqrt();
         let inv_length = one / length;
         let x = d.scale(inv_length);
-        let u1 = mat_vec(r1, a1);
-        let w1 = mat_vec(r1, b1);
-        let u2 = mat_vec(r2, a2);
-        let w2 = mat_vec(r2, b2);
+        let u1 = mat_vec(&r1, a1);
+        let w1 = mat_vec(&r1, b1);
+        let u2 = mat_vec(&r2, a2);
+        let w2 = mat_vec(&r2, b2);
         let m = w1.add(w2);
         // `try_normalize`: reciprocal length finite and positive, else the
         // scalar fallback (twist of 180 deg) for that lane.
@@ -203,11 +136,7 @@ impl KinematicsX4 {
     fn from_lanes(k: &[BeamKinematics; 4]) -> Self {
         let f =
             |g: fn(&BeamKinematics) -> f64| f64x4::from([g(&k[0]), g(&k[1]), g(&k[2]), g(&k[3])]);
-        let v = |g: fn(&BeamKinematics) -> DVec3| V4 {
-            x: f64x4::from([g(&k[0]).x, g(&k[1]).x, g(&k[2]).x, g(&k[3]).x]),
-            y: f64x4::from([g(&k[0]).y, g(&k[1]).y, g(&k[2]).y, g(&k[3]).y]),
-            z: f64x4::from([g(&k[0]).z, g(&k[1]).z, g(&k[2]).z, g(&k[3]).z]),
-        };
+        let v = |g: fn(&BeamKinematics) -> DVec3| V4::from_fn(|l| g(&k[l]));
         let length = f(|k| k.length);
         KinematicsX4 {
             length,
@@ -273,18 +202,10 @@ impl KinematicsX4 {
 impl V4 {
     /// The four lanes as vectors.
     #[inline(always)]
+    #[must_use]
     fn lanes(&self) -> [DVec3; 4] {
         let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
         [0, 1, 2, 3].map(|l| DVec3::new(x[l], y[l], z[l]))
-    }
-
-    #[inline(always)]
-    fn neg(self) -> V4 {
-        V4 {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        }
     }
 }
 

@@ -65,6 +65,7 @@ mod kinematics;
 mod lanes;
 mod loads;
 mod section;
+pub mod simd;
 
 pub use energy::BeamEnergy;
 pub use kinematics::{BeamKinematics, BondAnchors};

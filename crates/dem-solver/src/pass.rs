@@ -22,6 +22,10 @@ use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
+mod lanes;
+
+use dem_beam::simd::Lanes;
+
 use crate::config::{DampingSpec, PlatenSpec};
 use crate::scene::{
     Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, Scene, role,
@@ -663,8 +667,45 @@ fn run_elements<const CONTACT: bool>(
         .map(|(c, (x, v, q, r, l, f, t))| {
             let base = c * ELEMENT_CHUNK;
             let mut st = ElementStats::empty();
-            for k in 0..x.len() {
+            let consts = lanes::ElementConsts {
+                mass: &el.mass,
+                inv_mass: &el.inv_mass,
+                inv_inertia: &el.inv_inertia,
+                role: &el.role,
+            };
+            let extra_lanes = CONTACT.then_some((contact_force, contact_torque));
+            const N: usize = <lanes::Lane as Lanes>::N;
+            let mut k = 0;
+            while k < x.len() {
                 let e = base + k;
+                // Free elements in lanes; a held one, the chunk's last few
+                // and the rare lanes past the series of `quat_exp` one by
+                // one.
+                if k + N <= x.len()
+                    && !(drive.platens_active
+                        && el.role[e..e + N].iter().any(|r| r & role::PLATEN != 0))
+                    && lanes::update_free(
+                        &ctx,
+                        e,
+                        &consts,
+                        adj,
+                        loads,
+                        extra_lanes,
+                        lanes::FreeSlots {
+                            x: &mut x[k..k + N],
+                            v: &mut v[k..k + N],
+                            q: &mut q[k..k + N],
+                            r: &mut r[k..k + N],
+                            l: &mut l[k..k + N],
+                            f: &mut f[k..k + N],
+                            t: &mut t[k..k + N],
+                        },
+                        &mut st,
+                    )
+                {
+                    k += N;
+                    continue;
+                }
                 let mut s = ElementSlot {
                     x: &mut x[k],
                     v: &mut v[k],
@@ -694,6 +735,7 @@ fn run_elements<const CONTACT: bool>(
                     &mut s,
                     &mut st,
                 );
+                k += 1;
             }
             st
         })
@@ -755,14 +797,7 @@ fn update_element(
             st.reaction_bottom += f.y;
         }
     }
-    // Every element adds to every gauge sum, `+0.0` where it is not in the
-    // set (which leaves the sum's bits as they are): the side layers are
-    // scattered along the element order, and a branch on them mispredicted
-    // for about one element in four.
-    for (k, (flag, axis)) in role::GAUGES.iter().enumerate() {
-        let member = 0u64.wrapping_sub(u64::from(role & flag != 0));
-        st.gauge[k] += f64::from_bits(s.x[*axis].to_bits() & member);
-    }
+    add_gauges(st, role, *s.x);
 
     // Translation: the free components get the two half kicks.
     let free = if !held {
@@ -822,7 +857,27 @@ fn update_element(
     } else {
         *s.l = DVec3::ZERO;
     }
-    if !(s.x.is_finite() && f.is_finite() && t.is_finite() && s.l.is_finite()) {
+    check_finite(st, e, *s.x, f, t, *s.l);
+}
+
+/// Adds the element at `x` (before its drift) to the gauge sums of its
+/// `role`. Every element adds to every sum, `+0.0` where it is not in the
+/// set (which leaves the sum's bits as they are): the side layers are
+/// scattered along the element order, and a branch on them mispredicted for
+/// about one element in four.
+#[inline(always)]
+fn add_gauges(st: &mut ElementStats, role: u8, x: DVec3) {
+    for (k, (flag, axis)) in role::GAUGES.iter().enumerate() {
+        let member = 0u64.wrapping_sub(u64::from(role & flag != 0));
+        st.gauge[k] += f64::from_bits(x[*axis].to_bits() & member);
+    }
+}
+
+/// Records element `e` as non-finite when its new position or angular
+/// momentum, or its loads, are.
+#[inline(always)]
+fn check_finite(st: &mut ElementStats, e: usize, x: DVec3, f: DVec3, t: DVec3, l: DVec3) {
+    if !(x.is_finite() && f.is_finite() && t.is_finite() && l.is_finite()) {
         st.first_non_finite = st.first_non_finite.min(e as u32);
     }
 }
