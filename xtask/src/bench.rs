@@ -108,6 +108,19 @@ fn goals_table(goals: &[Goal]) -> String {
     table(&["goal", "measured", "target", "result"], &rows)
 }
 
+/// The SIMD level the workspace was built for (this binary's target
+/// features; the bench's children are built by the same cargo
+/// configuration).
+fn build_simd() -> &'static str {
+    if cfg!(target_feature = "avx2") {
+        "AVX2 (x86-64-v3, the default of `.cargo/config.toml`)"
+    } else if cfg!(target_arch = "x86_64") {
+        "SSE2 (x86-64 baseline)"
+    } else {
+        std::env::consts::ARCH
+    }
+}
+
 /// The machine and the tree, for a report section.
 pub fn provenance(root: &Path, command: &str) -> String {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
@@ -136,8 +149,9 @@ pub fn provenance(root: &Path, command: &str) -> String {
     format!(
         "Command: `{command}`. Machine: {cores} cores ({cpu}), {mem}, {}, shared with other work \
          (timings are noisy: medians, and ratios taken within one run); load average at the end of \
-         the run {load} (1 / 5 / 15 min). Commit `{commit}`{}. {date}.\n",
+         the run {load} (1 / 5 / 15 min). Build: {}. Commit `{commit}`{}. {date}.\n",
         std::env::consts::OS,
+        build_simd(),
         if dirty.is_empty() || dirty == "unknown" {
             String::new()
         } else {
