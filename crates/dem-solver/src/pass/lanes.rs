@@ -465,17 +465,16 @@ mod tests {
                             init.l[2 * T::N + 1] = DVec3::new(0.0, 1e-2, 0.0);
                         }
                         let extra = contact.then_some((&contact_f[..], &contact_t[..]));
-                        let mut scalar = init.clone();
-                        let mut st_scalar = ElementStats::empty();
-                        for e in 0..N_EL {
+                        // The scalar update of element `e` of `s`.
+                        let scalar_update = |s: &mut State, e: usize, st: &mut ElementStats| {
                             let mut slot = ElementSlot {
-                                x: &mut scalar.x[e],
-                                v: &mut scalar.v[e],
-                                q: &mut scalar.q[e],
-                                r: &mut scalar.r[e],
-                                l: &mut scalar.l[e],
-                                f: &mut scalar.f[e],
-                                t: &mut scalar.t[e],
+                                x: &mut s.x[e],
+                                v: &mut s.v[e],
+                                q: &mut s.q[e],
+                                r: &mut s.r[e],
+                                l: &mut s.l[e],
+                                f: &mut s.f[e],
+                                t: &mut s.t[e],
                             };
                             update_element(
                                 &ctx,
@@ -487,8 +486,13 @@ mod tests {
                                 &loads,
                                 extra.map(|(f, t)| (f[e], t[e])),
                                 &mut slot,
-                                &mut st_scalar,
+                                st,
                             );
+                        };
+                        let mut scalar = init.clone();
+                        let mut st_scalar = ElementStats::empty();
+                        for e in 0..N_EL {
+                            scalar_update(&mut scalar, e, &mut st_scalar);
                         }
                         let mut lanes = init.clone();
                         let mut st_lanes = ElementStats::empty();
@@ -520,27 +524,7 @@ mod tests {
                                 assert_eq!(bits(&lanes.x[n.clone()]), bits(&init.x[n.clone()]));
                                 assert_eq!(bits(&lanes.f[n.clone()]), bits(&init.f[n.clone()]));
                                 for k in n {
-                                    let mut slot = ElementSlot {
-                                        x: &mut lanes.x[k],
-                                        v: &mut lanes.v[k],
-                                        q: &mut lanes.q[k],
-                                        r: &mut lanes.r[k],
-                                        l: &mut lanes.l[k],
-                                        f: &mut lanes.f[k],
-                                        t: &mut lanes.t[k],
-                                    };
-                                    update_element(
-                                        &ctx,
-                                        k,
-                                        (mass[k], inv_mass[k]),
-                                        inv_inertia[k],
-                                        role[k],
-                                        &adj,
-                                        &loads,
-                                        extra.map(|(f, t)| (f[k], t[k])),
-                                        &mut slot,
-                                        &mut st_lanes,
-                                    );
+                                    scalar_update(&mut lanes, k, &mut st_lanes);
                                 }
                             }
                         }
