@@ -17,7 +17,6 @@ use glam::{DMat3, DVec3};
 use wide::f64x4;
 
 use crate::simd::{V4, mat_vec};
-
 use crate::{BeamKinematics, BeamLoads, BeamSection, BondAnchors};
 
 /// One bond's inputs to [`BeamKinematics::new`].

@@ -7,7 +7,9 @@
 //!   loads of four bonds at a time in SIMD lanes (each lane bit-identical
 //!   to the scalar functions).
 //! * [`element_pass`]: per element, gather of its bonds' loads in a fixed
-//!   order, then velocity Verlet (MODEL.md section 5) with damping.
+//!   order, then velocity Verlet (MODEL.md section 5) with damping; the
+//!   elements not held by a platen two or four at a time in SIMD lanes
+//!   (`lanes`, bit-identical to the scalar update).
 //!
 //! Per-chunk statistics are collected in chunk order and summed sequentially,
 //! so every result is bit-identical whatever the thread count.
