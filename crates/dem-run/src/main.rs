@@ -65,15 +65,22 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Some(n) = cli.threads
-        && let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
+    // The command runs on a worker of the pool, so the solver's parallel
+    // passes start from inside it: from the main thread each pass was a
+    // hand-off to the pool and back (two thread wake-ups per pass), which
+    // made a 1-thread run of a 500-element case 2.2x slower
+    // (docs/performance.md, "Stepping from inside the pool").
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(cli.threads.unwrap_or(0))
+        .build()
     {
-        eprintln!("error: --threads {n}: {e}");
-        return ExitCode::from(app::EXIT_INVALID);
-    }
-    let code = match cli.command {
+        Ok(pool) => pool,
+        Err(e) => {
+            eprintln!("error: --threads: {e}");
+            return ExitCode::from(app::EXIT_INVALID);
+        }
+    };
+    let code = pool.install(|| match cli.command {
         Command::Run {
             case,
             out,
@@ -97,6 +104,6 @@ fn main() -> ExitCode {
         Command::Check { case } => app::check(&case),
         Command::Prepare { case, out } => app::prepare(&case, &out),
         Command::Schema => app::schema(),
-    };
+    });
     ExitCode::from(code)
 }

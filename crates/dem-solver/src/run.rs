@@ -1,6 +1,12 @@
 //! The step loop: a [`Simulation`] steps a [`Scene`] along the loading path,
 //! books the energies, measures, and stops with a diagnostic when the state
 //! goes non-finite or energy is created.
+//!
+//! The passes of a step are parallel over the current rayon pool. Step from
+//! inside the pool (`pool.install(|| sim.run(..))`, as `dem-run` does): from
+//! any other thread each pass is a hand-off to the pool's workers and back,
+//! two thread wake-ups per pass, which made a 500-element run 2.2x slower
+//! (docs/performance.md, "Stepping from inside the pool").
 
 use dem_geometry::{InputError, Specimen};
 use glam::{DMat3, DVec3};
