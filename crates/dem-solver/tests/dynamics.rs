@@ -1,6 +1,8 @@
 //! Time integration on small hand-built scenes: the oscillation period of a
 //! bonded pair, energy conservation without damping (no drift, error ~ dt^2),
-//! angular momentum of non-spherical cells, and what an elastic scene skips.
+//! angular momentum of non-spherical cells, what an elastic scene skips, and
+//! a lattice large enough for the passes to split across threads stepping
+//! bit-identically on 1 and 2 of them.
 
 use dem_beam::{BeamSection, BondAnchors};
 use dem_damage::BondMaterial;
@@ -63,35 +65,35 @@ fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
         vec![]
     };
     let w = max_frequency(&elements, &constant, false);
-    Scene::from_parts(
-        elements,
-        constant,
-        law,
-        SceneParams {
-            components: Components {
-                damage,
-                closure: false,
-                prestress: false,
-                contact: false,
-            },
-            closure_moments: Default::default(),
-            closure_friction: None,
-            eq6_norm: true,
-            capped_bonds: 0,
-            damping: DampingSpec::None,
-            viscous_c: 0.0,
-            platens: PlatenSpec::Glued,
-            net_section_area: 1.0,
-            gauge_length: 1.0,
-            height: 1.0,
-            dt: 0.3 / w,
-            transit_time: 1.0,
-            mass_scaling: 1.0,
-            max_mass_factor: 1.0,
-            mass_capped_elements: 0,
-            critical: 0.8,
-        },
-    )
+    let components = Components {
+        damage,
+        closure: false,
+        prestress: false,
+        contact: false,
+    };
+    Scene::from_parts(elements, constant, law, params(components, 0.3 / w))
+}
+
+fn params(components: Components, dt: f64) -> SceneParams {
+    SceneParams {
+        components,
+        closure_moments: Default::default(),
+        closure_friction: None,
+        eq6_norm: true,
+        capped_bonds: 0,
+        damping: DampingSpec::None,
+        viscous_c: 0.0,
+        platens: PlatenSpec::Glued,
+        net_section_area: 1.0,
+        gauge_length: 1.0,
+        height: 1.0,
+        dt,
+        transit_time: 1.0,
+        mass_scaling: 1.0,
+        max_mass_factor: 1.0,
+        mass_capped_elements: 0,
+        critical: 0.8,
+    }
 }
 
 /// Free dynamics: returns, per step, (elastic + kinetic energy, x2 - x1).
@@ -394,5 +396,147 @@ fn damage_dissipation_balances_the_work_of_a_fast_tearing() {
     assert!(
         fine < coarse,
         "drift must shrink with dt: {fine:.3e} vs {coarse:.3e}"
+    );
+}
+
+/// A cubic lattice of `nx x ny x nz` cells of side L0, slightly rotated,
+/// bonded to their face neighbours, with damage and closure, every cell
+/// moving (a deterministic pseudo-random velocity and spin of amplitude
+/// `v` m/s).
+fn lattice(nx: usize, ny: usize, nz: usize, v: f64) -> Scene {
+    let m = RHO * L0 * L0 * L0;
+    let inertia = DVec3::splat(m * L0 * L0 / 6.0);
+    let id = |x: usize, y: usize, z: usize| (x * ny + y) * nz + z;
+    let n = nx * ny * nz;
+    // Hash of (cell, component) into [-1, 1).
+    let noise = |k: usize, c: u64| {
+        let h = (k as u64 ^ (c << 32)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        (h >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let mut p = vec![DVec3::ZERO; n];
+    let mut q = vec![DQuat::IDENTITY; n];
+    for (x, y, z) in
+        (0..nx).flat_map(|x| (0..ny).flat_map(move |y| (0..nz).map(move |z| (x, y, z))))
+    {
+        let k = id(x, y, z);
+        p[k] = DVec3::new(x as f64, y as f64, z as f64) * L0;
+        q[k] = DQuat::from_scaled_axis(DVec3::new(noise(k, 1), noise(k, 2), noise(k, 3)) * 0.1);
+    }
+    let mut elements = Elements::at_rest(
+        p.clone(),
+        q.clone(),
+        vec![m; n],
+        vec![inertia; n],
+        vec![0; n],
+    );
+    for k in 0..n {
+        elements.velocity[k] = DVec3::new(noise(k, 4), noise(k, 5), noise(k, 6)) * v;
+        elements.angular_momentum[k] =
+            DVec3::new(noise(k, 7), noise(k, 8), noise(k, 9)) * (v / L0) * inertia;
+    }
+    let section = BeamSection::circular(E, NU, R_BEAM, L0);
+    let material = BondMaterial::paper_table3(E, NU);
+    let geometry = dem_damage::BondGeometry {
+        l0: L0,
+        a_beam: section.area,
+        a_vorono: L0 * L0,
+    };
+    let (law, mode_ii) = material.bond_law(&geometry).unwrap();
+    let mut constant = Vec::new();
+    for (x, y, z) in
+        (0..nx).flat_map(|x| (0..ny).flat_map(move |y| (0..nz).map(move |z| (x, y, z))))
+    {
+        let i = id(x, y, z);
+        for (dx, dy, dz) in [(1, 0, 0), (0, 1, 0), (0, 0, 1)] {
+            if x + dx < nx && y + dy < ny && z + dz < nz {
+                let j = id(x + dx, y + dy, z + dz);
+                constant.push(BondConst {
+                    i: i as u32,
+                    j: j as u32,
+                    anchors: BondAnchors::new(p[i], q[i], p[j], q[j]),
+                    section,
+                    r_beam: R_BEAM,
+                    a_closure: geometry.a_vorono,
+                });
+            }
+        }
+    }
+    let laws = vec![BondLaw { law, mode_ii }; constant.len()];
+    let w = max_frequency(&elements, &constant, false);
+    let components = Components {
+        damage: true,
+        closure: true,
+        prestress: false,
+        contact: false,
+    };
+    Scene::from_parts(elements, constant, laws, params(components, 0.3 / w))
+}
+
+/// Every number of the state a step changes, as bits.
+fn state_bits(scene: &Scene) -> Vec<u64> {
+    let el = &scene.elements;
+    let vectors = el
+        .position
+        .iter()
+        .chain(&el.velocity)
+        .chain(&el.angular_momentum);
+    let quats = el.orientation.iter().flat_map(|q| q.to_array());
+    let histories = scene
+        .bonds
+        .history
+        .iter()
+        .flat_map(|h| [h.damage, h.kappa_max]);
+    vectors
+        .flat_map(|v| v.to_array())
+        .chain(quats)
+        .chain(histories)
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// The bond and element passes split into several parallel jobs only above
+/// a size (`MIN_*_CHUNKS_PER_JOB`): on a scene that large, 1 and 2 threads
+/// give the same state bit for bit, damage and closure included.
+#[test]
+fn a_lattice_split_across_threads_steps_bit_identically() {
+    let steps = 60;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut scene = lattice(16, 16, 14, 0.5);
+            let (mut bs, mut es) = (Vec::new(), Vec::new());
+            for k in 0..steps {
+                bond_pass(&mut scene, &mut bs);
+                let drive = Drive {
+                    platens_active: false,
+                    top_velocity: 0.0,
+                    complete_kick: k > 0,
+                };
+                element_pass(&mut scene, drive, &mut es);
+            }
+            scene
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    let bonds = one.bonds.constant.len();
+    assert!(
+        bonds >= 2 * pass::MIN_BOND_CHUNKS_PER_JOB * pass::BOND_CHUNK
+            && one.elements.len() >= 2 * pass::MIN_ELEMENT_CHUNKS_PER_JOB * pass::ELEMENT_CHUNK,
+        "the lattice ({bonds} bonds, {} elements) must be large enough for two jobs per pass",
+        one.elements.len()
+    );
+    let damaged = one.bonds.history.iter().filter(|h| h.damage > 0.0).count();
+    let closed = one.bonds.history.iter().filter(|h| h.closed).count();
+    eprintln!("{bonds} bonds: {damaged} damaged, {closed} closed");
+    assert!(
+        damaged > bonds / 10 && closed > 0,
+        "the motion must damage bonds and close some: {damaged} damaged, {closed} closed of {bonds}"
+    );
+    assert!(
+        state_bits(&one) == state_bits(&two),
+        "1 and 2 threads differ after {steps} steps"
     );
 }
