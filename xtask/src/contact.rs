@@ -167,6 +167,11 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
         "model.contact",
         json!({"friction_coefficient": MU}),
     );
+    runner.run_side_by_side(&[
+        ("contact/cyclic_plain".into(), base.clone()),
+        ("contact/cyclic_lip_friction".into(), lips.clone()),
+        ("contact/cyclic_contacts".into(), contacts.clone()),
+    ]);
     let variants = [
         (
             "no friction",
@@ -318,6 +323,10 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             for c in [&mut with, &mut without] {
                 set(c, "output.vtk", json!({"every_rows": 100_000_000}));
             }
+            runner.run_side_by_side(&[
+                ("contact/compression_contacts".into(), with.clone()),
+                ("contact/compression_plain".into(), without.clone()),
+            ]);
             let rw = runner.run_or_cap("contact/compression_contacts", &with);
             let ro = runner.run_or_cap("contact/compression_plain", &without);
             let fc = |r: &Run| -r.s("min_stress_pa");

@@ -211,6 +211,11 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
         json!([{"kind": "strain", "target": 6e-5}, {"kind": "strain", "target": -6e-5}]),
     );
     set(&mut control, "output.plot", json!(false));
+    runner.run_side_by_side(&[
+        ("cyclic/no_prestress".into(), plain.clone()),
+        ("cyclic/prestress".into(), pre.clone()),
+        ("cyclic/elastic_control".into(), control.clone()),
+    ]);
     let rc = runner.run("cyclic/elastic_control", &control);
     let r0 = runner.run_or_cap("cyclic/no_prestress", &plain);
     let r1 = runner.run_or_cap("cyclic/prestress", &pre);

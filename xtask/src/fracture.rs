@@ -366,10 +366,7 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
     let mut curves = Vec::new();
     let mut main = None;
     let mut glued = None;
-    for (platens, name) in [
-        ("sliding", "sliding (uniaxial: the check)"),
-        ("glued", "glued (as shipped, report-only)"),
-    ] {
+    let platen_case = |platens: &str| {
         let mut c = base.clone();
         set(&mut c, "loading.platens", json!(platens));
         if platens == "sliding" {
@@ -380,7 +377,15 @@ pub fn compression(runner: &mut Runner, report: &mut Report, plan: &Plan, shared
                 json!([{"kind": "strain", "target": SLIDING_TARGET}]),
             );
         }
-        let r = runner.run_or_cap(&format!("compression/{platens}"), &c);
+        (format!("compression/{platens}"), c)
+    };
+    runner.run_side_by_side(&[platen_case("sliding"), platen_case("glued")]);
+    for (platens, name) in [
+        ("sliding", "sliding (uniaxial: the check)"),
+        ("glued", "glued (as shipped, report-only)"),
+    ] {
+        let (run_name, c) = platen_case(platens);
+        let r = runner.run_or_cap(&run_name, &c);
         if !r.ok() {
             rows.push(vec![
                 name.into(),
@@ -521,10 +526,9 @@ fn alpha_calibration(runner: &mut Runner, report: &mut Report, body: &mut String
     let mut rows = Vec::new();
     let mut points = Vec::new();
     let mut all_peaked = true;
-    for alpha in ALPHAS {
+    let cases = |alpha: f64| {
         let mut t = tension.clone();
         set(&mut t, "model.damage.alpha", json!(alpha));
-        let rt = runner.run_or_cap(&format!("compression/alpha{alpha}/tension"), &t);
         let mut c = compression.clone();
         set(&mut c, "model.damage.alpha", json!(alpha));
         set(&mut c, "loading.platens", json!("sliding"));
@@ -533,7 +537,16 @@ fn alpha_calibration(runner: &mut Runner, report: &mut Report, body: &mut String
             "loading.path",
             json!([{"kind": "strain", "target": SLIDING_TARGET}]),
         );
-        let rc = runner.run_or_cap(&format!("compression/alpha{alpha}/compression"), &c);
+        [
+            (format!("compression/alpha{alpha}/tension"), t),
+            (format!("compression/alpha{alpha}/compression"), c),
+        ]
+    };
+    runner.run_side_by_side(&ALPHAS.into_iter().flat_map(cases).collect::<Vec<_>>());
+    for alpha in ALPHAS {
+        let [(tn, t), (cn, c)] = cases(alpha);
+        let rt = runner.run_or_cap(&tn, &t);
+        let rc = runner.run_or_cap(&cn, &c);
         if !rt.ok() || !rc.ok() {
             all_peaked = false;
             rows.push(vec![

@@ -292,17 +292,20 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             analysis::sig(r.steps, 6),
             format!("{:.1}", r.runtime_s),
             format!("{:.1}", r.step_loop_s),
+            analysis::sig(r.threads, 3),
         ]);
     }
     let total_runs: f64 = runner.records.iter().map(|r| r.runtime_s).sum();
     report.section(
         "Appendix: every run",
         format!(
-            "Run one at a time; each `dem-run` uses every core. The case files and outputs are under \
+            "Runs with one thread ran side by side with other independent runs, one per core; \
+             the others ran one at a time on every core (the sweep's among them: its tables are \
+             about run time). The case files and outputs are under \
              `{}` after a validation (not kept in the repository).\n\n{}\nSum of the run times: {:.0} s.\n",
             work.strip_prefix(&root).unwrap_or(&work).display(),
             report::table(
-                &["run", "exit", "elements", "steps", "run time (s)", "step loop (s)"],
+                &["run", "exit", "elements", "steps", "run time (s)", "step loop (s)", "threads"],
                 &rows
             ),
             total_runs

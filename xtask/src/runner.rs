@@ -1,10 +1,13 @@
 //! Drives the `dem-run` binary: writes case variants (edits of the shipped
-//! cases as JSON values) under a work directory, runs them one at a time and
-//! reads `summary.json` and `series.csv` back.
+//! cases as JSON values) under a work directory, runs them (one at a time, or
+//! independent ones side by side with [`Runner::run_side_by_side`]) and reads
+//! `summary.json` and `series.csv` back.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use dem_solver::Sample;
@@ -192,6 +195,8 @@ pub struct RunRecord {
     pub runtime_s: f64,
     /// Step loop (s).
     pub step_loop_s: f64,
+    /// Threads of the run's pool.
+    pub threads: f64,
 }
 
 /// Runs cases one at a time under `work`.
@@ -284,10 +289,7 @@ impl Runner {
     /// Runs a case (cached by name: a second call with the same name and
     /// case returns the first result).
     pub fn run(&mut self, name: &str, case: &Value) -> Run {
-        if let Some(r) = self.cache.get(name)
-            && r.case.get("specimen") == case.get("specimen")
-            && strip_file(&r.case) == strip_file(case)
-        {
+        if let Some(r) = self.cached(name, case) {
             return r.clone();
         }
         let mut r = self.run_once(name, case);
@@ -322,7 +324,80 @@ impl Runner {
         r
     }
 
+    /// Runs independent cases at once, as many side by side as there are
+    /// cores, each `dem-run` on one thread (`--threads 1`: results do not
+    /// depend on it), and caches them for the checks' [`Runner::run`] and
+    /// [`Runner::run_or_cap`] calls. The validation's 500-element runs gain
+    /// nothing from a second thread of their own, so this halves their wall
+    /// time on two cores. Their run times are then those of a 1-thread run
+    /// beside another: the sweep, whose tables are about run time, runs its
+    /// cases one at a time.
+    pub fn run_side_by_side(&mut self, jobs: &[(String, Value)]) {
+        let todo: Vec<&(String, Value)> = jobs
+            .iter()
+            .filter(|(name, case)| self.cached(name, case).is_none())
+            .collect();
+        let slots = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if todo.len() < 2 || slots < 2 {
+            return; // The checks' own calls run them.
+        }
+        // One specimen file per description: prepare each missing one first,
+        // so that runs side by side do not all pack the same specimen.
+        let mut seen = Vec::new();
+        for (name, case) in &todo {
+            let path = self.specimen_path(case);
+            if !path.exists() && !seen.contains(&path) {
+                // A failure shows again in the run itself, with its message.
+                let _ = self.prepare(name, case);
+                seen.push(path);
+            }
+        }
+        let next = AtomicUsize::new(0);
+        let done: Mutex<Vec<(usize, Run)>> = Mutex::new(Vec::new());
+        let this = &*self;
+        std::thread::scope(|scope| {
+            for _ in 0..slots.min(todo.len()) {
+                scope.spawn(|| {
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some((name, case)) = todo.get(k) else {
+                            break;
+                        };
+                        let r = this.launch(name, case, Some(1));
+                        done.lock().expect("no panic while held").push((k, r));
+                    }
+                });
+            }
+        });
+        let mut done = done.into_inner().expect("no panic while held");
+        done.sort_by_key(|(k, _)| *k);
+        for (k, r) in done {
+            let name = &todo[k].0;
+            self.record(name, &r);
+            // A stale specimen file: left to the checks' own call, which
+            // prepares again.
+            if !(r.code == 2 && r.stderr.contains("specimen_file")) {
+                self.cache.insert(name.clone(), r);
+            }
+        }
+    }
+
+    fn cached(&self, name: &str, case: &Value) -> Option<&Run> {
+        self.cache.get(name).filter(|r| {
+            r.case.get("specimen") == case.get("specimen")
+                && strip_file(&r.case) == strip_file(case)
+        })
+    }
+
     fn run_once(&mut self, name: &str, case: &Value) -> Run {
+        let r = self.launch(name, case, None);
+        self.record(name, &r);
+        r
+    }
+
+    /// One `dem-run run` (with `--threads` when given); touches only the
+    /// run's own directory and the shared specimen file.
+    fn launch(&self, name: &str, case: &Value, threads: Option<usize>) -> Run {
         let (dir, case) = match self.write_case(name, case) {
             Ok(x) => x,
             Err(e) => {
@@ -340,13 +415,16 @@ impl Runner {
         };
         let out = dir.join("out");
         let t = Instant::now();
-        let o = Command::new(&self.env.bin)
-            .arg("run")
+        let mut cmd = Command::new(&self.env.bin);
+        cmd.arg("run")
             .arg(dir.join("case.json"))
             .arg("--out")
             .arg(&out)
-            .arg("--quiet")
-            .output();
+            .arg("--quiet");
+        if let Some(n) = threads {
+            cmd.arg("--threads").arg(n.to_string());
+        }
+        let o = cmd.output();
         let wall_s = t.elapsed().as_secs_f64();
         let (code, stderr) = match o {
             Ok(o) => (
@@ -365,7 +443,7 @@ impl Runner {
                 out.join("series.csv").exists().then(|| e.to_string()),
             ),
         };
-        let r = Run {
+        Run {
             code,
             stderr,
             summary,
@@ -374,7 +452,13 @@ impl Runner {
             notes: series_error.into_iter().collect(),
             case,
             out,
-        };
+        }
+    }
+
+    /// Prints a finished run's line and keeps its record.
+    fn record(&mut self, name: &str, r: &Run) {
+        let code = r.code;
+        let wall_s = r.wall_s;
         if let Some(n) = r.notes.first() {
             eprintln!("   warning: {n}");
         }
@@ -388,10 +472,12 @@ impl Runner {
             wall_s,
             if r.ok() {
                 format!(
-                    " ({} elements, {} steps, peak {:.3} MPa)",
+                    " ({} elements, {} steps, peak {:.3} MPa, {} thread{})",
                     r.s("n_elements"),
                     r.s("steps"),
-                    r.s("peak_stress_pa") * 1e-6
+                    r.s("peak_stress_pa") * 1e-6,
+                    r.s("threads"),
+                    if r.s("threads") == 1.0 { "" } else { "s" }
                 )
             } else {
                 String::new()
@@ -404,8 +490,8 @@ impl Runner {
             steps: r.s("steps"),
             runtime_s: r.runtime(),
             step_loop_s: r.s("step_loop_s"),
+            threads: r.s("threads"),
         });
-        r
     }
 }
 
