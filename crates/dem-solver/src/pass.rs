@@ -37,13 +37,6 @@ use crate::scene::{
 pub const BOND_CHUNK: usize = 512;
 /// Elements per parallel chunk.
 pub const ELEMENT_CHUNK: usize = 256;
-/// Fewest chunks per parallel job of the two passes. A job hand-off to the
-/// other worker costs tens of microseconds here (a wake-up); below ~4,000
-/// bonds or ~1,000 elements per job that is more than the job's work, so
-/// small scenes run on one thread.
-pub const MIN_BOND_CHUNKS_PER_JOB: usize = 8;
-/// See [`MIN_BOND_CHUNKS_PER_JOB`].
-pub const MIN_ELEMENT_CHUNKS_PER_JOB: usize = 4;
 /// Bonds per block of the bond pass: each stage runs over the whole block
 /// before the next (see `Block`).
 const STAGE: usize = 16;
@@ -134,7 +127,6 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         .zip(bonds.history.par_chunks_mut(BOND_CHUNK))
         .zip(bonds.closure.par_chunks_mut(BOND_CHUNK))
         .enumerate()
-        .with_min_len(MIN_BOND_CHUNKS_PER_JOB)
         // One block per worker job, not per chunk: it is a few kB to zero.
         .map_init(
             Block::default,
@@ -674,7 +666,6 @@ fn run_elements<const CONTACT: bool>(
     )
         .into_par_iter()
         .enumerate()
-        .with_min_len(MIN_ELEMENT_CHUNKS_PER_JOB)
         .map(|(c, (x, v, q, r, l, f, t))| {
             let base = c * ELEMENT_CHUNK;
             let mut st = ElementStats::empty();

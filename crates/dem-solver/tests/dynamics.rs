@@ -494,9 +494,10 @@ fn state_bits(scene: &Scene) -> Vec<u64> {
         .collect()
 }
 
-/// The bond and element passes split into several parallel jobs only above
-/// a size (`MIN_*_CHUNKS_PER_JOB`): on a scene that large, 1 and 2 threads
-/// give the same state bit for bit, damage and closure included.
+/// A lattice of several bond and element chunks (the units of the passes'
+/// parallel jobs), damage and closure active: 1 and 2 threads give the same
+/// state bit for bit. (The end-to-end thread tests of `tests/` run the
+/// ~500-element specimens: 2-3 bond chunks.)
 #[test]
 fn a_lattice_split_across_threads_steps_bit_identically() {
     let steps = 60;
@@ -523,9 +524,8 @@ fn a_lattice_split_across_threads_steps_bit_identically() {
     let (one, two) = (run(1), run(2));
     let bonds = one.bonds.constant.len();
     assert!(
-        bonds >= 2 * pass::MIN_BOND_CHUNKS_PER_JOB * pass::BOND_CHUNK
-            && one.elements.len() >= 2 * pass::MIN_ELEMENT_CHUNKS_PER_JOB * pass::ELEMENT_CHUNK,
-        "the lattice ({bonds} bonds, {} elements) must be large enough for two jobs per pass",
+        bonds >= 16 * pass::BOND_CHUNK && one.elements.len() >= 8 * pass::ELEMENT_CHUNK,
+        "the lattice ({bonds} bonds, {} elements) must span many chunks of each pass",
         one.elements.len()
     );
     let damaged = one.bonds.history.iter().filter(|h| h.damage > 0.0).count();
