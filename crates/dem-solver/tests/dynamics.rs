@@ -247,30 +247,15 @@ fn free_asymmetric_top_follows_eulers_equations() {
         elements,
         vec![],
         vec![],
-        SceneParams {
-            components: Components {
+        params(
+            Components {
                 damage: false,
                 closure: false,
                 prestress: false,
                 contact: false,
             },
-            closure_moments: Default::default(),
-            closure_friction: None,
-            eq6_norm: true,
-            capped_bonds: 0,
-            damping: DampingSpec::None,
-            viscous_c: 0.0,
-            platens: PlatenSpec::Glued,
-            net_section_area: 1.0,
-            gauge_length: 1.0,
-            height: 1.0,
             dt,
-            transit_time: 1.0,
-            mass_scaling: 1.0,
-            max_mass_factor: 1.0,
-            mass_capped_elements: 0,
-            critical: 0.8,
-        },
+        ),
     );
     let euler = |w: DVec3| {
         DVec3::new(
@@ -508,16 +493,7 @@ fn a_lattice_split_across_threads_steps_bit_identically() {
             .unwrap();
         pool.install(|| {
             let mut scene = lattice(16, 16, 14, 0.5);
-            let (mut bs, mut es) = (Vec::new(), Vec::new());
-            for k in 0..steps {
-                bond_pass(&mut scene, &mut bs);
-                let drive = Drive {
-                    platens_active: false,
-                    top_velocity: 0.0,
-                    complete_kick: k > 0,
-                };
-                element_pass(&mut scene, drive, &mut es);
-            }
+            run_free(&mut scene, steps, false);
             scene
         })
     };
