@@ -199,7 +199,7 @@ pub struct RunRecord {
     pub threads: f64,
 }
 
-/// Runs cases one at a time under `work`.
+/// Runs cases under `work`: one at a time, or side by side.
 pub struct Runner {
     /// The binary and the workspace.
     pub env: Env,
@@ -327,11 +327,11 @@ impl Runner {
     /// Runs independent cases at once, as many side by side as there are
     /// cores, each `dem-run` on one thread (`--threads 1`: results do not
     /// depend on it), and caches them for the checks' [`Runner::run`] and
-    /// [`Runner::run_or_cap`] calls. The validation's 500-element runs gain
-    /// nothing from a second thread of their own, so this halves their wall
-    /// time on two cores. Their run times are then those of a 1-thread run
-    /// beside another: the sweep, whose tables are about run time, runs its
-    /// cases one at a time.
+    /// [`Runner::run_or_cap`] calls. A 500-element run gains at most ~1.3x
+    /// from a second thread of its own (none when the machine is loaded,
+    /// docs/performance.md); two runs side by side gain ~2x. Their run times
+    /// are then those of a 1-thread run beside another: the sweep, whose
+    /// tables are about run time, runs its cases one at a time.
     pub fn run_side_by_side(&mut self, jobs: &[(String, Value)]) {
         let todo: Vec<&(String, Value)> = jobs
             .iter()
