@@ -172,6 +172,10 @@ fn corrupt_and_mismatched_checkpoints_are_refused() {
     // faces (the payload would not decode).
     version[8] = 2;
     refuse(&version, "version 2, written by an older dem-run");
+    // Version 3: the bond histories in the specimen's order, not the
+    // scene's (the payload would decode, into the wrong bonds).
+    version[8] = 3;
+    refuse(&version, "version 3, written by an older dem-run");
     refuse(b"{\"not\": \"a checkpoint\"}", "not a dem-run checkpoint");
     // A series.csv shorter than the checkpoint says: mismatched directory.
     std::fs::write(&ck, &good).unwrap();

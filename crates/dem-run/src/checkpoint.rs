@@ -17,8 +17,9 @@ use crate::output::write_atomic;
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Format version this build writes and reads (2: the state carries the
 /// contact history; 3: the contact history carries each polyhedral
-/// contact's pair of faces, `dem_contact::ContactFaces`).
-pub const CHECKPOINT_VERSION: u32 = 3;
+/// contact's pair of faces, `dem_contact::ContactFaces`; 4: the bond
+/// histories in the scene's bond order, `dem_solver::scene::FusedLayout`).
+pub const CHECKPOINT_VERSION: u32 = 4;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 const HEADER: usize = 8 + 4 + 8 + 4;
 
@@ -102,7 +103,8 @@ impl Checkpoint {
         if version < CHECKPOINT_VERSION {
             return Err(what(format!(
                 "checkpoint format version {version}, written by an older dem-run; this build reads \
-                 version {CHECKPOINT_VERSION} only (its contact history has another layout): rerun \
+                 version {CHECKPOINT_VERSION} only (its bond histories or contact history have another \
+                 order or layout): rerun \
                  the case from the start"
             )));
         }

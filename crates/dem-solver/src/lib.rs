@@ -15,6 +15,12 @@
 //!    the two: contacts between unbonded cells (`dem-contact`), their loads
 //!    summed per element and added by the element pass.
 //!
+//! Where nothing runs between the two passes (no contacts, no energy sample
+//! at this step), [`Simulation`] takes the step as [`pass::fused_step`]: the
+//! same operations bit for bit, in one sweep over chunks of elements, so
+//! that the loads of a chunk's own bonds stay in the cache (the bonds are
+//! ordered for it, [`scene::FusedLayout`]).
+//!
 //! The passes are parallel (rayon) over fixed chunks with no racy
 //! accumulation: results are bit-identical for any thread count.
 //!

@@ -15,14 +15,15 @@
 //! so every result is bit-identical whatever the thread count.
 
 use dem_beam::{
-    BeamEnergy, BeamKinematics, BeamLoadsX4, ElementLoads, ElementLoadsX4, KinematicsInput,
-    KinematicsX4, SectionX4, elastic_energy_x4,
+    BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, ElementLoads, ElementLoadsX4,
+    KinematicsInput, KinematicsX4, SectionX4, elastic_energy_x4,
 };
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
 use dem_damage::lanes::{LawInput, PastOnsetLaw, damage_trial_lanes, onset_x4};
 use dem_damage::{BROKEN_DAMAGE, ModeIISplit, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
+use std::sync::{Mutex, PoisonError};
 
 mod lanes;
 
@@ -30,7 +31,8 @@ use dem_beam::simd::Lanes;
 
 use crate::config::{DampingSpec, PlatenSpec};
 use crate::scene::{
-    Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, Scene, role,
+    Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, FusedLayout, Scene,
+    SceneParams, SideLoads, role,
 };
 
 /// Bonds per parallel chunk.
@@ -88,17 +90,13 @@ pub fn sum_bond_stats(chunks: &[BondStats]) -> BondStats {
 /// Dispatches once to the pass monomorphised for the scene's components.
 pub fn bond_pass(scene: &mut Scene, out: &mut Vec<BondStats>) {
     let c = scene.params.components;
-    let opts = BondOptions {
-        moments: scene.params.closure_moments,
-        friction: scene.params.closure_friction,
-        eq6_norm: scene.params.eq6_norm,
-        critical: scene.params.critical,
-    };
+    let opts = BondOptions::of(&scene.params);
     let (el, bonds) = (&scene.elements, &mut scene.bonds);
+    let all = 0..bonds.len();
     match (c.damage, c.closure) {
-        (false, _) => run_bonds::<false, false>(el, bonds, opts, out),
-        (true, false) => run_bonds::<true, false>(el, bonds, opts, out),
-        (true, true) => run_bonds::<true, true>(el, bonds, opts, out),
+        (false, _) => run_bonds::<false, false>(el, bonds, all, opts, out),
+        (true, false) => run_bonds::<true, false>(el, bonds, all, opts, out),
+        (true, true) => run_bonds::<true, true>(el, bonds, all, opts, out),
     }
 }
 
@@ -111,56 +109,127 @@ struct BondOptions {
     critical: f64,
 }
 
+impl BondOptions {
+    fn of(p: &SceneParams) -> Self {
+        BondOptions {
+            moments: p.closure_moments,
+            friction: p.closure_friction,
+            eq6_norm: p.eq6_norm,
+            critical: p.critical,
+        }
+    }
+}
+
+/// The bonds `range` (`0..bonds` or the fused step's cross bonds) in
+/// parallel chunks of [`BOND_CHUNK`], their loads written to `Bonds::loads`.
 fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
     el: &Elements,
     bonds: &mut Bonds,
+    range: std::ops::Range<usize>,
     opts: BondOptions,
     out: &mut Vec<BondStats>,
 ) {
-    let (pos, rot) = (&el.position[..], &el.rotation[..]);
+    let poses = Poses {
+        position: &el.position,
+        rotation: &el.rotation,
+        first: 0,
+    };
+    let first = range.start;
     let constant = &bonds.constant[..];
-    let onsets = &bonds.onset[..];
-    let (laws, packed) = (&bonds.law[..], &bonds.packed_law[..]);
-    // Without the zero record past the last bond.
-    bonds.loads[..constant.len()]
+    let laws = BondLaws {
+        onset: &bonds.onset,
+        law: &bonds.law,
+        packed: &bonds.packed_law,
+    };
+    bonds.loads[range.clone()]
         .par_chunks_mut(BOND_CHUNK)
-        .zip(bonds.history.par_chunks_mut(BOND_CHUNK))
-        .zip(bonds.closure.par_chunks_mut(BOND_CHUNK))
+        .zip(bonds.history[range.clone()].par_chunks_mut(BOND_CHUNK))
+        .zip(bonds.closure[range].par_chunks_mut(BOND_CHUNK))
         .enumerate()
         // One block per worker job, not per chunk: it is a few kB to zero.
-        .map_init(
-            Block::default,
-            |block, (c, ((loads, histories), closures))| {
-                let base = c * BOND_CHUNK;
-                let mut st = BondStats::default();
-                for start in (0..loads.len()).step_by(STAGE) {
-                    let len = STAGE.min(loads.len() - start);
-                    let constant = &constant[base + start..base + start + len];
-                    let loads = &mut loads[start..start + len];
-                    if !DAMAGE {
-                        Block::elastic_loads(constant, pos, rot, loads);
-                        continue;
-                    }
-                    let histories = &mut histories[start..start + len];
-                    let onsets = &onsets[base + start..base + start + len];
-                    block.kinematics(constant, onsets, pos, rot, opts.eq6_norm);
-                    block.onsets(onsets, histories, opts, &mut st);
-                    let at = base + start;
-                    block.damage_trials(&laws[at..], &packed[at..]);
-                    let closures = &mut closures[start..start + len];
-                    block.update::<CLOSURE>(
-                        (constant, pos, rot),
-                        histories,
-                        closures,
-                        opts,
-                        &mut st,
-                    );
-                    block.write_loads(histories, loads);
-                }
-                st
-            },
-        )
+        .map_init(Block::default, |block, (c, ((loads, history), closure))| {
+            let at = first + c * BOND_CHUNK;
+            let run = BondRun {
+                constant: &constant[at..at + loads.len()],
+                laws: laws.from::<DAMAGE>(at),
+                history,
+                closure,
+            };
+            eval_bonds::<DAMAGE, CLOSURE>(block, run, poses, loads, opts)
+        })
         .collect_into_vec(out);
+}
+
+/// The poses of a run of elements: `first` is the index of the first
+/// (0 for all elements, a fused chunk's first element in `fused_step`).
+#[derive(Clone, Copy)]
+struct Poses<'a> {
+    position: &'a [DVec3],
+    rotation: &'a [DMat3],
+    first: usize,
+}
+
+/// What the law stages read of a run of bonds (empty in elastic scenes).
+#[derive(Clone, Copy)]
+struct BondLaws<'a> {
+    onset: &'a [OnsetCriterion],
+    law: &'a [BondLaw],
+    packed: &'a [PastOnsetLaw],
+}
+
+impl BondLaws<'_> {
+    /// From bond `at` on (nothing without damage).
+    #[inline(always)]
+    fn from<const DAMAGE: bool>(self, at: usize) -> Self {
+        if !DAMAGE {
+            return self;
+        }
+        BondLaws {
+            onset: &self.onset[at..],
+            law: &self.law[at..],
+            packed: &self.packed[at..],
+        }
+    }
+}
+
+/// A contiguous run of bonds: constants, laws (from the run's first bond
+/// on), and the histories the pass writes.
+struct BondRun<'a> {
+    constant: &'a [BondConst],
+    laws: BondLaws<'a>,
+    history: &'a mut [BondHistory],
+    closure: &'a mut [ClosureState],
+}
+
+/// The bonds of `run` through the blocks, stage by stage (see [`Block`]);
+/// their loads written to `loads` (one per bond of the run).
+#[inline(always)]
+fn eval_bonds<const DAMAGE: bool, const CLOSURE: bool>(
+    block: &mut Block,
+    run: BondRun,
+    poses: Poses,
+    loads: &mut [BondLoads],
+    opts: BondOptions,
+) -> BondStats {
+    let mut st = BondStats::default();
+    for start in (0..loads.len()).step_by(STAGE) {
+        let end = (start + STAGE).min(loads.len());
+        let constant = &run.constant[start..end];
+        let loads = &mut loads[start..end];
+        if !DAMAGE {
+            Block::elastic_loads(constant, poses, loads);
+            continue;
+        }
+        let histories = &mut run.history[start..end];
+        let onsets = &run.laws.onset[start..end];
+        block.kinematics(constant, onsets, poses, opts.eq6_norm);
+        block.onsets(onsets, histories, opts, &mut st);
+        block.damage_trials(&run.laws.law[start..], &run.laws.packed[start..]);
+        let closures = &mut run.closure[start..end];
+        block.update::<CLOSURE>((constant, poses), histories, closures, opts, &mut st);
+        block.write_loads(histories, loads);
+    }
+    st
 }
 
 /// Quads of lanes in a block.
@@ -232,15 +301,10 @@ impl Block {
     /// The loads of an elastic scene's block: kinematics, intact loads and
     /// element loads four bonds at a time, in lanes throughout.
     #[inline(always)]
-    fn elastic_loads(
-        constant: &[BondConst],
-        pos: &[DVec3],
-        rot: &[DMat3],
-        loads: &mut [BondLoads],
-    ) {
+    fn elastic_loads(constant: &[BondConst], poses: Poses, loads: &mut [BondLoads]) {
         for (q, loads) in loads.chunks_mut(4).enumerate() {
             let b = quad(constant, q);
-            let kin = KinematicsX4::new(&quad_input(b, pos, rot));
+            let kin = KinematicsX4::new(&quad_input(b, poses));
             let section =
                 SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
             let element = BeamLoadsX4::elastic(&section, &kin).element_loads(&kin);
@@ -257,13 +321,12 @@ impl Block {
         &mut self,
         constant: &[BondConst],
         onsets: &[OnsetCriterion],
-        pos: &[DVec3],
-        rot: &[DMat3],
+        poses: Poses,
         norm: bool,
     ) {
         for q in 0..constant.len().div_ceil(4) {
             let b = quad(constant, q);
-            let kin = KinematicsX4::new(&quad_input(b, pos, rot));
+            let kin = KinematicsX4::new(&quad_input(b, poses));
             let section =
                 SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
             let intact = BeamLoadsX4::elastic(&section, &kin);
@@ -360,7 +423,7 @@ impl Block {
     #[inline(always)]
     fn update<const CLOSURE: bool>(
         &mut self,
-        (constant, pos, rot): (&[BondConst], &[DVec3], &[DMat3]),
+        (constant, poses): (&[BondConst], Poses),
         histories: &mut [BondHistory],
         closures: &mut [ClosureState],
         opts: BondOptions,
@@ -395,7 +458,7 @@ impl Block {
                 };
                 // Its kinematics again, scalar (bit-identical to the lanes):
                 // cheaper than keeping every bond's for the few that close.
-                let kin = bond_input(b, pos, rot).kinematics();
+                let kin = bond_input(b, poses).kinematics();
                 let closure = &mut closures[k];
                 let c = model.loads(&b.section, &kin, d, closure);
                 state.closed = closure.closed;
@@ -445,29 +508,25 @@ fn write_quad(element: &ElementLoadsX4, loads: &mut [BondLoads]) {
 /// The inputs of four bonds' kinematics (written out: `array::map` is not
 /// always inlined here).
 #[inline(always)]
-fn quad_input<'a>(
-    b: [&'a BondConst; 4],
-    pos: &'a [DVec3],
-    rot: &'a [DMat3],
-) -> [KinematicsInput<'a>; 4] {
+fn quad_input<'a>(b: [&'a BondConst; 4], poses: Poses<'a>) -> [KinematicsInput<'a>; 4] {
     [
-        bond_input(b[0], pos, rot),
-        bond_input(b[1], pos, rot),
-        bond_input(b[2], pos, rot),
-        bond_input(b[3], pos, rot),
+        bond_input(b[0], poses),
+        bond_input(b[1], poses),
+        bond_input(b[2], poses),
+        bond_input(b[3], poses),
     ]
 }
 
 /// The inputs of one bond's kinematics.
 #[inline(always)]
-fn bond_input<'a>(b: &'a BondConst, pos: &'a [DVec3], rot: &'a [DMat3]) -> KinematicsInput<'a> {
-    let (i, j) = (b.i as usize, b.j as usize);
+fn bond_input<'a>(b: &'a BondConst, poses: Poses<'a>) -> KinematicsInput<'a> {
+    let (i, j) = (b.i as usize - poses.first, b.j as usize - poses.first);
     KinematicsInput {
         anchors: &b.anchors,
-        p1: &pos[i],
-        r1: &rot[i],
-        p2: &pos[j],
-        r2: &rot[j],
+        p1: &poses.position[i],
+        r1: &poses.rotation[i],
+        p2: &poses.position[j],
+        r2: &poses.rotation[j],
     }
 }
 
@@ -502,6 +561,38 @@ fn update_damage(
         st.w_damage += psi0 * previous * (d - d_prev);
         state.damage = d;
     }
+}
+
+/// The force of bond `k` on its first element at the elements' current
+/// state (N): `(1 - D)` times the intact beam's, plus the closure's where
+/// the lips are closed (its history left as it is). For diagnostics:
+/// `Bonds::loads` holds the last pass's loads of the cross bonds only after
+/// a [`fused_step`].
+pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
+    let (el, bonds) = (&scene.elements, &scene.bonds);
+    let b = &bonds.constant[k];
+    let poses = Poses {
+        position: &el.position,
+        rotation: &el.rotation,
+        first: 0,
+    };
+    let kin = bond_input(b, poses).kinematics();
+    let d = bonds.history[k].damage;
+    let mut f = BeamLoads::elastic(&b.section, &kin).element_loads(&kin).f1 * (1.0 - d);
+    if scene.params.components.closure {
+        let model = ClosureModel {
+            a_vorono: b.a_closure,
+            moments: scene.params.closure_moments,
+            friction: scene.params.closure_friction,
+        };
+        let mut state = bonds.closure[k];
+        f += model
+            .loads(&b.section, &kin, d, &mut state)
+            .loads
+            .element_loads(&kin)
+            .f1;
+    }
+    f
 }
 
 /// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
@@ -633,28 +724,274 @@ pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>
     }
 }
 
+/// Per-thread buffers of [`fused_step`]: the loads of one fused chunk's own
+/// bonds (~300 kB at 1,024 elements, so they stay in the core's cache),
+/// kept from step to step: no allocation in the step loop once grown.
+#[derive(Debug, Default)]
+pub struct FusedBuffers {
+    per_thread: Vec<Mutex<Vec<BondLoads>>>,
+}
+
+/// One step as [`bond_pass`] then [`element_pass`], bit for bit (every
+/// bond's loads and every element's update are the same operations, the
+/// gather sums in the same order, the element statistics come per element
+/// chunk as there), in one sweep over the elements instead of two: the loads
+/// of most bonds never go to memory. For scenes without contacts (whose pass
+/// runs between the two), in the order of the scene's [`FusedLayout`]:
+///
+/// 1. the bonds between two fused chunks, in parallel chunks of
+///    [`BOND_CHUNK`], their loads written to `Bonds::loads` (their
+///    statistics first in `bond_out`);
+/// 2. each fused chunk in parallel: its own bonds, their loads kept in this
+///    thread's buffer of `buffers` (one entry of `bond_out` per chunk), then
+///    its elements' gather and update (one entry of `element_out` per
+///    element chunk, as `element_pass`).
+///
+/// Only the sums of the bond statistics' energies (`w_damage`,
+/// `w_released`, `w_friction`) may differ from `bond_pass`'s in the last
+/// bits: they are summed in other groups. `Bonds::loads` holds afterwards
+/// only the cross bonds' loads.
+///
+/// # Panics
+/// On a scene with contacts.
+pub fn fused_step(
+    scene: &mut Scene,
+    drive: Drive,
+    buffers: &mut FusedBuffers,
+    bond_out: &mut Vec<BondStats>,
+    element_out: &mut Vec<ElementStats>,
+) {
+    assert!(
+        scene.contact.is_none(),
+        "the fused step has no contact pass"
+    );
+    let threads = rayon::current_num_threads();
+    if buffers.per_thread.len() < threads {
+        buffers.per_thread.resize_with(threads, Default::default);
+    }
+    let c = scene.params.components;
+    let buffers = &*buffers;
+    match (c.damage, c.closure) {
+        (false, _) => fused::<false, false>(scene, drive, buffers, bond_out, element_out),
+        (true, false) => fused::<true, false>(scene, drive, buffers, bond_out, element_out),
+        (true, true) => fused::<true, true>(scene, drive, buffers, bond_out, element_out),
+    }
+}
+
+/// What every fused chunk reads.
+struct Fused<'a> {
+    ctx: Ctx,
+    opts: BondOptions,
+    consts: lanes::ElementConsts<'a>,
+    adj: &'a Adjacency,
+    layout: &'a FusedLayout,
+    constant: &'a [BondConst],
+    laws: BondLaws<'a>,
+    /// The cross bonds' loads (`Bonds::loads[..cross]`).
+    cross_loads: &'a [BondLoads],
+    buffers: &'a FusedBuffers,
+}
+
+fn fused<const DAMAGE: bool, const CLOSURE: bool>(
+    scene: &mut Scene,
+    drive: Drive,
+    buffers: &FusedBuffers,
+    bond_out: &mut Vec<BondStats>,
+    element_out: &mut Vec<ElementStats>,
+) {
+    let opts = BondOptions::of(&scene.params);
+    let Scene {
+        elements: el,
+        bonds,
+        adjacency,
+        params,
+        ..
+    } = scene;
+    let cross = bonds.layout.cross;
+    run_bonds::<DAMAGE, CLOSURE>(el, bonds, 0..cross, opts, bond_out);
+    let cross_chunks = bond_out.len();
+    let chunks = bonds.layout.chunks();
+    bond_out.resize(cross_chunks + chunks, BondStats::default());
+    element_out.clear();
+    element_out.resize(el.len().div_ceil(ELEMENT_CHUNK), ElementStats::empty());
+    let Bonds {
+        constant,
+        onset,
+        law,
+        packed_law,
+        history,
+        closure,
+        loads,
+        layout,
+        ..
+    } = bonds;
+    let Elements {
+        position,
+        velocity,
+        orientation,
+        rotation,
+        angular_momentum,
+        mass,
+        inv_mass,
+        inv_inertia,
+        force,
+        torque,
+        role,
+        ..
+    } = el;
+    let shared = Fused {
+        ctx: Ctx::of(params, drive),
+        opts,
+        consts: lanes::ElementConsts {
+            mass,
+            inv_mass,
+            inv_inertia,
+            role,
+        },
+        adj: adjacency,
+        layout,
+        constant,
+        laws: BondLaws {
+            onset,
+            law,
+            packed: packed_law,
+        },
+        cross_loads: &loads[..cross],
+        buffers,
+    };
+    let elements = ElementRun {
+        x: position,
+        v: velocity,
+        q: orientation,
+        r: rotation,
+        l: angular_momentum,
+        f: force,
+        t: torque,
+    };
+    fused_chunks::<DAMAGE, CLOSURE>(
+        &shared,
+        0..chunks,
+        elements,
+        (&mut history[cross..], &mut closure[cross..]),
+        &mut bond_out[cross_chunks..],
+        element_out,
+    );
+}
+
+/// The fused chunks `chunks`, halved until one is left (`rayon::join`):
+/// their elements, their own bonds' histories, and their statistics.
+fn fused_chunks<const DAMAGE: bool, const CLOSURE: bool>(
+    f: &Fused,
+    chunks: std::ops::Range<usize>,
+    elements: ElementRun,
+    (history, closure): (&mut [BondHistory], &mut [ClosureState]),
+    bond_stats: &mut [BondStats],
+    element_stats: &mut [ElementStats],
+) {
+    let layout = f.layout;
+    if chunks.len() > 1 {
+        let (first, mid) = (chunks.start, chunks.start + chunks.len() / 2);
+        let (e0, e1) = elements.split_at((mid - first) * layout.chunk_elements);
+        let at = layout.intra[mid] - layout.intra[first];
+        let (h0, h1) = history.split_at_mut(at);
+        let (c0, c1) = closure.split_at_mut(at);
+        let (b0, b1) = bond_stats.split_at_mut(mid - first);
+        let per = layout.chunk_elements / ELEMENT_CHUNK;
+        let (s0, s1) = element_stats.split_at_mut((mid - first) * per);
+        rayon::join(
+            || fused_chunks::<DAMAGE, CLOSURE>(f, first..mid, e0, (h0, c0), b0, s0),
+            || fused_chunks::<DAMAGE, CLOSURE>(f, mid..chunks.end, e1, (h1, c1), b1, s1),
+        );
+        return;
+    }
+    let Some(c) = chunks.clone().next() else {
+        return;
+    };
+    let (start, end) = (layout.intra[c], layout.intra[c + 1]);
+    let first = c * layout.chunk_elements;
+    let thread = rayon::current_thread_index().unwrap_or(0);
+    let mut buffer = f.buffers.per_thread[thread]
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner);
+    let n = end - start;
+    if buffer.len() <= n {
+        buffer.resize(n + 1, BondLoads::default());
+    }
+    buffer[n] = BondLoads::default();
+    let poses = Poses {
+        position: elements.x,
+        rotation: elements.r,
+        first,
+    };
+    let run = BondRun {
+        constant: &f.constant[start..end],
+        laws: f.laws.from::<DAMAGE>(start),
+        history,
+        closure,
+    };
+    bond_stats[0] = fused_bonds::<DAMAGE, CLOSURE>(run, poses, &mut buffer[..n], f.opts);
+    let loads = SplitLoads {
+        cross: f.cross_loads,
+        intra: &buffer[..=n],
+        start,
+        end,
+    };
+    fused_elements(f, first, &loads, elements, element_stats);
+}
+
+/// A fused chunk's own bonds (kept out of line: inlined with the element
+/// update into one function, the bond stages compiled slower).
+#[inline(never)]
+fn fused_bonds<const DAMAGE: bool, const CLOSURE: bool>(
+    run: BondRun,
+    poses: Poses,
+    loads: &mut [BondLoads],
+    opts: BondOptions,
+) -> BondStats {
+    let mut block = Block::default();
+    eval_bonds::<DAMAGE, CLOSURE>(&mut block, run, poses, loads, opts)
+}
+
+/// A fused chunk's elements, element chunk by element chunk.
+#[inline(never)]
+fn fused_elements(
+    f: &Fused,
+    first: usize,
+    loads: &SplitLoads,
+    elements: ElementRun,
+    element_stats: &mut [ElementStats],
+) {
+    let mut rest = elements;
+    for (k, st) in element_stats.iter_mut().enumerate() {
+        let len = ELEMENT_CHUNK.min(rest.x.len());
+        let (chunk, tail) = rest.split_at(len);
+        *st = update_chunk(
+            &f.ctx,
+            first + k * ELEMENT_CHUNK,
+            &f.consts,
+            f.adj,
+            loads,
+            None,
+            chunk,
+        );
+        rest = tail;
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_elements<const CONTACT: bool>(
     el: &mut Elements,
     bonds: &Bonds,
     adj: &Adjacency,
-    p: &crate::scene::SceneParams,
+    p: &SceneParams,
     drive: Drive,
     contact_force: &[DVec3],
     contact_torque: &[DVec3],
     out: &mut Vec<ElementStats>,
 ) {
-    let (dt, damping, viscous_c, platens) = (p.dt, p.damping, p.viscous_c, p.platens);
     let loads = &bonds.loads[..];
-    let n = el.position.len();
-    let chunks = n.div_ceil(ELEMENT_CHUNK);
-    let ctx = Ctx {
-        dt,
-        damping,
-        viscous_c,
-        platens,
-        drive,
-    };
+    let chunks = el.len().div_ceil(ELEMENT_CHUNK);
+    let ctx = Ctx::of(p, drive);
     (
         el.position.par_chunks_mut(ELEMENT_CHUNK),
         el.velocity.par_chunks_mut(ELEMENT_CHUNK),
@@ -667,82 +1004,149 @@ fn run_elements<const CONTACT: bool>(
         .into_par_iter()
         .enumerate()
         .map(|(c, (x, v, q, r, l, f, t))| {
-            let base = c * ELEMENT_CHUNK;
-            let mut st = ElementStats::empty();
             let consts = lanes::ElementConsts {
                 mass: &el.mass,
                 inv_mass: &el.inv_mass,
                 inv_inertia: &el.inv_inertia,
                 role: &el.role,
             };
-            let extra_lanes = CONTACT.then_some((contact_force, contact_torque));
-            const N: usize = <lanes::Lane as Lanes>::N;
-            let mut k = 0;
-            while k < x.len() {
-                let e = base + k;
-                // Free elements in lanes; a held one, the chunk's last few
-                // and the rare lanes past the series of `quat_exp` one by
-                // one.
-                if k + N <= x.len()
-                    && !(drive.platens_active
-                        && el.role[e..e + N].iter().any(|r| r & role::PLATEN != 0))
-                    && lanes::update_free(
-                        &ctx,
-                        e,
-                        &consts,
-                        adj,
-                        loads,
-                        extra_lanes,
-                        lanes::FreeSlots {
-                            x: &mut x[k..k + N],
-                            v: &mut v[k..k + N],
-                            q: &mut q[k..k + N],
-                            r: &mut r[k..k + N],
-                            l: &mut l[k..k + N],
-                            f: &mut f[k..k + N],
-                            t: &mut t[k..k + N],
-                        },
-                        &mut st,
-                    )
-                {
-                    k += N;
-                    continue;
-                }
-                let mut s = ElementSlot {
-                    x: &mut x[k],
-                    v: &mut v[k],
-                    q: &mut q[k],
-                    r: &mut r[k],
-                    l: &mut l[k],
-                    f: &mut f[k],
-                    t: &mut t[k],
-                };
-                let mass = (el.mass[e], el.inv_mass[e]);
-                let inv_inertia = el.inv_inertia[e];
-                let role = el.role[e];
-                let extra = if CONTACT {
-                    Some((contact_force[e], contact_torque[e]))
-                } else {
-                    None
-                };
-                update_element(
-                    &ctx,
-                    e,
-                    mass,
-                    inv_inertia,
-                    role,
-                    adj,
-                    loads,
-                    extra,
-                    &mut s,
-                    &mut st,
-                );
-                k += 1;
-            }
-            st
+            let extra = CONTACT.then_some((contact_force, contact_torque));
+            let chunk = ElementRun {
+                x,
+                v,
+                q,
+                r,
+                l,
+                f,
+                t,
+            };
+            update_chunk(&ctx, c * ELEMENT_CHUNK, &consts, adj, loads, extra, chunk)
         })
         .collect_into_vec(out);
     debug_assert_eq!(out.len(), chunks);
+}
+
+/// The element arrays of a run of elements (a chunk, or a fused chunk).
+struct ElementRun<'a> {
+    x: &'a mut [DVec3],
+    v: &'a mut [DVec3],
+    q: &'a mut [DQuat],
+    r: &'a mut [DMat3],
+    l: &'a mut [DVec3],
+    f: &'a mut [DVec3],
+    t: &'a mut [DVec3],
+}
+
+impl<'a> ElementRun<'a> {
+    /// The first `at` elements and the rest.
+    fn split_at(self, at: usize) -> (ElementRun<'a>, ElementRun<'a>) {
+        let (x0, x1) = self.x.split_at_mut(at);
+        let (v0, v1) = self.v.split_at_mut(at);
+        let (q0, q1) = self.q.split_at_mut(at);
+        let (r0, r1) = self.r.split_at_mut(at);
+        let (l0, l1) = self.l.split_at_mut(at);
+        let (f0, f1) = self.f.split_at_mut(at);
+        let (t0, t1) = self.t.split_at_mut(at);
+        (
+            ElementRun {
+                x: x0,
+                v: v0,
+                q: q0,
+                r: r0,
+                l: l0,
+                f: f0,
+                t: t0,
+            },
+            ElementRun {
+                x: x1,
+                v: v1,
+                q: q1,
+                r: r1,
+                l: l1,
+                f: f1,
+                t: t1,
+            },
+        )
+    }
+}
+
+/// Gather and update of one element chunk (`base` its first element), the
+/// free elements [`lanes::Lane`]`::N` at a time: its statistics.
+#[inline(always)]
+fn update_chunk<L: LoadSource + ?Sized>(
+    ctx: &Ctx,
+    base: usize,
+    consts: &lanes::ElementConsts,
+    adj: &Adjacency,
+    loads: &L,
+    extra_lanes: Option<(&[DVec3], &[DVec3])>,
+    chunk: ElementRun,
+) -> ElementStats {
+    let ElementRun {
+        x,
+        v,
+        q,
+        r,
+        l,
+        f,
+        t,
+    } = chunk;
+    let mut st = ElementStats::empty();
+    const N: usize = <lanes::Lane as Lanes>::N;
+    let mut k = 0;
+    while k < x.len() {
+        let e = base + k;
+        if k + N <= x.len()
+            && !(ctx.drive.platens_active
+                && consts.role[e..e + N].iter().any(|r| r & role::PLATEN != 0))
+            && lanes::update_free(
+                ctx,
+                e,
+                consts,
+                adj,
+                loads,
+                extra_lanes,
+                lanes::FreeSlots {
+                    x: &mut x[k..k + N],
+                    v: &mut v[k..k + N],
+                    q: &mut q[k..k + N],
+                    r: &mut r[k..k + N],
+                    l: &mut l[k..k + N],
+                    f: &mut f[k..k + N],
+                    t: &mut t[k..k + N],
+                },
+                &mut st,
+            )
+        {
+            k += N;
+            continue;
+        }
+        let mut s = ElementSlot {
+            x: &mut x[k],
+            v: &mut v[k],
+            q: &mut q[k],
+            r: &mut r[k],
+            l: &mut l[k],
+            f: &mut f[k],
+            t: &mut t[k],
+        };
+        let mass = (consts.mass[e], consts.inv_mass[e]);
+        let extra = extra_lanes.map(|(fc, tc)| (fc[e], tc[e]));
+        update_element(
+            ctx,
+            e,
+            mass,
+            consts.inv_inertia[e],
+            consts.role[e],
+            adj,
+            loads,
+            extra,
+            &mut s,
+            &mut st,
+        );
+        k += 1;
+    }
+    st
 }
 
 struct Ctx {
@@ -751,6 +1155,18 @@ struct Ctx {
     viscous_c: f64,
     platens: PlatenSpec,
     drive: Drive,
+}
+
+impl Ctx {
+    fn of(p: &SceneParams, drive: Drive) -> Self {
+        Ctx {
+            dt: p.dt,
+            damping: p.damping,
+            viscous_c: p.viscous_c,
+            platens: p.platens,
+            drive,
+        }
+    }
 }
 
 struct ElementSlot<'a> {
@@ -772,7 +1188,7 @@ fn update_element(
     inv_inertia: DVec3,
     role: u8,
     adj: &Adjacency,
-    loads: &[BondLoads],
+    loads: &(impl LoadSource + ?Sized),
     extra: Option<(DVec3, DVec3)>,
     s: &mut ElementSlot,
     st: &mut ElementStats,
@@ -884,18 +1300,56 @@ fn check_finite(st: &mut ElementStats, e: usize, x: DVec3, f: DVec3, t: DVec3, l
     }
 }
 
+/// Where the gather finds the loads of an adjacency entry.
+trait LoadSource: Sync {
+    /// The loads of `entry` (`(bond << 1) | side`) on its element.
+    fn side(&self, entry: u32) -> &SideLoads;
+}
+
+/// `Bonds::loads`, as the bond pass wrote it.
+impl LoadSource for [BondLoads] {
+    #[inline(always)]
+    fn side(&self, entry: u32) -> &SideLoads {
+        &self[(entry >> 1) as usize].side[(entry & 1) as usize]
+    }
+}
+
+/// The loads a fused chunk's elements see: the cross bonds' in
+/// `Bonds::loads`, those of the chunk's own bonds (`start..end`) in
+/// `intra`, whose record `end - start` is zero (the padding entries, bond
+/// `bonds`, land there).
+struct SplitLoads<'a> {
+    cross: &'a [BondLoads],
+    intra: &'a [BondLoads],
+    start: usize,
+    end: usize,
+}
+
+impl LoadSource for SplitLoads<'_> {
+    #[inline(always)]
+    fn side(&self, entry: u32) -> &SideLoads {
+        let b = (entry >> 1) as usize;
+        let record = if b < self.cross.len() {
+            &self.cross[b]
+        } else {
+            &self.intra[b.min(self.end) - self.start]
+        };
+        &record.side[(entry & 1) as usize]
+    }
+}
+
 /// Force and torque of element `e`'s bonds, summed in the adjacency's fixed
 /// order. Branch free: which end an entry is follows no pattern the
 /// predictor learns, and neither does the number of bonds of the next
 /// element: the padded row is summed in whole groups of four, most rows
 /// two (adding the zero record's `+0.0` leaves the sum's bits as they are).
 #[inline(always)]
-fn gather(adj: &Adjacency, loads: &[BondLoads], e: usize) -> (DVec3, DVec3) {
+fn gather(adj: &Adjacency, loads: &(impl LoadSource + ?Sized), e: usize) -> (DVec3, DVec3) {
     let mut f = DVec3::ZERO;
     let mut t = DVec3::ZERO;
     for group in adj.padded(e).chunks_exact(Adjacency::GROUP) {
         for &entry in group {
-            let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
+            let side = loads.side(entry);
             f += side.force;
             t += side.torque;
         }
@@ -1088,7 +1542,7 @@ mod tests {
                 t += side.torque;
             }
             // The same bits as the plain sum over the bonds.
-            let (fg, tg) = gather(&adj, &loads, e);
+            let (fg, tg) = gather(&adj, &loads[..], e);
             assert_eq!(
                 fg.to_array().map(f64::to_bits),
                 f.to_array().map(f64::to_bits)

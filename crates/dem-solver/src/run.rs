@@ -17,8 +17,8 @@ use crate::config::{
 use crate::contact::contact_pass;
 use crate::loading::Controller;
 use crate::pass::{
-    self, BondStats, Drive, ElementStats, bond_pass, element_pass, sum_bond_stats,
-    sum_element_stats,
+    self, BondStats, Drive, ElementStats, FusedBuffers, bond_pass, element_pass, fused_step,
+    sum_bond_stats, sum_element_stats,
 };
 use crate::scene::{Scene, role};
 
@@ -235,6 +235,7 @@ pub struct Simulation {
     cursor: RunCursor,
     bond_buf: Vec<BondStats>,
     elem_buf: Vec<ElementStats>,
+    fused: FusedBuffers,
 }
 
 impl Simulation {
@@ -264,6 +265,10 @@ impl Simulation {
                 }
             }
         }
+        // The packing's rest lengths in the scene's bond order.
+        let scene_l0_packing = (scene.bonds.source.iter())
+            .map(|&k| specimen.bonds.l0[k as usize])
+            .collect();
         let mut sim = Simulation {
             scene,
             controller: Controller::new(loading, height),
@@ -280,13 +285,14 @@ impl Simulation {
             broken: 0,
             fresh: true,
             mean_prestress: 0.0,
-            l0_packing: specimen.bonds.l0.clone(),
+            l0_packing: scene_l0_packing,
             speed_factor: 1.0,
             criticality: 0.0,
             critical_bonds: 0,
             cursor: RunCursor::default(),
             bond_buf: Vec::new(),
             elem_buf: Vec::new(),
+            fused: FusedBuffers::default(),
         };
         sim.set_reference();
         Ok(sim)
@@ -434,19 +440,22 @@ impl Simulation {
                     b.section.l0 = l_start + f * (l_end - l_start);
                 }
             }
-            bond_pass(&mut self.scene, &mut self.bond_buf);
-            let mut e_contact = 0.0;
-            if self.scene.contact.is_some() {
-                let broke = sum_bond_stats(&self.bond_buf).newly_broken > 0;
-                e_contact = contact_pass(&mut self.scene, broke).map_or(0.0, |e| e.elastic());
-            }
             let drive = Drive {
                 platens_active: false,
                 top_velocity: 0.0,
                 complete_kick: !self.fresh,
             };
             self.fresh = false;
-            element_pass(&mut self.scene, drive, &mut self.elem_buf);
+            let mut e_contact = 0.0;
+            if self.scene.contact.is_none() {
+                let bufs = (&mut self.fused, &mut self.bond_buf, &mut self.elem_buf);
+                fused_step(&mut self.scene, drive, bufs.0, bufs.1, bufs.2);
+            } else {
+                bond_pass(&mut self.scene, &mut self.bond_buf);
+                let broke = sum_bond_stats(&self.bond_buf).newly_broken > 0;
+                e_contact = contact_pass(&mut self.scene, broke).map_or(0.0, |e| e.elastic());
+                element_pass(&mut self.scene, drive, &mut self.elem_buf);
+            }
             steps += 1;
             if steps >= ramp && steps.is_multiple_of(check_every) {
                 let kinetic = sum_element_stats(&self.elem_buf).kinetic;
@@ -512,7 +521,21 @@ impl Simulation {
     pub fn step(&mut self, sample: bool) -> Result<Option<Sample>, Diagnostic> {
         let top_velocity = self.controller.velocity(self.last.strain, self.last.stress)
             * self.update_speed_factor();
-        bond_pass(&mut self.scene, &mut self.bond_buf);
+        let drive = Drive {
+            platens_active: true,
+            top_velocity,
+            complete_kick: !self.fresh,
+        };
+        self.fresh = false;
+        // The fused sweep where nothing runs between the two passes: no
+        // contacts, and no elastic energy to take at the bond pass's state.
+        let fused = !sample && self.scene.contact.is_none();
+        if fused {
+            let bufs = (&mut self.fused, &mut self.bond_buf, &mut self.elem_buf);
+            fused_step(&mut self.scene, drive, bufs.0, bufs.1, bufs.2);
+        } else {
+            bond_pass(&mut self.scene, &mut self.bond_buf);
+        }
         let b = sum_bond_stats(&self.bond_buf);
         self.criticality = b.criticality;
         self.critical_bonds = b.critical_bonds;
@@ -521,24 +544,19 @@ impl Simulation {
         self.ledger.w_damage += b.w_damage;
         self.ledger.w_released += b.w_released;
         self.ledger.w_friction += b.w_friction;
-        // Contacts at the state the bond pass saw (nothing without contacts).
-        let mut e_contact = 0.0;
-        if let Some(c) = contact_pass(&mut self.scene, b.newly_broken > 0) {
-            self.ledger.w_friction += c.friction_work + c.released;
-            e_contact = c.elastic();
+        let mut e_elastic = None;
+        if !fused {
+            // Contacts at the state the bond pass saw (nothing without contacts).
+            let mut e_contact = 0.0;
+            if let Some(c) = contact_pass(&mut self.scene, b.newly_broken > 0) {
+                self.ledger.w_friction += c.friction_work + c.released;
+                e_contact = c.elastic();
+            }
+            if sample {
+                e_elastic = Some(pass::elastic_energy(&self.scene) + e_contact);
+            }
+            element_pass(&mut self.scene, drive, &mut self.elem_buf);
         }
-        let e_elastic = if sample {
-            Some(pass::elastic_energy(&self.scene) + e_contact)
-        } else {
-            None
-        };
-        let drive = Drive {
-            platens_active: true,
-            top_velocity,
-            complete_kick: !self.fresh,
-        };
-        self.fresh = false;
-        element_pass(&mut self.scene, drive, &mut self.elem_buf);
         let s = sum_element_stats(&self.elem_buf);
         self.ledger.w_ext += s.w_ext;
         // Damping work up to this full step: the pending second half kick of
@@ -852,13 +870,13 @@ impl Simulation {
             .map(|&entry| {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
-                let f = bonds.loads[k].f1().length();
+                let f = pass::bond_force(&self.scene, k).length();
                 let st = bonds.state(k);
                 (
                     if f.is_finite() { f } else { f64::INFINITY },
                     format!(
-                        "bond {k} ({}-{}): |F| {f:.4e} N, D {:.6}, L0 {:.4e} m, R_beam {:.4e} m, closed {}",
-                        b.i, b.j, st.damage, b.section.l0, b.r_beam, st.closure.closed
+                        "bond {} ({}-{}): |F| {f:.4e} N, D {:.6}, L0 {:.4e} m, R_beam {:.4e} m, closed {}",
+                        bonds.source[k], b.i, b.j, st.damage, b.section.l0, b.r_beam, st.closure.closed
                     ),
                 )
             })

@@ -22,6 +22,7 @@ use crate::config::{
     SolverSpec,
 };
 use crate::contact::ContactScene;
+use crate::pass::ELEMENT_CHUNK;
 
 /// The models present in a scene (MODEL.md section 0: only what the case asks).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -286,8 +287,77 @@ pub struct Bonds {
     pub closure: Vec<ClosureState>,
     /// Loads on both elements written by the last bond pass, one per bond,
     /// then one zero record: the padding entries of the [`Adjacency`]
-    /// rows point at it.
+    /// rows point at it. `pass::fused_step` writes only the cross bonds'
+    /// ([`FusedLayout::cross`]); the others' stay in its per-thread buffers.
     pub loads: Vec<BondLoads>,
+    /// The order of the bonds (see [`FusedLayout`]).
+    pub layout: FusedLayout,
+    /// The bond of the specimen each bond came from (`Specimen::bonds` index).
+    pub source: Vec<u32>,
+}
+
+/// The bond order that lets `pass::fused_step` evaluate a chunk's bonds and
+/// update its elements in one sweep, the bond loads never leaving the cache.
+/// The elements are cut into fused chunks of [`chunk_elements`](Self::chunk_elements);
+/// the bonds whose two elements lie in different chunks come first
+/// (`0..cross`), then those within chunk 0, chunk 1, ... (`intra[c]..intra[c + 1]`),
+/// each group in the specimen's order. At 50,000 elements about 16 % of the
+/// bonds cross (1,024-element chunks).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct FusedLayout {
+    /// Elements per fused chunk: a multiple of `pass::ELEMENT_CHUNK`.
+    pub chunk_elements: usize,
+    /// Bonds between two chunks: `0..cross`.
+    pub cross: usize,
+    /// Bonds within fused chunk `c`: `intra[c]..intra[c + 1]`; `intra[0] = cross`.
+    pub intra: Vec<usize>,
+}
+
+impl FusedLayout {
+    /// Fused chunks of at most 4 element chunks, and at least 16 fused
+    /// chunks where the scene has that many element chunks, so that two
+    /// threads share the work evenly.
+    pub fn chunk_elements_for(n_elements: usize) -> usize {
+        let element_chunks = n_elements.div_ceil(ELEMENT_CHUNK);
+        (element_chunks / 16).clamp(1, 4) * ELEMENT_CHUNK
+    }
+
+    /// The layout of `constant` for `n_elements` elements and the order that
+    /// makes it: `order[k]` is the bond now at `k`.
+    fn of(n_elements: usize, constant: &[BondConst]) -> (Self, Vec<u32>) {
+        let chunk_elements = Self::chunk_elements_for(n_elements);
+        let chunks = n_elements.div_ceil(chunk_elements);
+        // Group 0: the cross bonds; group c + 1: those within chunk c.
+        let group = |b: &BondConst| {
+            let (ci, cj) = (b.i as usize / chunk_elements, b.j as usize / chunk_elements);
+            if ci == cj { ci + 1 } else { 0 }
+        };
+        let mut start = vec![0usize; chunks + 2];
+        for b in constant {
+            start[group(b) + 1] += 1;
+        }
+        for g in 0..=chunks {
+            start[g + 1] += start[g];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; constant.len()];
+        for (k, b) in constant.iter().enumerate() {
+            let g = group(b);
+            order[fill[g]] = k as u32;
+            fill[g] += 1;
+        }
+        let layout = FusedLayout {
+            chunk_elements,
+            cross: start[1],
+            intra: start[1..].to_vec(),
+        };
+        (layout, order)
+    }
+
+    /// Number of fused chunks.
+    pub fn chunks(&self) -> usize {
+        self.intra.len().saturating_sub(1)
+    }
 }
 
 impl Bonds {
@@ -943,7 +1013,10 @@ impl Scene {
     }
 
     /// A scene from its parts (tests build small scenes this way): the
-    /// adjacency, fresh bond histories and zero loads are made here.
+    /// adjacency, fresh bond histories and zero loads are made here, and the
+    /// bonds put in the order of the [`FusedLayout`] (`Bonds::source` says
+    /// where each came from; a scene of at most `pass::ELEMENT_CHUNK`
+    /// elements keeps the given order).
     pub fn from_parts(
         mut elements: Elements,
         constant: Vec<BondConst>,
@@ -955,6 +1028,13 @@ impl Scene {
         let nb = constant.len();
         let laws = if params.components.damage { nb } else { 0 };
         assert_eq!(law.len(), laws, "damage scenes carry one law per bond");
+        let (layout, source) = FusedLayout::of(elements.len(), &constant);
+        let constant: Vec<BondConst> = source.iter().map(|&k| constant[k as usize]).collect();
+        let law: Vec<BondLaw> = if law.is_empty() {
+            law
+        } else {
+            source.iter().map(|&k| law[k as usize]).collect()
+        };
         let adjacency = Adjacency::build(elements.len(), &constant);
         Scene {
             bonds: Bonds {
@@ -968,6 +1048,8 @@ impl Scene {
                     .collect(),
                 constant,
                 law,
+                layout,
+                source,
             },
             elements,
             adjacency,

@@ -516,3 +516,110 @@ fn a_lattice_split_across_threads_steps_bit_identically() {
         "1 and 2 threads differ after {steps} steps"
     );
 }
+
+/// `steps` of free dynamics through [`pass::fused_step`]: the state, and
+/// per step the element statistics and the bond statistics' counts.
+fn run_fused(scene: &mut Scene, steps: usize) -> Vec<(Vec<u64>, [u64; 4])> {
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let mut buffers = pass::FusedBuffers::default();
+    (0..steps)
+        .map(|k| {
+            let drive = Drive {
+                platens_active: false,
+                top_velocity: 0.0,
+                complete_kick: k > 0,
+            };
+            pass::fused_step(scene, drive, &mut buffers, &mut bs, &mut es);
+            (element_stat_bits(&es), bond_counts(&bs))
+        })
+        .collect()
+}
+
+/// The same through `bond_pass` then `element_pass`.
+fn run_two_passes(scene: &mut Scene, steps: usize) -> Vec<(Vec<u64>, [u64; 4])> {
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    (0..steps)
+        .map(|k| {
+            bond_pass(scene, &mut bs);
+            let drive = Drive {
+                platens_active: false,
+                top_velocity: 0.0,
+                complete_kick: k > 0,
+            };
+            element_pass(scene, drive, &mut es);
+            (element_stat_bits(&es), bond_counts(&bs))
+        })
+        .collect()
+}
+
+/// Every element chunk's statistics, as bits.
+fn element_stat_bits(es: &[pass::ElementStats]) -> Vec<u64> {
+    es.iter()
+        .flat_map(|s| {
+            let sums = [s.kinetic, s.w_damping_complete, s.w_damping_start, s.w_ext];
+            sums.into_iter()
+                .chain(s.gauge)
+                .map(f64::to_bits)
+                .chain([u64::from(s.first_non_finite)])
+        })
+        .collect()
+}
+
+/// What of the bond statistics does not depend on how they are grouped.
+fn bond_counts(bs: &[pass::BondStats]) -> [u64; 4] {
+    let s = sum_bond_stats(bs);
+    [
+        s.law_evaluations,
+        s.past_onset,
+        s.newly_broken,
+        s.criticality.to_bits(),
+    ]
+}
+
+/// The fused sweep (a chunk's own bonds and its elements in one pass, the
+/// bonds between chunks first) is the two passes bit for bit, on 1 and 2
+/// threads: on a lattice of 256-element fused chunks and on one of
+/// 1,024-element ones, damage and closure active, with every fused chunk
+/// holding bonds of its own and bonds crossing to others.
+#[test]
+fn the_fused_step_is_the_two_passes_bit_for_bit() {
+    let steps = 40;
+    for (size, chunk_elements) in [((16, 16, 14), 256), ((26, 26, 26), 1024)] {
+        let build = || lattice(size.0, size.1, size.2, 0.5);
+        let in_pool = |threads: usize, f: &(dyn Fn(&mut Scene) -> _ + Sync)| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut scene = build();
+                let stats = f(&mut scene);
+                (state_bits(&scene), stats, scene)
+            })
+        };
+        let (two_passes, stats, scene) = in_pool(2, &|s| run_two_passes(s, steps));
+        let layout = &scene.bonds.layout;
+        assert_eq!(layout.chunk_elements, chunk_elements);
+        let chunks = layout.chunks();
+        let own = |c: usize| layout.intra[c + 1] - layout.intra[c];
+        assert!(
+            chunks >= 8 && layout.cross > 0 && (0..chunks).all(|c| own(c) > 0),
+            "{chunks} fused chunks, {} cross bonds",
+            layout.cross
+        );
+        let damaged = scene.bonds.history.iter().filter(|h| h.damage > 0.0);
+        assert!(damaged.count() > scene.bonds.len() / 10);
+        assert!(scene.bonds.history.iter().any(|h| h.closed));
+        for threads in [1, 2] {
+            let (fused, fused_stats, _) = in_pool(threads, &|s| run_fused(s, steps));
+            assert!(
+                fused == two_passes,
+                "{size:?}, {threads} threads: the fused step's state differs from the two passes'"
+            );
+            assert!(
+                fused_stats == stats,
+                "{size:?}, {threads} threads: the statistics differ"
+            );
+        }
+    }
+}

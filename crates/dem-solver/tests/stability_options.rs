@@ -86,6 +86,16 @@ fn scene(s: &Specimen, m: &MaterialSpec, model: &ModelSpec) -> Result<Scene, Vec
     Scene::assemble(s, m, model, &SolverSpec::default(), PlatenSpec::Glued)
 }
 
+/// The scene's index of specimen bond `k`.
+fn scene_bond(scene: &Scene, k: usize) -> usize {
+    scene
+        .bonds
+        .source
+        .iter()
+        .position(|&s| s as usize == k)
+        .unwrap()
+}
+
 #[test]
 fn stiff_bonds_scale_e_and_g_of_the_chosen_bonds_only() {
     let s = plain();
@@ -99,11 +109,14 @@ fn stiff_bonds_scale_e_and_g_of_the_chosen_bonds_only() {
     assert_ne!(f, stiff(0.05, 1000.0, 4).unwrap().factors(nb));
     let a = scene(s, &material(None), &ModelSpec::default()).unwrap();
     let b = scene(s, &material(Some(spec)), &ModelSpec::default()).unwrap();
+    assert_eq!(a.bonds.source, b.bonds.source);
     for (k, (x, y)) in a.bonds.constant.iter().zip(&b.bonds.constant).enumerate() {
         let (p, q) = (&x.section, &y.section);
-        assert_eq!(q.e, f[k] * p.e, "bond {k}");
+        // The factors are drawn per specimen bond.
+        let f = f[a.bonds.source[k] as usize];
+        assert_eq!(q.e, f * p.e, "bond {k}");
         assert!(
-            (q.g / (f[k] * p.g) - 1.0).abs() < 1e-15,
+            (q.g / (f * p.g) - 1.0).abs() < 1e-15,
             "bond {k}: G follows E"
         );
         assert_eq!((q.area, q.i, q.j, q.l0), (p.area, p.i, p.j, p.l0));
@@ -127,8 +140,9 @@ fn stiff_bonds_have_a_stiffer_law_with_the_same_fracture_energy() {
     let a = scene(s, &material(None), &damage("refuse")).unwrap();
     let b = scene(s, &material(Some(spec)), &damage("refuse")).unwrap();
     for (k, (x, y)) in a.bonds.law.iter().zip(&b.bonds.law).enumerate() {
+        let f = f[a.bonds.source[k] as usize];
         let (p, q) = (x.law.mode_i(), y.law.mode_i());
-        assert!((q.stiffness / (f[k] * p.stiffness) - 1.0).abs() < 1e-15);
+        assert!((q.stiffness / (f * p.stiffness) - 1.0).abs() < 1e-15);
         assert_eq!(q.delta_e, p.delta_e);
         assert_eq!(q.fracture_energy, p.fracture_energy);
         let (p, q) = (x.mode_ii, y.mode_ii);
@@ -137,7 +151,7 @@ fn stiff_bonds_have_a_stiffer_law_with_the_same_fracture_energy() {
             (p.k_bending, q.k_bending),
             (p.k_torsion, q.k_torsion),
         ] {
-            assert!((v / (f[k] * u) - 1.0).abs() < 1e-15, "bond {k}");
+            assert!((v / (f * u) - 1.0).abs() < 1e-15, "bond {k}");
         }
     }
 }
@@ -191,6 +205,7 @@ fn the_time_step_sees_a_dominant_stiff_bond() {
         let w_a = max_frequency(&a.elements, &a.bonds.constant, closure);
         let w_b = max_frequency(&b.elements, &b.bonds.constant, closure);
         // That bond alone, before: its frequency grows by sqrt(factor) and dominates.
+        let k = scene_bond(&a, k);
         let w_k = max_frequency(&a.elements, &a.bonds.constant[k..=k], closure);
         assert!(1e3 * w_k > w_a);
         assert!((w_b / (1e3 * w_k) - 1.0).abs() < 1e-12, "{w_b} {w_k}");
@@ -270,7 +285,8 @@ fn short_bonds_have_the_requested_rest_length_and_no_prestrain() {
         let w = max_frequency(&b.elements, &b.bonds.constant, false);
         let w_short = shortened
             .iter()
-            .map(|&k| max_frequency(&b.elements, &b.bonds.constant[k..=k], false))
+            .map(|&k| scene_bond(&b, k))
+            .map(|k| max_frequency(&b.elements, &b.bonds.constant[k..=k], false))
             .fold(0.0, f64::max);
         assert_eq!(w, w_short);
         assert!(

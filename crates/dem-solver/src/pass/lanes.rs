@@ -24,9 +24,9 @@ use std::ops::{Add, Mul};
 use dem_beam::simd::{Lanes, V3, mat_vec, transpose_mat_vec};
 use glam::{DMat3, DQuat, DVec3};
 
-use super::{Ctx, ElementStats, add_gauges, check_finite, gather};
+use super::{Ctx, ElementStats, LoadSource, add_gauges, check_finite, gather};
 use crate::config::DampingSpec;
-use crate::scene::{Adjacency, BondLoads};
+use crate::scene::Adjacency;
 
 /// The lanes of the element pass: `f64x4` where AVX holds four `f64` in one
 /// register, else `f64x2`.
@@ -236,7 +236,7 @@ pub(super) fn update_free(
     e: usize,
     c: &ElementConsts,
     adj: &Adjacency,
-    loads: &[BondLoads],
+    loads: &(impl LoadSource + ?Sized),
     extra: Option<(&[DVec3], &[DVec3])>,
     s: FreeSlots,
     st: &mut ElementStats,
@@ -332,7 +332,7 @@ mod tests {
     use super::super::{Ctx, Drive, ElementSlot, ElementStats, update_element};
     use super::*;
     use crate::config::{DampingSpec, PlatenSpec};
-    use crate::scene::{Adjacency, BondConst, BondLoads};
+    use crate::scene::{BondConst, BondLoads};
 
     /// xorshift64*, in [-1, 1).
     struct Rng(u64);
@@ -483,7 +483,7 @@ mod tests {
                                 inv_inertia[e],
                                 role[e],
                                 &adj,
-                                &loads,
+                                &loads[..],
                                 extra.map(|(f, t)| (f[e], t[e])),
                                 &mut slot,
                                 st,
@@ -504,7 +504,7 @@ mod tests {
                                 e,
                                 &consts,
                                 &adj,
-                                &loads,
+                                &loads[..],
                                 extra,
                                 FreeSlots {
                                     x: &mut lanes.x[n.clone()],
