@@ -1029,12 +1029,13 @@ impl Scene {
         let laws = if params.components.damage { nb } else { 0 };
         assert_eq!(law.len(), laws, "damage scenes carry one law per bond");
         let (layout, source) = FusedLayout::of(elements.len(), &constant);
-        let constant: Vec<BondConst> = source.iter().map(|&k| constant[k as usize]).collect();
-        let law: Vec<BondLaw> = if law.is_empty() {
-            law
-        } else {
-            source.iter().map(|&k| law[k as usize]).collect()
-        };
+        // In place: a reordered copy would double the two largest arrays
+        // for a moment (+45 MB at 50,000 elements, kept by the allocator).
+        let (mut constant, mut law) = (constant, law);
+        permute(&mut constant, &source);
+        if !law.is_empty() {
+            permute(&mut law, &source);
+        }
         let adjacency = Adjacency::build(elements.len(), &constant);
         Scene {
             bonds: Bonds {
@@ -1059,9 +1060,118 @@ impl Scene {
     }
 }
 
+/// Puts `v[order[k]]` at `k` for every `k`, in place (`order` a
+/// permutation), following each cycle of the permutation once.
+fn permute<T>(v: &mut [T], order: &[u32]) {
+    let mut done = vec![false; v.len()];
+    for start in 0..v.len() {
+        let mut k = start;
+        while !done[k] {
+            done[k] = true;
+            let from = order[k] as usize;
+            if from == start {
+                break;
+            }
+            v.swap(k, from);
+            k = from;
+        }
+    }
+}
+
 /// Macroscopic modulus estimate from the lattice values (MODEL.md section 2:
 /// `E_M / E_mu` about 0.21 at `r_mu = 0.6`, scaling about as `r_mu^2`);
 /// only used to size viscous damping and report expectations.
 pub fn estimate_modulus(material: &MaterialSpec) -> f64 {
     material.e_mu * 0.208 * (material.r_mu / 0.6).powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Bonds between pseudo-random pairs of `n` elements, some within a
+    /// fused chunk, most across.
+    fn bonds(n: usize, count: usize) -> Vec<BondConst> {
+        let section = BeamSection::circular(1e9, 0.2, 1e-3, 1e-2);
+        let anchors = BondAnchors::new(DVec3::ZERO, DQuat::IDENTITY, DVec3::X, DQuat::IDENTITY);
+        let mut h = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h % n as u64) as u32
+        };
+        (0..count)
+            .map(|_| {
+                let (a, b) = (next(), next());
+                // Every fourth bond a near neighbour (the same chunk, mostly).
+                let b = if a % 4 == 0 {
+                    (a + 1).min(n as u32 - 1)
+                } else {
+                    b
+                };
+                BondConst {
+                    i: a.min(b),
+                    j: a.max(b),
+                    anchors,
+                    section,
+                    r_beam: 1e-3,
+                    a_closure: 1e-6,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_fused_layout_groups_every_bond_once_in_the_given_order() {
+        for n in [100, 3000, 20_000] {
+            let constant = bonds(n, 3 * n);
+            let (layout, order) = FusedLayout::of(n, &constant);
+            let size = layout.chunk_elements;
+            assert_eq!(size, FusedLayout::chunk_elements_for(n));
+            assert_eq!(layout.chunks(), n.div_ceil(size));
+            let mut seen = vec![false; constant.len()];
+            for &k in &order {
+                assert!(!seen[k as usize], "bond {k} twice");
+                seen[k as usize] = true;
+            }
+            assert!(seen.iter().all(|&s| s));
+            assert_eq!(layout.intra[0], layout.cross);
+            assert_eq!(*layout.intra.last().unwrap(), constant.len());
+            let chunk = |e: u32| e as usize / size;
+            let cross = &order[..layout.cross];
+            assert!(cross.iter().all(|&k| {
+                let b = &constant[k as usize];
+                chunk(b.i) != chunk(b.j)
+            }));
+            assert!(cross.is_sorted(), "cross bonds in the given order");
+            for c in 0..layout.chunks() {
+                let own = &order[layout.intra[c]..layout.intra[c + 1]];
+                assert!(own.iter().all(|&k| {
+                    let b = &constant[k as usize];
+                    chunk(b.i) == c && chunk(b.j) == c
+                }));
+                assert!(own.is_sorted(), "chunk {c}'s bonds in the given order");
+            }
+            if n > ELEMENT_CHUNK {
+                assert!(layout.cross > 0 && layout.cross < constant.len());
+            } else {
+                assert_eq!(layout.cross, 0, "one chunk: nothing crosses");
+            }
+        }
+    }
+
+    #[test]
+    fn permute_in_place_is_the_reordered_copy() {
+        let n = 1000u32;
+        // A permutation of several cycles and fixed points.
+        let order: Vec<u32> = (0..n).map(|k| (k * 7 + 3) % n).collect();
+        let mut v: Vec<u64> = (0..n as u64).map(|x| x * x + 1).collect();
+        let copy: Vec<u64> = order.iter().map(|&k| v[k as usize]).collect();
+        permute(&mut v, &order);
+        assert_eq!(v, copy);
+        let identity: Vec<u32> = (0..n).collect();
+        permute(&mut v, &identity);
+        assert_eq!(v, copy);
+    }
 }
