@@ -1029,8 +1029,9 @@ impl Scene {
         let laws = if params.components.damage { nb } else { 0 };
         assert_eq!(law.len(), laws, "damage scenes carry one law per bond");
         let (layout, source) = FusedLayout::of(elements.len(), &constant);
-        // In place: a reordered copy would double the two largest arrays
-        // for a moment (+45 MB at 50,000 elements, kept by the allocator).
+        // In place: a reordered copy would hold the two largest arrays
+        // twice for a moment (+36 MiB on the stepping peak at 50,000
+        // elements).
         let (mut constant, mut law) = (constant, law);
         permute(&mut constant, &source);
         if !law.is_empty() {
