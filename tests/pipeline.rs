@@ -1,5 +1,6 @@
 //! The whole pipeline on the small (~500-element) specimens: case ->
-//! specimen -> scene -> run -> outputs, and what the results must show.
+//! specimen -> scene -> run -> outputs, and what the results must show, and
+//! that they do not depend on the thread count or on how often a run samples.
 
 mod common;
 
@@ -130,4 +131,62 @@ fn cyclic_shows_the_unilateral_effect() {
         "stress at zero strain {}",
         last.stress_pa
     );
+}
+
+/// Most steps of a run are fused (`dem_solver::pass::fused_step`: a chunk's
+/// bonds and elements in one sweep); a step that samples takes the bond and
+/// element passes apart. The two are the same bit for bit, so what a run
+/// computes does not depend on how often it samples: a run sampling every
+/// step (never fused) and one sampling every 500 steps (fused in between)
+/// give the same strain, stress, damage and broken bonds at each step the
+/// second one sampled. Damage and closure on, the lattice loaded past its
+/// peak.
+#[test]
+fn the_results_do_not_depend_on_how_often_a_run_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = case("small/cyclic_tc.json");
+    c["loading"]["path"] = serde_json::json!([{"kind": "strain", "target": 2.0e-4}]);
+    c["output"] =
+        serde_json::json!({"strain_increment": 1.0, "max_steps_between_rows": 1, "plot": false});
+    let every = write_case(dir.path(), "every.json", &c);
+    c["output"]["max_steps_between_rows"] = 500.into();
+    let sparse = write_case(dir.path(), "sparse.json", &c);
+    let s_every = run_case(&every, &dir.path().join("every"), Some(2));
+    let s_sparse = run_case(&sparse, &dir.path().join("sparse"), Some(2));
+    assert_eq!(s_every["steps"], s_sparse["steps"]);
+    assert!(
+        s_sparse["w_damage_j"].as_f64().unwrap() > 0.0,
+        "damage must grow"
+    );
+    let read = |name: &str| {
+        let text = std::fs::read_to_string(dir.path().join(name).join("series.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows: Vec<Vec<String>> = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let (header, every_rows) = read("every");
+    let (header_sparse, sparse_rows) = read("sparse");
+    assert_eq!(header, header_sparse);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let motion = ["step", "strain", "stress_pa", "damage_mean", "broken_bonds"].map(col);
+    let by_step: std::collections::HashMap<&str, &Vec<String>> = every_rows
+        .iter()
+        .map(|r| (r[col("step")].as_str(), r))
+        .collect();
+    assert!(sparse_rows.len() >= 5 && every_rows.len() > 50 * sparse_rows.len());
+    for row in &sparse_rows {
+        let twin = by_step[row[col("step")].as_str()];
+        for &k in &motion {
+            assert_eq!(
+                row[k],
+                twin[k],
+                "{} at step {}",
+                header[k],
+                row[col("step")]
+            );
+        }
+    }
 }
