@@ -448,8 +448,7 @@ impl Simulation {
             self.fresh = false;
             let mut e_contact = 0.0;
             if self.scene.contact.is_none() {
-                let bufs = (&mut self.fused, &mut self.bond_buf, &mut self.elem_buf);
-                fused_step(&mut self.scene, drive, bufs.0, bufs.1, bufs.2);
+                self.fused_step(drive);
             } else {
                 bond_pass(&mut self.scene, &mut self.bond_buf);
                 let broke = sum_bond_stats(&self.bond_buf).newly_broken > 0;
@@ -516,6 +515,13 @@ impl Simulation {
         self.speed_factor
     }
 
+    /// Both passes of a step in one sweep ([`pass::fused_step`]), their statistics
+    /// in the buffers the two passes fill.
+    fn fused_step(&mut self, drive: Drive) {
+        let (bonds, elements) = (&mut self.bond_buf, &mut self.elem_buf);
+        fused_step(&mut self.scene, drive, &mut self.fused, bonds, elements);
+    }
+
     /// One step of the loading. With `sample`, the elastic energy is computed
     /// too and a full [`Sample`] of this step is returned.
     pub fn step(&mut self, sample: bool) -> Result<Option<Sample>, Diagnostic> {
@@ -531,8 +537,7 @@ impl Simulation {
         // contacts, and no elastic energy to take at the bond pass's state.
         let fused = !sample && self.scene.contact.is_none();
         if fused {
-            let bufs = (&mut self.fused, &mut self.bond_buf, &mut self.elem_buf);
-            fused_step(&mut self.scene, drive, bufs.0, bufs.1, bufs.2);
+            self.fused_step(drive);
         } else {
             bond_pass(&mut self.scene, &mut self.bond_buf);
         }
