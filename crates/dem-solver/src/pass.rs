@@ -118,6 +118,16 @@ impl BondOptions {
             critical: p.critical,
         }
     }
+
+    /// Bond `b`'s closure model (eq. 9-10) with the scene's options.
+    #[inline(always)]
+    fn closure_model(&self, b: &BondConst) -> ClosureModel {
+        ClosureModel {
+            a_vorono: b.a_closure,
+            moments: self.moments,
+            friction: self.friction,
+        }
+    }
 }
 
 /// The bonds `range` (`0..bonds` or the fused step's cross bonds) in
@@ -451,11 +461,7 @@ impl Block {
             let (compressed, closed) = (self.delta_i[k] < 0.0, state.closed);
             let closure_acts = (closed & ((d > 0.0) | !compressed)) | (!closed & compressed);
             if closure_acts {
-                let model = ClosureModel {
-                    a_vorono: b.a_closure,
-                    moments: opts.moments,
-                    friction: opts.friction,
-                };
+                let model = opts.closure_model(b);
                 // Its kinematics again, scalar (bit-identical to the lanes):
                 // cheaper than keeping every bond's for the few that close.
                 let kin = bond_input(b, poses).kinematics();
@@ -580,11 +586,7 @@ pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
     let d = bonds.history[k].damage;
     let mut f = BeamLoads::elastic(&b.section, &kin).element_loads(&kin).f1 * (1.0 - d);
     if scene.params.components.closure {
-        let model = ClosureModel {
-            a_vorono: b.a_closure,
-            moments: scene.params.closure_moments,
-            friction: scene.params.closure_friction,
-        };
+        let model = BondOptions::of(&scene.params).closure_model(b);
         let mut state = bonds.closure[k];
         f += model
             .loads(&b.section, &kin, d, &mut state)
@@ -600,8 +602,7 @@ pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
 pub fn elastic_energy(scene: &Scene) -> f64 {
     let el = &scene.elements;
     let bonds = &scene.bonds;
-    let moments = scene.params.closure_moments;
-    let friction = scene.params.closure_friction;
+    let opts = BondOptions::of(&scene.params);
     let closure = scene.params.components.closure;
     let partial: Vec<f64> = bonds
         .constant
@@ -622,12 +623,7 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
                 e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section, &kin).total();
                 // Open lips store nothing.
                 if closure && s.closed {
-                    let model = ClosureModel {
-                        a_vorono: b.a_closure,
-                        moments,
-                        friction,
-                    };
-                    e += model.energy(&b.section, &kin, cl);
+                    e += opts.closure_model(b).energy(&b.section, &kin, cl);
                 }
             }
             e
