@@ -230,6 +230,7 @@ fn eval_bonds<const DAMAGE: bool, const CLOSURE: bool>(
             Block::elastic_loads(constant, poses, loads);
             continue;
         }
+        prefetch_laws(run.history, run.laws.packed, start + LAW_LOOKAHEAD);
         let histories = &mut run.history[start..end];
         let onsets = &run.laws.onset[start..end];
         block.kinematics(constant, onsets, poses, opts.eq6_norm);
@@ -240,6 +241,46 @@ fn eval_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         block.write_loads(histories, loads);
     }
     st
+}
+
+/// How far ahead of the block being evaluated the packed laws are
+/// prefetched (bonds): the block after next.
+const LAW_LOOKAHEAD: usize = 2 * STAGE;
+
+/// `kappa_max` from which a bond is expected past onset (again) at this
+/// step: its packed law is prefetched.
+const NEAR_ONSET: f64 = 0.9;
+
+/// Prefetches the packed laws of the block of bonds that starts at `from`
+/// for the bonds near or past onset at their last evaluation. Why: a
+/// bond's packed law is read only past onset, a few bonds in a block, as
+/// good as random along the bonds: not a stream the hardware prefetcher
+/// follows, and at 50k elements the laws do not stay cached from one step
+/// to the next (docs/performance.md, "Prefetches"). A bond not
+/// expected past onset prefetches the block's first law again (in cache
+/// after the first), without a branch. The second prefetch is the next
+/// record's start: with the first, it covers both lines of a 72-byte
+/// record for 7 records in 8.
+#[inline(always)]
+fn prefetch_laws(history: &[BondHistory], packed: &[PastOnsetLaw], from: usize) {
+    let Some(block) = history.get(from..(from + STAGE).min(history.len())) else {
+        return;
+    };
+    for (k, h) in (from..).zip(block) {
+        let j = if h.kappa_max >= NEAR_ONSET { k } else { from };
+        prefetch(&packed[j]);
+        prefetch(&packed[(j + 1).min(packed.len() - 1)]);
+    }
+}
+
+/// A hint to bring the cache line of `x` into the cache (`prefetcht0`,
+/// through `safe_arch`'s safe wrapper; nothing on other targets).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    safe_arch::prefetch_t0(x);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 /// Quads of lanes in a block.
