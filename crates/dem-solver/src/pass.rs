@@ -252,7 +252,8 @@ const LAW_LOOKAHEAD: usize = 2 * STAGE;
 const NEAR_ONSET: f64 = 0.9;
 
 /// Prefetches the packed laws of the block of bonds that starts at `from`
-/// for the bonds near or past onset at their last evaluation. Why: a
+/// for the unbroken bonds near or past onset at their last evaluation
+/// (a broken bond skips the law). Why: a
 /// bond's packed law is read only past onset, a few bonds in a block, as
 /// good as random along the bonds: not a stream the hardware prefetcher
 /// follows, and at 50k elements the laws do not stay cached from one step
@@ -267,7 +268,11 @@ fn prefetch_laws(history: &[BondHistory], packed: &[PastOnsetLaw], from: usize) 
         return;
     };
     for (k, h) in (from..).zip(block) {
-        let j = if h.kappa_max >= NEAR_ONSET { k } else { from };
+        let j = if (h.kappa_max >= NEAR_ONSET) & (h.damage < 1.0) {
+            k
+        } else {
+            from
+        };
         prefetch(&packed[j]);
         prefetch(&packed[(j + 1).min(packed.len() - 1)]);
     }
