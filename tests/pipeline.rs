@@ -158,35 +158,23 @@ fn the_results_do_not_depend_on_how_often_a_run_samples() {
         s_sparse["w_damage_j"].as_f64().unwrap() > 0.0,
         "damage must grow"
     );
-    let read = |name: &str| {
-        let text = std::fs::read_to_string(dir.path().join(name).join("series.csv")).unwrap();
-        let mut lines = text.lines();
-        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-        let rows: Vec<Vec<String>> = lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect();
-        (header, rows)
-    };
-    let (header, every_rows) = read("every");
-    let (header_sparse, sparse_rows) = read("sparse");
-    assert_eq!(header, header_sparse);
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let motion = ["step", "strain", "stress_pa", "damage_mean", "broken_bonds"].map(col);
-    let by_step: std::collections::HashMap<&str, &Vec<String>> = every_rows
-        .iter()
-        .map(|r| (r[col("step")].as_str(), r))
-        .collect();
+    let read = |name: &str| read_series(&dir.path().join(name).join("series.csv")).unwrap();
+    let (every_rows, sparse_rows) = (read("every"), read("sparse"));
+    let by_step: std::collections::HashMap<u64, _> =
+        every_rows.iter().map(|r| (r.step, r)).collect();
     assert!(sparse_rows.len() >= 5 && every_rows.len() > 50 * sparse_rows.len());
     for row in &sparse_rows {
-        let twin = by_step[row[col("step")].as_str()];
-        for &k in &motion {
-            assert_eq!(
-                row[k],
-                twin[k],
-                "{} at step {}",
-                header[k],
-                row[col("step")]
-            );
-        }
+        let twin = by_step[&row.step];
+        assert_eq!(
+            (row.strain, row.stress_pa, row.damage_mean, row.broken_bonds),
+            (
+                twin.strain,
+                twin.stress_pa,
+                twin.damage_mean,
+                twin.broken_bonds
+            ),
+            "strain, stress, damage_mean, broken_bonds at step {}",
+            row.step
+        );
     }
 }
