@@ -30,6 +30,7 @@
 //! also prints its location (`RUST_BACKTRACE=1` for the backtrace), and
 //! `PROPTEST_RNG_SEED=n` replays a run.
 
+#[path = "it/common.rs"]
 mod common;
 
 use std::fmt;

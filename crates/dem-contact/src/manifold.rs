@@ -22,7 +22,7 @@
 //!   at a small angle) the best one changes back and forth with tiny
 //!   motions; with a face next to the facet the polygon changes from the
 //!   facet's to a corner's or a sliver's and `U` jumps by a large part of
-//!   itself (measured: half of it, tests/manifold.rs);
+//!   itself (measured: half of it, tests/it/manifold.rs);
 //! * **penetration** of a point `y` of the incident face: `f(y) = g(y) -
 //!   d_0`, `g(y) = h_r - n_r . y` its depth below the plane of `r`;
 //! * **manifold** `Omega`: the part of the incident face where `f > 0`
