@@ -1,9 +1,5 @@
 //! Integration tests of `dem-contact`.
-//!
-//! One test binary for all of them, a module per file: with the release
-//! profile's thin LTO every test binary took 8-35 s to build and link
-//! (`cargo test --workspace --release --no-run --timings`), and CI builds
-//! them all (`.ci/run`).
+//! One binary, a module per file: why, in ARCHITECTURE.md ("The crates").
 
 mod common;
 
