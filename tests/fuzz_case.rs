@@ -19,10 +19,11 @@
 //! count per round; `DEM_FUZZ_SECONDS=s` runs rounds (each with a fresh
 //! random seed) until each of the `PROPERTIES` properties has used its share
 //! `s / PROPERTIES` of the budget, so the target takes at most about `s`
-//! seconds (less with more than one test thread). The CI command (60 s):
+//! seconds (less with more than one test thread). The CI command (60 s;
+//! `--workspace` reuses the build of `cargo test --workspace --release`):
 //!
 //! ```text
-//! DEM_FUZZ_SECONDS=60 cargo test --release -p dem-run --test fuzz_case
+//! DEM_FUZZ_SECONDS=60 cargo test --release --workspace --test fuzz_case
 //! ```
 //!
 //! Nothing is written: proptest's failure persistence is off. A failure

@@ -98,17 +98,23 @@ pub fn tension(runner: &mut Runner, report: &mut Report, plan: &Plan, shared: &m
             return;
         }
     };
-    let mut runs = Vec::new();
-    for (ratio, label) in [
+    let ratios = [
         ("voronoi_over_beam", "default: G_I = (A_vorono/A_beam) G_fI"),
         (
             "beam_over_voronoi",
             "as printed: G_I = (A_beam/A_vorono) G_fI",
         ),
-    ] {
+    ];
+    let with_ratio = |ratio: &str| {
         let mut c = base.clone();
         set(&mut c, "model.damage.area_ratio", json!(ratio));
-        let r = runner.run_or_cap(&format!("tension/{ratio}"), &c);
+        (format!("tension/{ratio}"), c)
+    };
+    runner.run_side_by_side(&ratios.map(|(ratio, _)| with_ratio(ratio)));
+    let mut runs = Vec::new();
+    for (ratio, label) in ratios {
+        let (name, c) = with_ratio(ratio);
+        let r = runner.run_or_cap(&name, &c);
         runs.push((ratio, label, r));
     }
     let n_el = runs[0].2.s("n_elements");

@@ -43,17 +43,30 @@ impl Env {
         Env { root, target, bin }
     }
 
-    /// `cargo build --release -p dem-run`.
+    /// `cargo build --release -p dem-run -p xtask --bin dem-run`: with
+    /// xtask in the selection, features unify as for `cargo xtask` itself
+    /// (its feature pins, xtask/Cargo.toml), so the libraries built for
+    /// xtask serve `dem-run` too.
     pub fn build(&self) -> Result<(), String> {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        eprintln!("== building dem-run (cargo build --release -p dem-run)");
+        let args = [
+            "build",
+            "--release",
+            "-p",
+            "dem-run",
+            "-p",
+            "xtask",
+            "--bin",
+            "dem-run",
+        ];
+        eprintln!("== building dem-run (cargo {})", args.join(" "));
         let status = Command::new(cargo)
-            .args(["build", "--release", "-p", "dem-run"])
+            .args(args)
             .current_dir(&self.root)
             .status()
             .map_err(|e| format!("cannot run cargo: {e}"))?;
         if !status.success() {
-            return Err(format!("cargo build --release -p dem-run failed: {status}"));
+            return Err(format!("cargo {} failed: {status}", args.join(" ")));
         }
         if !self.bin.exists() {
             return Err(format!("{} not found after the build", self.bin.display()));

@@ -364,6 +364,21 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             case: edit(&[("solver.damping", json!({"kind": "none"}))]),
         },
     ];
+    let reference_elastic = edit(&[
+        ("model", json!({})),
+        ("loading.path", json!([{"kind": "strain", "target": 5e-6}])),
+    ]);
+    // Independent runs: side by side, then read back in order below.
+    let mut jobs = vec![(
+        "stability/reference_elastic".to_string(),
+        reference_elastic.clone(),
+    )];
+    jobs.extend(
+        scenarios
+            .iter()
+            .map(|s| (format!("stability/{}", s.id), s.case.clone())),
+    );
+    runner.run_side_by_side(&jobs);
     let mut rows = Vec::new();
     let mut base_peak = f64::NAN;
     let mut base_dt = f64::NAN;
@@ -371,13 +386,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     // uses A_beam, not the larger A_vorono): the reference of the scenarios
     // without closure. A short elastic run; not a check.
     let elastic_dt = runner
-        .run(
-            "stability/reference_elastic",
-            &edit(&[
-                ("model", json!({})),
-                ("loading.path", json!([{"kind": "strain", "target": 5e-6}])),
-            ]),
-        )
+        .run("stability/reference_elastic", &reference_elastic)
         .s("dt_s");
     for Scenario {
         id,
