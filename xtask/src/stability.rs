@@ -368,16 +368,10 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
         ("model", json!({})),
         ("loading.path", json!([{"kind": "strain", "target": 5e-6}])),
     ]);
+    let run_name = |id: &str| format!("stability/{id}");
     // Independent runs: side by side, then read back in order below.
-    let mut jobs = vec![(
-        "stability/reference_elastic".to_string(),
-        reference_elastic.clone(),
-    )];
-    jobs.extend(
-        scenarios
-            .iter()
-            .map(|s| (format!("stability/{}", s.id), s.case.clone())),
-    );
+    let mut jobs = vec![(run_name("reference_elastic"), reference_elastic.clone())];
+    jobs.extend(scenarios.iter().map(|s| (run_name(s.id), s.case.clone())));
     runner.run_side_by_side(&jobs);
     let mut rows = Vec::new();
     let mut base_peak = f64::NAN;
@@ -386,7 +380,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     // uses A_beam, not the larger A_vorono): the reference of the scenarios
     // without closure. A short elastic run; not a check.
     let elastic_dt = runner
-        .run("stability/reference_elastic", &reference_elastic)
+        .run(&run_name("reference_elastic"), &reference_elastic)
         .s("dt_s");
     for Scenario {
         id,
@@ -396,7 +390,7 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
     } in scenarios
     {
         let with_closure = case.pointer("/model/closure").is_some();
-        let r = runner.run(&format!("stability/{id}"), &case);
+        let r = runner.run(&run_name(id), &case);
         let a = assess(&r);
         if id == "6a" && r.ok() {
             base_peak = r.s("peak_stress_pa");
