@@ -31,6 +31,8 @@ fn a_killed_run_resumes_to_the_same_series_bit_for_bit() {
             "rows",
             "w_damage_j",
             "law_evaluations",
+            "past_onset_bond_steps",
+            "max_past_onset_bonds",
         ],
     );
 }

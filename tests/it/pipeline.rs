@@ -28,6 +28,7 @@ fn elastic_slope_is_independent_of_threads_time_step_and_rate() {
         s2["law_evaluations"], 0,
         "an elastic scene evaluates no damage law"
     );
+    assert_eq!(s2["past_onset_bond_steps"], 0);
     assert_eq!(s2["components"], serde_json::json!(["elastic"]));
 
     let mut dt = base.clone();
@@ -89,6 +90,20 @@ fn cyclic_shows_the_unilateral_effect() {
     let peak = s["peak_stress_pa"].as_f64().unwrap();
     let e0 = s["e_initial_pa"].as_f64().unwrap();
     assert!(s["law_evaluations"].as_u64().unwrap() > 0);
+    // Past the peak some bonds are past onset; never more than all of them.
+    let (past, most) = (
+        s["past_onset_bond_steps"].as_u64().unwrap(),
+        s["max_past_onset_bonds"].as_u64().unwrap(),
+    );
+    let (steps, bonds) = (s["steps"].as_u64().unwrap(), s["n_bonds"].as_u64().unwrap());
+    assert!(
+        most > 0 && most <= bonds,
+        "{most} of {bonds} bonds past onset in one step"
+    );
+    assert!(
+        past >= most && past <= most * (steps + 1),
+        "{past} bond-steps past onset"
+    );
     assert!(s["max_balance_error"].as_f64().unwrap() < 0.01, "{s}");
     let damage = rows.last().unwrap().damage_mean;
     assert!(damage > 0.01, "mean damage {damage}");

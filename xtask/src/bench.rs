@@ -685,6 +685,22 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
     let t = Instant::now();
     runner.prepare("prepare", &base)?;
     let prep_s = t.elapsed().as_secs_f64();
+    // The share of the bond updates past onset (the law ran): over the
+    // run (its bond passes: the loading's steps and the first), and the
+    // largest in one step. A summary written before the counts: "–".
+    let onset = |r: &Run| {
+        let (bonds, passes) = (r.s("n_bonds"), r.s("steps") + 1.0);
+        let (past, most) = (r.s("past_onset_bond_steps"), r.s("max_past_onset_bonds"));
+        if past.is_finite() && most.is_finite() && bonds > 0.0 {
+            format!(
+                "{:.2} / {:.1}",
+                100.0 * past / (passes * bonds),
+                100.0 * most / bonds
+            )
+        } else {
+            "–".into()
+        }
+    };
     let mut rows = vec![vec![
         "reference: explicit, safety and rate halved".into(),
         sig(reference.s("n_elements"), 6),
@@ -696,6 +712,7 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
         "0".into(),
         "0".into(),
         "0".into(),
+        onset(&reference),
         reference.notes.join("; "),
     ]];
     let pct = |v: f64| {
@@ -726,6 +743,7 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
             pct(l2),
             pct(peak),
             pct(energy),
+            onset(&r),
             if r.ok() {
                 r.notes.join("; ")
             } else {
@@ -754,8 +772,10 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
          xtask validate`), peak = relative error of the peak tensile stress, energy = of the damage \
          dissipation at the end. Step loop and run time (`runtime_s`: specimen loading + step loop) \
          from summary.json; wall = this run's preparation of the specimen (`dem-run prepare`, \
-         {prep_s:.1} s) + the `dem-run run` process. The reference is kept under `{}` and reused \
-         while its case is unchanged.\n\n{}",
+         {prep_s:.1} s) + the `dem-run run` process. Past onset: the bond updates outside the \
+         eq. 3 ellipse, where the damage law ran (summary `past_onset_bond_steps` over the bond \
+         passes, `max_past_onset_bonds` in one step), in per cent of all bonds. The reference is \
+         kept under `{}` and reused while its case is unchanged.\n\n{}",
         safety * 0.5,
         rate * 0.5,
         base_dir.join("reference").display(),
@@ -771,6 +791,7 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
                 "L2",
                 "peak",
                 "energy",
+                "past onset, mean / max (%)",
                 "note",
             ],
             &rows

@@ -671,6 +671,8 @@ fn follow(ready: Ready, t0: Instant, quiet: bool, checkpoint_every: Option<Every
         w_damage_j: samples.last().map_or(0.0, |s| s.w_damage_j),
         net_section_area_m2: sim.scene.params.net_section_area,
         law_evaluations: sim.law_evaluations(),
+        past_onset_bond_steps: sim.past_onset_bond_steps(),
+        max_past_onset_bonds: sim.max_past_onset_bonds(),
         contact_evaluations: sim.contact_evaluations(),
         contacts_at_end: sim.active_contacts(),
         capped_bonds: sim.scene.params.capped_bonds,

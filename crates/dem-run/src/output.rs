@@ -237,6 +237,12 @@ pub struct Summary {
     pub net_section_area_m2: f64,
     /// Damage-law evaluations (0 for an elastic scene).
     pub law_evaluations: u64,
+    /// Bond-steps past onset, where the mixed law ran (0 for an elastic
+    /// scene); over `steps x n_bonds`, the share of the bond updates that
+    /// evaluated the law.
+    pub past_onset_bond_steps: u64,
+    /// The most bonds past onset in one step.
+    pub max_past_onset_bonds: u64,
     /// Candidate pairs examined by the contact narrow phase (0 without
     /// `model.contact`: no contact work is done).
     pub contact_evaluations: u64,

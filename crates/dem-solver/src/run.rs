@@ -152,6 +152,11 @@ pub struct SimState {
     last: Measure,
     gauge_gap0: [f64; 3],
     law_evaluations: u64,
+    /// Absent from checkpoints written before it was counted: 0.
+    #[serde(default)]
+    past_onset: u64,
+    #[serde(default)]
+    max_past_onset: u64,
     broken: u64,
     fresh: bool,
     mean_prestress: f64,
@@ -222,6 +227,9 @@ pub struct Simulation {
     /// Elements per gauge set, order of `role::GAUGES`.
     gauge_count: [f64; 6],
     law_evaluations: u64,
+    /// Bond-steps past onset so far, and the most bonds past onset in one pass.
+    past_onset: u64,
+    max_past_onset: u64,
     broken: u64,
     fresh: bool,
     mean_prestress: f64,
@@ -282,6 +290,8 @@ impl Simulation {
             gauge_gap0: [0.0; 3],
             gauge_count,
             law_evaluations: 0,
+            past_onset: 0,
+            max_past_onset: 0,
             broken: 0,
             fresh: true,
             mean_prestress: 0.0,
@@ -311,6 +321,17 @@ impl Simulation {
     /// Evaluations of the damage law so far (0 in a scene without damage).
     pub fn law_evaluations(&self) -> u64 {
         self.law_evaluations
+    }
+
+    /// Bond-steps past onset so far (`BondStats::past_onset` summed over
+    /// the bond passes): where the mixed law (eq. 2-8) ran. 0 without damage.
+    pub fn past_onset_bond_steps(&self) -> u64 {
+        self.past_onset
+    }
+
+    /// The most bonds past onset in one bond pass so far.
+    pub fn max_past_onset_bonds(&self) -> u64 {
+        self.max_past_onset
     }
 
     /// Candidate pairs examined by the contact narrow phase so far (0 in a
@@ -360,7 +381,7 @@ impl Simulation {
         // Forces and the initial elastic energy of this state.
         bond_pass(&mut self.scene, &mut self.bond_buf);
         let s = sum_bond_stats(&self.bond_buf);
-        self.law_evaluations += s.law_evaluations;
+        self.count_law(&s);
         self.broken += s.newly_broken;
         let e_contact =
             contact_pass(&mut self.scene, s.newly_broken > 0).map_or(0.0, |e| e.elastic());
@@ -374,6 +395,13 @@ impl Simulation {
         self.mean_prestress =
             dem_closure::prestress::mean_stress_magnitude(&stresses, &self.volume);
         self.fresh = true;
+    }
+
+    /// Adds a bond pass's law counts to the run's.
+    fn count_law(&mut self, s: &BondStats) {
+        self.law_evaluations += s.law_evaluations;
+        self.past_onset += s.past_onset;
+        self.max_past_onset = self.max_past_onset.max(s.past_onset);
     }
 
     fn gauge_gap(&self) -> [f64; 3] {
@@ -544,7 +572,7 @@ impl Simulation {
         let b = sum_bond_stats(&self.bond_buf);
         self.criticality = b.criticality;
         self.critical_bonds = b.critical_bonds;
-        self.law_evaluations += b.law_evaluations;
+        self.count_law(&b);
         self.broken += b.newly_broken;
         self.ledger.w_damage += b.w_damage;
         self.ledger.w_released += b.w_released;
@@ -708,6 +736,8 @@ impl Simulation {
             last: self.last,
             gauge_gap0: self.gauge_gap0,
             law_evaluations: self.law_evaluations,
+            past_onset: self.past_onset,
+            max_past_onset: self.max_past_onset,
             broken: self.broken,
             fresh: self.fresh,
             mean_prestress: self.mean_prestress,
@@ -784,6 +814,8 @@ impl Simulation {
         self.last = s.last;
         self.gauge_gap0 = s.gauge_gap0;
         self.law_evaluations = s.law_evaluations;
+        self.past_onset = s.past_onset;
+        self.max_past_onset = s.max_past_onset;
         self.broken = s.broken;
         self.fresh = s.fresh;
         self.mean_prestress = s.mean_prestress;
