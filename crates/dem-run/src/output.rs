@@ -238,8 +238,9 @@ pub struct Summary {
     /// Damage-law evaluations (0 for an elastic scene).
     pub law_evaluations: u64,
     /// Bond-steps past onset, where the mixed law ran (0 for an elastic
-    /// scene); over `steps x n_bonds`, the share of the bond updates that
-    /// evaluated the law.
+    /// scene), over the loading's steps and the bond pass at its start
+    /// (not the prestress equilibration): over `(steps + 1) x n_bonds`, the
+    /// share of the bond updates that evaluated the law.
     pub past_onset_bond_steps: u64,
     /// The most bonds past onset in one step.
     pub max_past_onset_bonds: u64,

@@ -152,7 +152,8 @@ pub struct SimState {
     last: Measure,
     gauge_gap0: [f64; 3],
     law_evaluations: u64,
-    /// Absent from checkpoints written before it was counted: 0.
+    // The past-onset counts are absent from checkpoints written before
+    // they were counted: 0 then.
     #[serde(default)]
     past_onset: u64,
     #[serde(default)]
@@ -324,7 +325,9 @@ impl Simulation {
     }
 
     /// Bond-steps past onset so far (`BondStats::past_onset` summed over
-    /// the bond passes): where the mixed law (eq. 2-8) ran. 0 without damage.
+    /// the bond passes of the loading, the one at its start included; not
+    /// the prestress equilibration's): where the mixed law (eq. 2-8) ran.
+    /// 0 without damage.
     pub fn past_onset_bond_steps(&self) -> u64 {
         self.past_onset
     }
