@@ -6,7 +6,8 @@
 //!   peak memory (`VmHWM`) is its own. It prints the preparation time of the
 //!   fresh preparation (recorded next to the cached specimen), the ns per
 //!   bond-step of the elastic scene and the DBM scene (below onset, `dbm`,
-//!   and stretched past onset, `dbm_loaded`) at 1 and 2 threads, steps per
+//!   stretched past onset, `dbm_loaded`, and a crack band at the cyclic
+//!   case's mean share past onset, `dbm_band`) at 1 and 2 threads, steps per
 //!   second, speed-up, the DBM/elastic ratios, the 1-vs-2-thread
 //!   bit-identity and the memory per element and per bond.
 //! * `--million`: the same at 1,000,000 elements (a few steps).
@@ -411,9 +412,13 @@ fn kernel_tables(sizes: &[Size]) -> String {
                     scene.into(),
                     threads.to_string(),
                     format!("{}x{}", num(c, "reps"), num(c, "steps")),
-                    match c.get("past_onset_fraction").and_then(Value::as_f64) {
-                        Some(f) => format!("{:.1}", 100.0 * f),
-                        None => "–".into(),
+                    match (
+                        c.get("past_onset_steps_fraction").and_then(Value::as_f64),
+                        c.get("past_onset_fraction").and_then(Value::as_f64),
+                    ) {
+                        (Some(m), Some(f)) => format!("{:.1} / {:.1}", 100.0 * m, 100.0 * f),
+                        (None, Some(f)) => format!("– / {:.1}", 100.0 * f),
+                        _ => "–".into(),
                     },
                     format!("{ns:.1}"),
                     format!("{:.1}", num(c, "bond_pass_ns_per_bond")),
@@ -447,14 +452,18 @@ fn kernel_tables(sizes: &[Size]) -> String {
          divided by the count. Specimen / scene: resident memory the loaded specimen and the first \
          simulation added.\n\n{}\nns per bond-step: wall time of whole steps (`Simulation::step`: bond \
          pass, element pass, controller) / (steps x bonds), median of the repetitions, each on a fresh \
-         simulation after a 20 ms warm-up, taken round robin over the six configurations (one \
+         simulation after a 20 ms warm-up, taken round robin over the eight configurations (one \
          repetition of each, then the next), so that a burst of load on the shared machine falls on \
          all of them alike. `dbm` starts from the unloaded state (the platen moving at 0.5 /s: the bonds stay \
          inside the eq. 3 ellipse, where the damage law is skipped); `dbm_loaded` from a uniform stretch \
          of 2 eps_eI along y, so that the bonds along y are past onset and the damage law runs on \
-         them every step (and the closure where lips touch): every stage of the DBM pass. Past \
-         onset: the bonds outside the eq. 3 ellipse on the last bond pass, in per cent of all \
-         (`BondStats::past_onset`). Bond pass / gather / element pass: each alone, \
+         them every step (and the closure where lips touch): every stage of the DBM pass; `dbm_band` \
+         from a crack band, a stretch of 3.5 eps_eI over the middle fifth of the height only (between \
+         the notches, the rest moved rigidly), tuned at 50k to about 5 % of the bonds past onset, the mean share \
+         of the paper's cyclic case (cyclic table below), lying together as its fracture zone's do \
+         (the share differs with the size: the column says what each run had). Past \
+         onset: the bonds outside the eq. 3 ellipse (`BondStats::past_onset`), in per cent of all, \
+         over the timed steps and on the last bond pass (the state the passes alone are timed on). Bond pass / gather / element pass: each alone, \
          repeated on the state the steps reached; the gather (the bond loads summed onto the \
          elements, `pass::gather_loads`) is also part of the element pass, which integrates. Speed-up: 1-thread time / 2-thread time. \
          DBM / elastic: that scene's time / the elastic time at that thread count. Bit-identical: element positions \
@@ -483,7 +492,7 @@ fn kernel_tables(sizes: &[Size]) -> String {
                 "scene",
                 "threads",
                 "reps x steps",
-                "past onset (%)",
+                "past onset, steps / last pass (%)",
                 "ns / bond-step",
                 "bond pass ns / bond",
                 "gather ns / bond",
@@ -499,7 +508,7 @@ fn kernel_tables(sizes: &[Size]) -> String {
 }
 
 /// The scenes of the step bench (`step_bench` example), in table order.
-const SCENES: [&str; 3] = ["elastic", "dbm", "dbm_loaded"];
+const SCENES: [&str; 4] = ["elastic", "dbm", "dbm_loaded", "dbm_band"];
 
 fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
     for s in sizes {
@@ -515,7 +524,14 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
             );
         }
         if s.requested == 50_000 {
-            for (scene, what) in [("dbm", "DBM"), ("dbm_loaded", "DBM past onset")] {
+            for (scene, what) in [
+                ("dbm", "DBM"),
+                ("dbm_loaded", "DBM past onset"),
+                (
+                    "dbm_band",
+                    "DBM crack band (cyclic case's mean share past onset)",
+                ),
+            ] {
                 let b =
                     s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond");
                 let w = s.ns(scene, 2, "ns_per_bond_step");

@@ -3,7 +3,10 @@
 //! DBM scene is timed twice: `dbm` from the unloaded state (below onset the
 //! damage law is skipped) and `dbm_loaded` from a uniform stretch of
 //! 2 eps_eI along y (about a fifth of the bonds past onset, where the law
-//! runs on every step; `past_onset_fraction` says how many).
+//! runs on every step; `past_onset_fraction` says how many on the last bond
+//! pass, `past_onset_steps_fraction` over the timed steps), `dbm_band` from
+//! a crack band between the notches (about 5 % past onset, the paper's
+//! cyclic case's mean share, lying together as its fracture zone's do).
 //!
 //! `cargo run --release -p dem-solver --example step_bench -- [N] [steps] [cache_dir]`
 //! prints one JSON line per (scene, threads) with ns per bond-step (median of
@@ -60,6 +63,7 @@ struct Samples {
     last: Option<Vec<DVec3>>,
     rss_scene: Option<u64>,
     past_onset: f64,
+    past_onset_steps: f64,
 }
 
 /// A `kB` field of `/proc/self/status` (0 where there is none).
@@ -203,10 +207,20 @@ fn main() {
     // where lips touch): every stage of the DBM pass runs. `dbm` steps the
     // unloaded specimen, where the law is skipped inside the eq. 3 ellipse.
     const PRESTRETCH: f64 = 2.0;
+    // `dbm_band`: a crack band instead, the stretch BAND_STRAIN x eps_eI
+    // over the middle BAND_WIDTH of the height only (between the notches,
+    // where the paper's case cracks; the rest moves rigidly), so that about
+    // 5 % of the bonds are past onset, the cyclic case's mean share
+    // (`cargo xtask bench --cyclic`: 4.9-5.8 %), and they lie together, as
+    // its fracture zone's do. The two numbers were tuned at 50k: 5.0 % on
+    // the last pass, 6.1 % over 64 steps.
+    const BAND_STRAIN: f64 = 3.5;
+    const BAND_WIDTH: f64 = 0.2;
     let scenes = [
-        ("elastic", ModelSpec::default(), 0.0),
-        ("dbm", dbm.clone(), 0.0),
-        ("dbm_loaded", dbm, PRESTRETCH * 7.18e-5),
+        ("elastic", ModelSpec::default(), 0.0, 1.0),
+        ("dbm", dbm.clone(), 0.0, 1.0),
+        ("dbm_loaded", dbm.clone(), PRESTRETCH * 7.18e-5, 1.0),
+        ("dbm_band", dbm, BAND_STRAIN * 7.18e-5, BAND_WIDTH),
     ];
     // One pool per thread count, shared by the scenes: with a pool per
     // configuration, each 2-thread configuration of the round robin ran
@@ -222,14 +236,21 @@ fn main() {
     // repetitions measure.
     let mut configs = Vec::new();
     for (pool, threads) in pools.iter().zip([1usize, 2]) {
-        for (name, model, stretch) in &scenes {
+        for (name, model, stretch, band) in &scenes {
             if only
                 .as_ref()
                 .is_some_and(|o| !o.contains(&format!("{name}:{threads}")))
             {
                 continue;
             }
-            configs.push((*name, model, *stretch, threads, pool, Samples::default()));
+            configs.push((
+                *name,
+                model,
+                (*stretch, *band),
+                threads,
+                pool,
+                Samples::default(),
+            ));
         }
     }
     // Round robin: repetition r of every configuration before repetition
@@ -237,7 +258,7 @@ fn main() {
     // all configurations alike rather than on one (the ratios between
     // them, speed-ups and DBM / elastic, are taken from the same minutes).
     for _ in 0..reps {
-        for (_, model, stretch, _, pool, acc) in configs.iter_mut() {
+        for (_, model, (stretch, band), _, pool, acc) in configs.iter_mut() {
             let before = status_kib("VmRSS:");
             let mut sim = Simulation::new(
                 &specimen,
@@ -255,8 +276,10 @@ fn main() {
                         (l.min(x.y), h.max(x.y))
                     });
                 let mid = 0.5 * (lo + hi);
+                let half = 0.5 * *band * (hi - lo);
                 for x in p.iter_mut() {
-                    x.y += *stretch * (x.y - mid);
+                    let y = x.y - mid;
+                    x.y += *stretch * if *band < 1.0 { y.clamp(-half, half) } else { y };
                 }
             }
             if acc.rss_scene.is_none() {
@@ -275,6 +298,7 @@ fn main() {
                 }
             });
             let c = cpu_s();
+            let before_steps = sim.past_onset_bond_steps();
             let t = pool.install(|| {
                 let t = Instant::now();
                 for _ in 0..steps {
@@ -282,6 +306,8 @@ fn main() {
                 }
                 t.elapsed().as_secs_f64()
             });
+            acc.past_onset_steps = (sim.past_onset_bond_steps() - before_steps) as f64
+                / (steps as f64 * sim.scene.bonds.constant.len() as f64);
             acc.times.push(t);
             acc.cpu_steps.push(cpu_s() - c);
             acc.last = Some(sim.scene.elements.position.clone());
@@ -327,7 +353,7 @@ fn main() {
             |t: Vec<f64>| median(t) / steps as f64 / specimen.elements.len() as f64 * 1e9;
         let median_s = median(acc.times.clone());
         println!(
-            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {:.4}}}",
+            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {:.4}, \"past_onset_steps_fraction\": {:.4}}}",
             specimen.elements.len(),
             specimen.bonds.len(),
             per_bond(acc.times),
@@ -341,6 +367,7 @@ fn main() {
             per_bond(acc.t_gathers),
             per_bond(acc.cpu_gathers),
             acc.past_onset,
+            acc.past_onset_steps,
         );
         let last = acc.last.unwrap();
         // Digest of the final positions (FNV-1a over their bits): compares
@@ -357,10 +384,10 @@ fn main() {
         states.push((name, threads, last));
     }
     let mut identical = Vec::new();
-    for name in ["elastic", "dbm", "dbm_loaded"] {
-        let s: Vec<_> = states.iter().filter(|s| s.0 == name).collect();
+    for (name, ..) in &scenes {
+        let s: Vec<_> = states.iter().filter(|s| s.0 == *name).collect();
         if let [a, b] = s[..] {
-            identical.push((name, a.2 == b.2));
+            identical.push((*name, a.2 == b.2));
         }
     }
     println!(
