@@ -1,6 +1,7 @@
 //! The commands of `dem-run`: `run`, `check`, `prepare`, `schema`.
 //!
-//! Exit codes: 0 done; 1 failure while running (I/O); 2 invalid case or
+//! Exit codes: 0 done; 1 failure while running (I/O), or a CPU without the
+//! instruction sets of the build ([`crate::cpu`]); 2 invalid case or
 //! output directory (nothing written); 3 unstable run (diagnostic written);
 //! 4 step limit reached; 130 interrupted (Ctrl-C). Outputs written before a
 //! failure are kept.

@@ -8,6 +8,7 @@
 pub mod app;
 pub mod case;
 pub mod checkpoint;
+pub mod cpu;
 pub mod output;
 pub mod plot;
 pub mod vtk;

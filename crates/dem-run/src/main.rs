@@ -64,6 +64,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // First: every function after this may use the instructions the build
+    // was compiled for (x86-64-v3 by default).
+    if let Some(e) = dem_run::cpu::missing_features_error(&dem_run::cpu::compiled_features()) {
+        eprintln!("{e}");
+        return ExitCode::from(1);
+    }
     let cli = Cli::parse();
     // The command runs on a worker of the pool, so the solver's parallel
     // passes start from inside it: from the main thread each pass was a
