@@ -467,7 +467,8 @@ fn kernel_tables(sizes: &[Size]) -> String {
          repeated on the state the steps reached; the gather (the bond loads summed onto the \
          elements, `pass::gather_loads`) is also part of the element pass, which integrates. Speed-up: 1-thread time / 2-thread time. \
          DBM / elastic: that scene's time / the elastic time at that thread count. Bit-identical: element positions \
-         after the steps, 1 vs 2 threads.\n",
+         after the steps, 1 vs 2 threads. The goal lines of bond pass + gather give in brackets the \
+         fastest and the slowest repetition (bond pass and gather summed per repetition).\n",
         table(
             &[
                 "requested",
@@ -534,6 +535,15 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
             ] {
                 let b =
                     s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond");
+                let (lo, hi) = (
+                    s.ns(scene, 2, "bond_gather_ns_min"),
+                    s.ns(scene, 2, "bond_gather_ns_max"),
+                );
+                let range = if lo.is_finite() && hi.is_finite() {
+                    format!(" (repetitions {lo:.1}-{hi:.1})")
+                } else {
+                    String::new()
+                };
                 let w = s.ns(scene, 2, "ns_per_bond_step");
                 if !w.is_finite() {
                     continue;
@@ -541,7 +551,7 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                 goal(
                     goals,
                     format!("{what} bond pass + load gather, 2 threads, {n} elements"),
-                    format!("{b:.1} ns / bond-step"),
+                    format!("{b:.1} ns / bond-step{range}"),
                     "<= 30 ns",
                     Verdict::of(b <= 30.0),
                 );

@@ -13,7 +13,8 @@
 //! `STEP_BENCH_REPS` repetitions, default 5, each on a fresh simulation,
 //! taken round robin over the configurations),
 //! the bond pass, the gather of the bond loads onto the elements and the
-//! element pass (which includes the gather) alone (medians too), and checks that 1
+//! element pass (which includes the gather) alone (medians too; bond pass +
+//! gather also its smallest and largest repetition), and checks that 1
 //! and 2 threads give bit-identical states (a `{"identical": ...}` line, then
 //! a panic when they differ). Each line also has the CPU time of the same
 //! three (`cpu_*`, all threads of the process): on a shared machine it does
@@ -352,8 +353,19 @@ fn main() {
         let per_element =
             |t: Vec<f64>| median(t) / steps as f64 / specimen.elements.len() as f64 * 1e9;
         let median_s = median(acc.times.clone());
+        // The range over the repetitions of bond pass + gather (each
+        // repetition's sum): how far one run's median can be trusted here.
+        let sums: Vec<f64> = acc
+            .t_bonds
+            .iter()
+            .zip(&acc.t_gathers)
+            .map(|(b, g)| b + g)
+            .collect();
+        let (lo, hi) = sums
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
         println!(
-            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {:.4}, \"past_onset_steps_fraction\": {:.4}}}",
+            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"steps\": {steps}, \"reps\": {reps}, \"ns_per_bond_step\": {:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"rss_scene_kib\": {}, \"cpu_ns_per_bond_step\": {:.2}, \"cpu_bond_pass_ns_per_bond\": {:.2}, \"cpu_element_pass_ns_per_element\": {:.2}, \"gather_ns_per_bond\": {:.2}, \"cpu_gather_ns_per_bond\": {:.2}, \"past_onset_fraction\": {:.4}, \"past_onset_steps_fraction\": {:.4}, \"bond_gather_ns_min\": {:.2}, \"bond_gather_ns_max\": {:.2}}}",
             specimen.elements.len(),
             specimen.bonds.len(),
             per_bond(acc.times),
@@ -368,6 +380,8 @@ fn main() {
             per_bond(acc.cpu_gathers),
             acc.past_onset,
             acc.past_onset_steps,
+            per_bond(vec![lo]),
+            per_bond(vec![hi]),
         );
         let last = acc.last.unwrap();
         // Digest of the final positions (FNV-1a over their bits): compares
