@@ -417,7 +417,6 @@ fn kernel_tables(sizes: &[Size]) -> String {
                         c.get("past_onset_fraction").and_then(Value::as_f64),
                     ) {
                         (Some(m), Some(f)) => format!("{:.1} / {:.1}", 100.0 * m, 100.0 * f),
-                        (None, Some(f)) => format!("– / {:.1}", 100.0 * f),
                         _ => "–".into(),
                     },
                     format!("{ns:.1}"),

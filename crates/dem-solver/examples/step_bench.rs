@@ -218,10 +218,10 @@ fn main() {
     const BAND_STRAIN: f64 = 3.5;
     const BAND_WIDTH: f64 = 0.2;
     let scenes = [
-        ("elastic", ModelSpec::default(), 0.0, 1.0),
-        ("dbm", dbm.clone(), 0.0, 1.0),
-        ("dbm_loaded", dbm.clone(), PRESTRETCH * 7.18e-5, 1.0),
-        ("dbm_band", dbm, BAND_STRAIN * 7.18e-5, BAND_WIDTH),
+        ("elastic", ModelSpec::default(), 0.0, None),
+        ("dbm", dbm.clone(), 0.0, None),
+        ("dbm_loaded", dbm.clone(), PRESTRETCH * 7.18e-5, None),
+        ("dbm_band", dbm, BAND_STRAIN * 7.18e-5, Some(BAND_WIDTH)),
     ];
     // One pool per thread count, shared by the scenes: with a pool per
     // configuration, each 2-thread configuration of the round robin ran
@@ -277,10 +277,10 @@ fn main() {
                         (l.min(x.y), h.max(x.y))
                     });
                 let mid = 0.5 * (lo + hi);
-                let half = 0.5 * *band * (hi - lo);
+                // Half the band's width (a uniform stretch: no bound).
+                let half = band.map_or(f64::INFINITY, |w| 0.5 * w * (hi - lo));
                 for x in p.iter_mut() {
-                    let y = x.y - mid;
-                    x.y += *stretch * if *band < 1.0 { y.clamp(-half, half) } else { y };
+                    x.y += *stretch * (x.y - mid).clamp(-half, half);
                 }
             }
             if acc.rss_scene.is_none() {
@@ -349,7 +349,8 @@ fn main() {
     configs.sort_by_key(|c| (scene_index(c.0), c.3));
     let mut states = Vec::new();
     for (name, _, _, threads, _, acc) in configs {
-        let per_bond = |t: Vec<f64>| median(t) / steps as f64 / specimen.bonds.len() as f64 * 1e9;
+        let ns_per_bond = |t: f64| t / steps as f64 / specimen.bonds.len() as f64 * 1e9;
+        let per_bond = |t: Vec<f64>| ns_per_bond(median(t));
         let per_element =
             |t: Vec<f64>| median(t) / steps as f64 / specimen.elements.len() as f64 * 1e9;
         let median_s = median(acc.times.clone());
@@ -380,8 +381,8 @@ fn main() {
             per_bond(acc.cpu_gathers),
             acc.past_onset,
             acc.past_onset_steps,
-            per_bond(vec![lo]),
-            per_bond(vec![hi]),
+            ns_per_bond(lo),
+            ns_per_bond(hi),
         );
         let last = acc.last.unwrap();
         // Digest of the final positions (FNV-1a over their bits): compares
