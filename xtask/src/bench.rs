@@ -513,6 +513,9 @@ const SCENES: [&str; 4] = ["elastic", "dbm", "dbm_loaded", "dbm_band"];
 fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
     for s in sizes {
         let n = sig(s.elements, 7);
+        let bond_and_gather = |scene: &str| {
+            s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond")
+        };
         if s.requested == 5000 {
             let p = s.prep_s();
             goal(
@@ -532,8 +535,7 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                     "DBM crack band (cyclic case's mean share past onset)",
                 ),
             ] {
-                let b =
-                    s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond");
+                let b = bond_and_gather(scene);
                 let (lo, hi) = (
                     s.ns(scene, 2, "bond_gather_ns_min"),
                     s.ns(scene, 2, "bond_gather_ns_max"),
@@ -575,9 +577,6 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                 );
             }
         }
-        let bond_and_gather = |scene: &str| {
-            s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond")
-        };
         // The "full DBM scene": past onset, the law and closure on
         // every step (below onset the DBM scene costs about what the elastic
         // one does, by design; the table has its ratio).
