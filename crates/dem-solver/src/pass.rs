@@ -32,7 +32,7 @@ use dem_beam::simd::Lanes;
 use crate::config::{DampingSpec, PlatenSpec};
 use crate::scene::{
     Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, FusedLayout, Scene,
-    SceneParams, SideLoads, role,
+    SceneParams, role,
 };
 
 /// Bonds per parallel chunk.
@@ -1344,15 +1344,15 @@ fn check_finite(st: &mut ElementStats, e: usize, x: DVec3, f: DVec3, t: DVec3, l
 
 /// Where the gather finds the loads of an adjacency entry.
 trait LoadSource: Sync {
-    /// The loads of `entry` (`(bond << 1) | side`) on its element.
-    fn side(&self, entry: u32) -> &SideLoads;
+    /// Force and torque of `entry` (`(bond << 1) | side`) on its element.
+    fn side(&self, entry: u32) -> (DVec3, DVec3);
 }
 
 /// `Bonds::loads`, as the bond pass wrote it.
 impl LoadSource for [BondLoads] {
     #[inline(always)]
-    fn side(&self, entry: u32) -> &SideLoads {
-        &self[(entry >> 1) as usize].side[(entry & 1) as usize]
+    fn side(&self, entry: u32) -> (DVec3, DVec3) {
+        self[(entry >> 1) as usize].on_side((entry & 1) as usize)
     }
 }
 
@@ -1369,14 +1369,14 @@ struct SplitLoads<'a> {
 
 impl LoadSource for SplitLoads<'_> {
     #[inline(always)]
-    fn side(&self, entry: u32) -> &SideLoads {
+    fn side(&self, entry: u32) -> (DVec3, DVec3) {
         let b = (entry >> 1) as usize;
         let record = if b < self.cross.len() {
             &self.cross[b]
         } else {
             &self.intra[b.min(self.end) - self.start]
         };
-        &record.side[(entry & 1) as usize]
+        record.on_side((entry & 1) as usize)
     }
 }
 
@@ -1391,9 +1391,9 @@ fn gather(adj: &Adjacency, loads: &(impl LoadSource + ?Sized), e: usize) -> (DVe
     let mut t = DVec3::ZERO;
     for group in adj.padded(e).chunks_exact(Adjacency::GROUP) {
         for &entry in group {
-            let side = loads.side(entry);
-            f += side.force;
-            t += side.torque;
+            let (force, torque) = loads.side(entry);
+            f += force;
+            t += torque;
         }
     }
     (f, t)
@@ -1506,7 +1506,7 @@ pub fn element_stresses(scene: &Scene, volume: &[f64]) -> Vec<DMat3> {
                 let k = (entry >> 1) as usize;
                 let b = &bonds.constant[k];
                 let d = el.position[b.j as usize] - el.position[b.i as usize];
-                w += dem_closure::prestress::bond_virial(d, -bonds.loads[k].f1()) * 0.5;
+                w += dem_closure::prestress::bond_virial(d, -bonds.loads[k].f1) * 0.5;
             }
             dem_closure::prestress::symmetric(w) * (1.0 / volume[e])
         })
@@ -1579,9 +1579,14 @@ mod tests {
             assert!(padded[row.len()..].iter().all(|&p| p == zero), "{e}");
             let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
             for &entry in row {
-                let side = &loads[(entry >> 1) as usize].side[(entry & 1) as usize];
-                f += side.force;
-                t += side.torque;
+                let b = &loads[(entry >> 1) as usize];
+                let (force, torque) = if entry & 1 == 0 {
+                    (b.f1, b.torque[0])
+                } else {
+                    (-b.f1, b.torque[1])
+                };
+                f += force;
+                t += torque;
             }
             // The same bits as the plain sum over the bonds.
             let (fg, tg) = gather(&adj, &loads[..], e);

@@ -188,26 +188,21 @@ pub struct BondState {
     pub closure: ClosureState,
 }
 
-/// One element's share of a bond's loads, world frame: the record the
-/// gather adds for one adjacency entry (48 bytes, read whole).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SideLoads {
-    /// Force on the element (N).
-    pub force: DVec3,
-    /// Torque on the element about its centre (N m).
-    pub torque: DVec3,
-}
-
 /// World-frame loads of one bond on its two elements, as the bond pass
-/// stores them for the gather: indexed by the side of an adjacency entry
-/// (0: element 1, 1: element 2), `side[1].force = -side[0].force` (action =
-/// reaction). Each side is stored whole (96 bytes, not the 72 that `f1`,
-/// `t1`, `t2` need), so that the gather reads one record per entry and
-/// applies no sign.
+/// stores them for the gather (72 bytes): the force `f1` on element 1
+/// (`-f1` on element 2: action = reaction) and the torque on each,
+/// indexed by the side of an adjacency entry (0: element 1, 1: element 2).
+/// The gather applies the side's sign to `f1` (`f1 * -1.0` is `-f1` bit
+/// for bit). 72 bytes, not the 96 of both sides stored whole: at 50k
+/// elements this machine's bond pass is bound by memory traffic, and the
+/// loads are its one write stream (docs/performance.md, "Bond loads in 72
+/// bytes").
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondLoads {
-    /// The loads on element 1 and on element 2.
-    pub side: [SideLoads; 2],
+    /// Force on element 1 (N).
+    pub f1: DVec3,
+    /// Torque on element 1 and on element 2 about their centres (N m).
+    pub torque: [DVec3; 2],
 }
 
 impl BondLoads {
@@ -216,33 +211,24 @@ impl BondLoads {
     #[inline(always)]
     pub fn new(f1: DVec3, t1: DVec3, t2: DVec3) -> Self {
         BondLoads {
-            side: [
-                SideLoads {
-                    force: f1,
-                    torque: t1,
-                },
-                SideLoads {
-                    force: -f1,
-                    torque: t2,
-                },
-            ],
+            f1,
+            torque: [t1, t2],
         }
     }
 
-    /// Force on element 1 (N).
+    /// Force and torque on the element of `side` (0: element 1, 1: element 2).
     #[inline(always)]
-    pub fn f1(&self) -> DVec3 {
-        self.side[0].force
+    pub fn on_side(&self, side: usize) -> (DVec3, DVec3) {
+        const SIGN: [f64; 2] = [1.0, -1.0];
+        (self.f1 * SIGN[side], self.torque[side])
     }
 
     /// Adds `e` (e.g. a closure model's loads) to both sides.
     #[inline(always)]
     pub fn add(&mut self, e: &ElementLoads) {
-        // -(a + b) = -a + -b exactly: side 1 stays -side 0.
-        self.side[0].force += e.f1;
-        self.side[1].force += -e.f1;
-        self.side[0].torque += e.t1;
-        self.side[1].torque += e.t2;
+        self.f1 += e.f1;
+        self.torque[0] += e.t1;
+        self.torque[1] += e.t2;
     }
 }
 
@@ -1089,6 +1075,30 @@ pub fn estimate_modulus(material: &MaterialSpec) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn side_loads_are_action_and_reaction_bit_for_bit() {
+        let (f1, t1, t2) = (DVec3::new(1.5, -0.0, 0.0), DVec3::X, DVec3::NEG_Y);
+        let mut b = BondLoads::new(f1, t1, t2);
+        let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+        assert_eq!(b.on_side(0), (f1, t1));
+        // -f1 exactly, the signs of the zeros included.
+        assert_eq!(bits(b.on_side(1).0), bits(-f1));
+        assert_eq!(b.on_side(1).1, t2);
+        let e = ElementLoads {
+            f1: DVec3::new(0.25, 1e-300, -0.0),
+            t1: DVec3::Z,
+            f2: DVec3::new(-0.25, -1e-300, 0.0),
+            t2: DVec3::Y,
+        };
+        b.add(&e);
+        // The reaction is -f1 after a closure load too, bit for bit, the
+        // sign of a zero sum included (0.0 + -0.0 = 0.0 here, so -0.0 on
+        // side 1; storing -f1 and adding -e.f1 would give +0.0).
+        assert_eq!(bits(b.on_side(1).0), bits(-(f1 + e.f1)));
+        assert_eq!(b.on_side(1).0.z.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(b.on_side(1).1, t2 + e.t2);
+    }
 
     /// Bonds between pseudo-random pairs of `n` elements, some within a
     /// fused chunk, most across.

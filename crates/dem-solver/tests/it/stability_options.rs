@@ -267,7 +267,7 @@ fn short_bonds_have_the_requested_rest_length_and_no_prestrain() {
             .loads
             .iter()
             // The force on element 2 is -f1.
-            .map(|l| l.f1().length())
+            .map(|l| l.f1.length())
             .fold(0.0, f64::max);
         assert!(
             f_max < 1e-5 * f_limit,
