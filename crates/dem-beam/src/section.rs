@@ -29,10 +29,20 @@ impl BeamSection {
     #[inline]
     #[must_use]
     pub fn circular(e: f64, nu: f64, r_beam: f64, l0: f64) -> Self {
+        Self::circular_with_g(e, e / (2.0 * (1.0 + nu)), r_beam, l0)
+    }
+
+    /// [`BeamSection::circular`] with the shear modulus `g` given instead
+    /// of Poisson's ratio: the section a solver rebuilds from `E`, `G`,
+    /// `R_beam` and `L0` rather than store `A`, `I`, `J`, bit for bit the
+    /// one `circular` made (it calls this with the `g` it computed).
+    #[inline(always)]
+    #[must_use]
+    pub fn circular_with_g(e: f64, g: f64, r_beam: f64, l0: f64) -> Self {
         let r2 = r_beam * r_beam;
         Self {
             e,
-            g: e / (2.0 * (1.0 + nu)),
+            g,
             area: PI * r2,
             i: PI * r2 * r2 / 4.0,
             j: PI * r2 * r2 / 2.0,
@@ -82,5 +92,17 @@ mod tests {
         );
         assert_relative_eq!(s.bending_stiffness(), 2.0 * s.e * s.i, max_relative = 1e-15);
         assert_relative_eq!(s.torsion_stiffness(), s.g * s.j / 2.0, max_relative = 1e-15);
+    }
+
+    #[test]
+    fn the_section_rebuilt_from_g_is_circulars_bit_for_bit() {
+        for (e, nu, r, l0) in [
+            (182.29e9, 0.3, 0.5, 2.0),
+            (4.1e10, 0.2, 3.7e-4, 1.3e-3),
+            (1.0, 0.0, 1e-9, 1e-8),
+        ] {
+            let s = BeamSection::circular(e, nu, r, l0);
+            assert_eq!(BeamSection::circular_with_g(s.e, s.g, r, s.l0), s);
+        }
     }
 }

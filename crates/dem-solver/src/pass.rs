@@ -361,8 +361,7 @@ impl Block {
         for (q, loads) in loads.chunks_mut(4).enumerate() {
             let b = quad(constant, q);
             let kin = KinematicsX4::new(&quad_input(b, poses));
-            let section =
-                SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
+            let section = quad_section(b);
             let element = BeamLoadsX4::elastic(&section, &kin).element_loads(&kin);
             write_quad(&element, loads);
         }
@@ -383,8 +382,7 @@ impl Block {
         for q in 0..constant.len().div_ceil(4) {
             let b = quad(constant, q);
             let kin = KinematicsX4::new(&quad_input(b, poses));
-            let section =
-                SectionX4::new([&b[0].section, &b[1].section, &b[2].section, &b[3].section]);
+            let section = quad_section(b);
             let intact = BeamLoadsX4::elastic(&section, &kin);
             let r_beam = [b[0].r_beam, b[1].r_beam, b[2].r_beam, b[3].r_beam];
             let (delta_i, delta_sb) = (kin.elongation(&section), kin.curve_excess());
@@ -512,7 +510,7 @@ impl Block {
                 // cheaper than keeping every bond's for the few that close.
                 let kin = bond_input(b, poses).kinematics();
                 let closure = &mut closures[k];
-                let c = model.loads(&b.section, &kin, d, closure);
+                let c = model.loads(&b.section(), &kin, d, closure);
                 state.closed = closure.closed;
                 st.w_released += c.released;
                 st.w_friction += c.friction_work;
@@ -555,6 +553,19 @@ fn write_quad(element: &ElementLoadsX4, loads: &mut [BondLoads]) {
     for (load, (f1, t1, t2)) in loads.iter_mut().zip(element.lanes()) {
         *load = BondLoads::new(f1, t1, t2);
     }
+}
+
+/// The intact sections of four bonds in lanes, each rebuilt from its
+/// `R_beam` ([`BondConst::section`]).
+#[inline(always)]
+fn quad_section(b: [&BondConst; 4]) -> SectionX4 {
+    let s = [
+        b[0].section(),
+        b[1].section(),
+        b[2].section(),
+        b[3].section(),
+    ];
+    SectionX4::new([&s[0], &s[1], &s[2], &s[3]])
 }
 
 /// The inputs of four bonds' kinematics (written out: `array::map` is not
@@ -630,12 +641,15 @@ pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
     };
     let kin = bond_input(b, poses).kinematics();
     let d = bonds.history[k].damage;
-    let mut f = BeamLoads::elastic(&b.section, &kin).element_loads(&kin).f1 * (1.0 - d);
+    let mut f = BeamLoads::elastic(&b.section(), &kin)
+        .element_loads(&kin)
+        .f1
+        * (1.0 - d);
     if scene.params.components.closure {
         let model = BondOptions::of(&scene.params).closure_model(b);
         let mut state = bonds.closure[k];
         f += model
-            .loads(&b.section, &kin, d, &mut state)
+            .loads(&b.section(), &kin, d, &mut state)
             .loads
             .element_loads(&kin)
             .f1;
@@ -666,10 +680,10 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
                     el.position[j],
                     &el.rotation[j],
                 );
-                e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section, &kin).total();
+                e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section(), &kin).total();
                 // Open lips store nothing.
                 if closure && s.closed {
-                    e += opts.closure_model(b).energy(&b.section, &kin, cl);
+                    e += opts.closure_model(b).energy(&b.section(), &kin, cl);
                 }
             }
             e
@@ -1541,14 +1555,8 @@ mod tests {
         // two groups of a short row), 11 to nothing.
         let q = DQuat::IDENTITY;
         let section = dem_beam::BeamSection::circular(30e9, 0.2, 1e-3, 1e-2);
-        let bond = |i: u32, j: u32| crate::scene::BondConst {
-            i,
-            j,
-            anchors: dem_beam::BondAnchors::new(DVec3::ZERO, q, DVec3::X, q),
-            section,
-            r_beam: 1e-3,
-            a_closure: section.area,
-        };
+        let anchors = dem_beam::BondAnchors::new(DVec3::ZERO, q, DVec3::X, q);
+        let bond = |i, j| crate::scene::BondConst::new(i, j, anchors, &section, 1e-3, section.area);
         let mut constant: Vec<_> = (1..=10).map(|j| bond(0, j)).collect();
         constant.push(bond(1, 2));
         let adj = Adjacency::build(12, &constant);

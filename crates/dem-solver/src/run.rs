@@ -446,13 +446,7 @@ impl Simulation {
         let mut ratio = f64::INFINITY;
         let mut elastic = 0.0;
         let check_every = 100;
-        let l0_target: Vec<f64> = self
-            .scene
-            .bonds
-            .constant
-            .iter()
-            .map(|b| b.section.l0)
-            .collect();
+        let l0_target: Vec<f64> = self.scene.bonds.constant.iter().map(|b| b.l0).collect();
         let ramp = ((spec.ramp_transits * self.scene.params.transit_time / self.dt()).ceil()
             as u64)
             .clamp(1, spec.equilibration_steps);
@@ -468,7 +462,7 @@ impl Simulation {
                     .zip(&self.l0_packing)
                     .zip(&l0_target)
                 {
-                    b.section.l0 = l_start + f * (l_end - l_start);
+                    b.l0 = l_start + f * (l_end - l_start);
                 }
             }
             let drive = Drive {
@@ -757,13 +751,7 @@ impl Simulation {
             torque: el.torque.clone(),
             reference_position: el.reference_position.clone(),
             reference_orientation: el.reference_orientation.clone(),
-            rest_length: self
-                .scene
-                .bonds
-                .constant
-                .iter()
-                .map(|b| b.section.l0)
-                .collect(),
+            rest_length: self.scene.bonds.constant.iter().map(|b| b.l0).collect(),
             bonds: self.scene.bonds.states(),
             contact: self
                 .scene
@@ -838,7 +826,7 @@ impl Simulation {
         el.reference_position = s.reference_position;
         el.reference_orientation = s.reference_orientation;
         for (b, l0) in self.scene.bonds.constant.iter_mut().zip(s.rest_length) {
-            b.section.l0 = l0;
+            b.l0 = l0;
         }
         self.scene.bonds.set_states(&s.bonds);
         if let (Some(c), Some((history, evaluations))) = (self.scene.contact.as_mut(), s.contact) {
@@ -916,7 +904,7 @@ impl Simulation {
                     if f.is_finite() { f } else { f64::INFINITY },
                     format!(
                         "bond {} ({}-{}): |F| {f:.4e} N, D {:.6}, L0 {:.4e} m, R_beam {:.4e} m, closed {}",
-                        bonds.source[k], b.i, b.j, st.damage, b.section.l0, b.r_beam, st.closure.closed
+                        bonds.source[k], b.i, b.j, st.damage, b.l0, b.r_beam, st.closure.closed
                     ),
                 )
             })

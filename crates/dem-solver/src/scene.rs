@@ -155,13 +155,55 @@ pub struct BondConst {
     pub j: u32,
     /// Each end's body-frame view of the initial axis.
     pub anchors: BondAnchors,
-    /// Intact section and rest length `L0`.
-    pub section: BeamSection,
+    /// Young modulus of the intact beam (Pa): `E_mu`, times the bond's
+    /// `material.stiff_bonds` factor.
+    pub e: f64,
+    /// Shear modulus of the intact beam (Pa).
+    pub g: f64,
+    /// Rest length `L0` (m; the prestress ramp moves it).
+    pub l0: f64,
     /// `R_beam` (m).
     pub r_beam: f64,
     /// Area the closure force acts on (m^2, eq. 10): the shared facet
     /// `A_vorono` by default, `A_beam` with `model.closure.area: beam`.
     pub a_closure: f64,
+}
+
+impl BondConst {
+    /// The bond from its intact `section`, circular of radius `r_beam`
+    /// ([`BeamSection::circular`]): only `E`, `G` and `L0` are kept, `A`,
+    /// `I` and `J` are rebuilt from `R_beam` where read ([`Self::section`]).
+    /// Why: 24 bytes less per bond in the bond pass's largest stream, for
+    /// five multiplications per bond (docs/performance.md, "Bond constants
+    /// in 144 bytes").
+    pub fn new(
+        i: u32,
+        j: u32,
+        anchors: BondAnchors,
+        section: &BeamSection,
+        r_beam: f64,
+        a_closure: f64,
+    ) -> Self {
+        let b = BondConst {
+            i,
+            j,
+            anchors,
+            e: section.e,
+            g: section.g,
+            l0: section.l0,
+            r_beam,
+            a_closure,
+        };
+        debug_assert_eq!(b.section(), *section, "a circular section of radius r_beam");
+        b
+    }
+
+    /// The intact section with the current rest length
+    /// ([`BeamSection::circular_with_g`]).
+    #[inline(always)]
+    pub fn section(&self) -> BeamSection {
+        BeamSection::circular_with_g(self.e, self.g, self.r_beam, self.l0)
+    }
 }
 
 /// Damage data of one bond (present only in damage scenes).
@@ -534,7 +576,7 @@ pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool)
 /// `12 E I / L0^3`), with the closure area when closure is on: what the
 /// frequency bounds and the mass scaling count per bond.
 fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
-    let s = &b.section;
+    let s = &b.section();
     let area = if closure {
         s.area.max(b.a_closure)
     } else {
@@ -546,7 +588,7 @@ fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
 /// The larger of a bond's bending and torsion stiffness (`4 E I / L0`,
 /// `G J / L0`).
 fn rotational_stiffness(b: &BondConst) -> f64 {
-    let s = &b.section;
+    let s = &b.section();
     (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0)
 }
 
@@ -681,7 +723,7 @@ fn mass_factor_error(
     closure: bool,
 ) -> InputError {
     let stiffness = |b: &BondConst| translational_stiffness(b, closure);
-    let mut l0: Vec<f64> = constant.iter().map(|b| b.section.l0).collect();
+    let mut l0: Vec<f64> = constant.iter().map(|b| b.l0).collect();
     l0.sort_by(f64::total_cmp);
     let median_l0 = l0.get(l0.len() / 2).copied().unwrap_or(f64::NAN);
     let stiffest = constant
@@ -694,8 +736,8 @@ fn mass_factor_error(
             "; its stiffest bond is bond {k} (elements {}-{}, L0 = {:.4e} m = {:.3e} x the median L0)",
             b.i,
             b.j,
-            b.section.l0,
-            b.section.l0 / median_l0
+            b.l0,
+            b.l0 / median_l0
         ),
         None => String::new(),
     };
@@ -839,17 +881,13 @@ impl Scene {
                 el.centroid[j],
                 el.orientation[j],
             );
-            constant.push(BondConst {
-                i: i as u32,
-                j: j as u32,
-                anchors,
-                section,
-                r_beam,
-                a_closure: match closure_area {
-                    ClosureAreaSpec::Vorono => b.a_vorono[k],
-                    ClosureAreaSpec::Beam => section.area,
-                },
-            });
+            let a_closure = match closure_area {
+                ClosureAreaSpec::Vorono => b.a_vorono[k],
+                ClosureAreaSpec::Beam => section.area,
+            };
+            constant.push(BondConst::new(
+                i as u32, j as u32, anchors, &section, r_beam, a_closure,
+            ));
             if let Some(m) = &material_law {
                 let geometry = BondGeometry {
                     l0,
@@ -1121,14 +1159,7 @@ mod tests {
                 } else {
                     b
                 };
-                BondConst {
-                    i: a.min(b),
-                    j: a.max(b),
-                    anchors,
-                    section,
-                    r_beam: 1e-3,
-                    a_closure: 1e-6,
-                }
+                BondConst::new(a.min(b), a.max(b), anchors, &section, 1e-3, 1e-6)
             })
             .collect()
     }

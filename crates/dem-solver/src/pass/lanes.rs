@@ -391,13 +391,9 @@ mod tests {
         let section = dem_beam::BeamSection::circular(30e9, 0.2, 1e-3, 1e-2);
         let bonds: Vec<BondConst> = (0..N_EL as u32)
             .flat_map(|i| [(i, (i + 1) % N_EL as u32), (i, (i + 5) % N_EL as u32)])
-            .map(|(i, j)| BondConst {
-                i,
-                j,
-                anchors: dem_beam::BondAnchors::new(DVec3::ZERO, q0, DVec3::X, q0),
-                section,
-                r_beam: 1e-3,
-                a_closure: section.area,
+            .map(|(i, j)| {
+                let anchors = dem_beam::BondAnchors::new(DVec3::ZERO, q0, DVec3::X, q0);
+                BondConst::new(i, j, anchors, &section, 1e-3, section.area)
             })
             .collect();
         let adj = Adjacency::build(N_EL, &bonds);

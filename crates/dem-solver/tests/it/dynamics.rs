@@ -44,14 +44,15 @@ fn pair(axis: DVec3, aspect: DVec3, damage: bool) -> Scene {
         vec![0; 2],
     );
     let section = BeamSection::circular(E, NU, R_BEAM, L0);
-    let constant = vec![BondConst {
-        i: 0,
-        j: 1,
-        anchors: BondAnchors::new(p[0], q1, p[1], q2),
-        section,
-        r_beam: R_BEAM,
-        a_closure: 1.5 * section.area,
-    }];
+    let anchors = BondAnchors::new(p[0], q1, p[1], q2);
+    let constant = vec![BondConst::new(
+        0,
+        1,
+        anchors,
+        &section,
+        R_BEAM,
+        1.5 * section.area,
+    )];
     let law = if damage {
         let (law, mode_ii) = BondMaterial::paper_table3(E, NU)
             .bond_law(&dem_damage::BondGeometry {
@@ -339,7 +340,7 @@ fn tearing_drift(safety: f64) -> (f64, f64) {
     scene.params.dt = safety / w;
     // Relative speed whose kinetic energy, if all stored axially, would open
     // the intact beam to 30 x its onset: the bond tears well into softening.
-    let s = &scene.bonds.constant[0].section;
+    let s = &scene.bonds.constant[0].section();
     let k = s.e * s.area / s.l0;
     let m = scene.elements.mass[0] / 2.0;
     let v = 30.0 * 7.18e-5 * L0 * (k / m).sqrt();
@@ -435,14 +436,15 @@ fn lattice(nx: usize, ny: usize, nz: usize, v: f64) -> Scene {
         for (dx, dy, dz) in [(1, 0, 0), (0, 1, 0), (0, 0, 1)] {
             if x + dx < nx && y + dy < ny && z + dz < nz {
                 let j = id(x + dx, y + dy, z + dz);
-                constant.push(BondConst {
-                    i: i as u32,
-                    j: j as u32,
-                    anchors: BondAnchors::new(p[i], q[i], p[j], q[j]),
-                    section,
-                    r_beam: R_BEAM,
-                    a_closure: geometry.a_vorono,
-                });
+                let anchors = BondAnchors::new(p[i], q[i], p[j], q[j]);
+                constant.push(BondConst::new(
+                    i as u32,
+                    j as u32,
+                    anchors,
+                    &section,
+                    R_BEAM,
+                    geometry.a_vorono,
+                ));
             }
         }
     }
