@@ -1115,6 +1115,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn bond_records_keep_their_sizes() {
+        // The bond pass streams these at every step: a field added here
+        // costs every bond-step (docs/performance.md).
+        assert_eq!(std::mem::size_of::<BondConst>(), 144);
+        assert_eq!(std::mem::size_of::<BondLoads>(), 72);
+        assert_eq!(std::mem::size_of::<BondHistory>(), 24);
+    }
+
+    #[test]
     fn side_loads_are_action_and_reaction_bit_for_bit() {
         let (f1, t1, t2) = (DVec3::new(1.5, -0.0, 0.0), DVec3::X, DVec3::NEG_Y);
         let mut b = BondLoads::new(f1, t1, t2);
