@@ -576,7 +576,7 @@ pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool)
 /// `12 E I / L0^3`), with the closure area when closure is on: what the
 /// frequency bounds and the mass scaling count per bond.
 fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
-    let s = &b.section();
+    let s = b.section();
     let area = if closure {
         s.area.max(b.a_closure)
     } else {
@@ -588,7 +588,7 @@ fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
 /// The larger of a bond's bending and torsion stiffness (`4 E I / L0`,
 /// `G J / L0`).
 fn rotational_stiffness(b: &BondConst) -> f64 {
-    let s = &b.section();
+    let s = b.section();
     (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0)
 }
 
