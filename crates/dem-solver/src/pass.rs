@@ -15,8 +15,8 @@
 //! so every result is bit-identical whatever the thread count.
 
 use dem_beam::{
-    BeamEnergy, BeamKinematics, BeamLoads, BeamLoadsX4, ElementLoads, ElementLoadsX4,
-    KinematicsInput, KinematicsX4, SectionX4, elastic_energy_x4,
+    BeamEnergy, BeamLoads, BeamLoadsX4, ElementLoads, ElementLoadsX4, KinematicsInput,
+    KinematicsX4, SectionX4, elastic_energy_x4,
 };
 use dem_closure::closure::{ClosureModel, ClosureMoments, ClosureState};
 use dem_damage::lanes::{LawInput, PastOnsetLaw, damage_trial_lanes, onset_x4};
@@ -640,16 +640,14 @@ pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
         first: 0,
     };
     let kin = bond_input(b, poses).kinematics();
+    let section = b.section();
     let d = bonds.history[k].damage;
-    let mut f = BeamLoads::elastic(&b.section(), &kin)
-        .element_loads(&kin)
-        .f1
-        * (1.0 - d);
+    let mut f = BeamLoads::elastic(&section, &kin).element_loads(&kin).f1 * (1.0 - d);
     if scene.params.components.closure {
         let model = BondOptions::of(&scene.params).closure_model(b);
         let mut state = bonds.closure[k];
         f += model
-            .loads(&b.section(), &kin, d, &mut state)
+            .loads(&section, &kin, d, &mut state)
             .loads
             .element_loads(&kin)
             .f1;
@@ -664,6 +662,11 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
     let bonds = &scene.bonds;
     let opts = BondOptions::of(&scene.params);
     let closure = scene.params.components.closure;
+    let poses = Poses {
+        position: &el.position,
+        rotation: &el.rotation,
+        first: 0,
+    };
     let partial: Vec<f64> = bonds
         .constant
         .par_chunks(BOND_CHUNK)
@@ -672,18 +675,12 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
         .map(|((cs, ss), cl)| {
             let mut e = 0.0;
             for ((b, s), cl) in cs.iter().zip(ss).zip(cl) {
-                let (i, j) = (b.i as usize, b.j as usize);
-                let kin = BeamKinematics::new(
-                    &b.anchors,
-                    el.position[i],
-                    &el.rotation[i],
-                    el.position[j],
-                    &el.rotation[j],
-                );
-                e += (1.0 - s.damage) * BeamEnergy::elastic(&b.section(), &kin).total();
+                let kin = bond_input(b, poses).kinematics();
+                let section = b.section();
+                e += (1.0 - s.damage) * BeamEnergy::elastic(&section, &kin).total();
                 // Open lips store nothing.
                 if closure && s.closed {
-                    e += opts.closure_model(b).energy(&b.section(), &kin, cl);
+                    e += opts.closure_model(b).energy(&section, &kin, cl);
                 }
             }
             e

@@ -340,7 +340,7 @@ fn tearing_drift(safety: f64) -> (f64, f64) {
     scene.params.dt = safety / w;
     // Relative speed whose kinetic energy, if all stored axially, would open
     // the intact beam to 30 x its onset: the bond tears well into softening.
-    let s = &scene.bonds.constant[0].section();
+    let s = scene.bonds.constant[0].section();
     let k = s.e * s.area / s.l0;
     let m = scene.elements.mass[0] / 2.0;
     let v = 30.0 * 7.18e-5 * L0 * (k / m).sqrt();

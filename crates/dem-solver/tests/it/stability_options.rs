@@ -111,7 +111,7 @@ fn stiff_bonds_scale_e_and_g_of_the_chosen_bonds_only() {
     let b = scene(s, &material(Some(spec)), &ModelSpec::default()).unwrap();
     assert_eq!(a.bonds.source, b.bonds.source);
     for (k, (x, y)) in a.bonds.constant.iter().zip(&b.bonds.constant).enumerate() {
-        let (p, q) = (&x.section(), &y.section());
+        let (p, q) = (x.section(), y.section());
         // The factors are drawn per specimen bond.
         let f = f[a.bonds.source[k] as usize];
         assert_eq!(q.e, f * p.e, "bond {k}");
@@ -260,7 +260,7 @@ fn short_bonds_have_the_requested_rest_length_and_no_prestrain() {
         // ~1e-16 rad, which a short bond turns into a shear force
         // 12 E I / L0^2 x 1e-16 (~1e-5 N at L0 ~ 3e-6 m): compare with the
         // axial force of a bond at the elastic limit, E A eps_e.
-        let sec = &b.bonds.constant[0].section();
+        let sec = b.bonds.constant[0].section();
         let f_limit = sec.e * sec.area * 7.18e-5;
         let f_max = b
             .bonds
