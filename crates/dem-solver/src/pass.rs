@@ -139,11 +139,7 @@ fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
     opts: BondOptions,
     out: &mut Vec<BondStats>,
 ) {
-    let poses = Poses {
-        position: &el.position,
-        rotation: &el.rotation,
-        first: 0,
-    };
+    let poses = Poses::all(el);
     let first = range.start;
     let constant = &bonds.constant[..];
     let laws = BondLaws {
@@ -177,6 +173,17 @@ struct Poses<'a> {
     position: &'a [DVec3],
     rotation: &'a [DMat3],
     first: usize,
+}
+
+impl<'a> Poses<'a> {
+    /// Every element's pose (`first` = 0).
+    fn all(el: &'a Elements) -> Self {
+        Poses {
+            position: &el.position,
+            rotation: &el.rotation,
+            first: 0,
+        }
+    }
 }
 
 /// What the law stages read of a run of bonds (empty in elastic scenes).
@@ -634,11 +641,7 @@ fn update_damage(
 pub fn bond_force(scene: &Scene, k: usize) -> DVec3 {
     let (el, bonds) = (&scene.elements, &scene.bonds);
     let b = &bonds.constant[k];
-    let poses = Poses {
-        position: &el.position,
-        rotation: &el.rotation,
-        first: 0,
-    };
+    let poses = Poses::all(el);
     let kin = bond_input(b, poses).kinematics();
     let section = b.section();
     let d = bonds.history[k].damage;
@@ -662,11 +665,7 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
     let bonds = &scene.bonds;
     let opts = BondOptions::of(&scene.params);
     let closure = scene.params.components.closure;
-    let poses = Poses {
-        position: &el.position,
-        rotation: &el.rotation,
-        first: 0,
-    };
+    let poses = Poses::all(el);
     let partial: Vec<f64> = bonds
         .constant
         .par_chunks(BOND_CHUNK)
