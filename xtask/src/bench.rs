@@ -282,6 +282,44 @@ fn steps_for(n: usize) -> u64 {
     ((1e7 / (3.1 * n as f64)) as u64).clamp(3, 400)
 }
 
+/// The host check's work: 5,000 elements, `dbm`, 1 thread, 400 steps, 3
+/// repetitions; its bond pass fits in the cache, so its time changes only
+/// with what else the host runs.
+const HOST_CHECK: (usize, u64, usize, &str) = (5000, 400, 3, "dbm:1");
+
+/// The host check: the median bond pass (ns per bond) of [`HOST_CHECK`],
+/// `None` when it could not run. The same work before and after a section's
+/// timings says whether the host's speed changed under them, and against
+/// other runs' checks on the same machine, which hour the section was in.
+fn host_check(bin: &Path, cache: &Path) -> Option<f64> {
+    let (n, steps, reps, only) = HOST_CHECK;
+    eprintln!("== host check: {n} elements, {only}, {steps} steps x {reps}");
+    // The default packing relaxation whatever `--relaxation` says, so that
+    // every section's check does the same work.
+    let env = [
+        ("STEP_BENCH_ONLY", only),
+        ("STEP_BENCH_RELAXATION", "dynamic"),
+    ];
+    let lines = step_bench(bin, cache, n, steps, reps, &env).ok()?;
+    lines
+        .iter()
+        .find_map(|l| l.get("bond_pass_ns_per_bond").and_then(Value::as_f64))
+}
+
+/// The report's line for the host checks before and after a section's
+/// timings.
+fn host_check_line(before: Option<f64>, after: Option<f64>) -> String {
+    let (n, steps, reps, _) = HOST_CHECK;
+    let ns = |x: Option<f64>| x.map_or_else(|| "not measured".into(), |v| format!("{v:.1} ns"));
+    format!(
+        "Host check (the same in-cache work before and after these timings: {n} elements, `dbm`, \
+         1 thread, bond pass, {steps} steps, median of {reps}): {} before, {} after. On one machine \
+         a higher check means a busier host: compare sections by their checks.\n",
+        ns(before),
+        ns(after)
+    )
+}
+
 fn measure(
     bin: &Path,
     cache: &Path,
@@ -882,6 +920,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         };
         let mut measured = Vec::new();
         let mut failed = String::new();
+        let check_before = host_check(&bin, &cache);
         for &n in &sizes {
             match measure(
                 &bin,
@@ -900,8 +939,9 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
                 }
             }
         }
+        let check = host_check_line(check_before, host_check(&bin, &cache));
         let tables = kernel_tables(&measured) + &failed;
-        println!("\n{tables}");
+        println!("\n{check}\n{tables}");
         let mut goals = Vec::new();
         kernel_goals(&measured, &mut goals);
         let (name, title) = if args.relaxation == "dynamic" {
@@ -915,7 +955,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         sections.push((
             name,
             format!(
-                "## {title}\n\n{}\n{tables}\n{}",
+                "## {title}\n\n{}\n{check}\n{tables}\n{}",
                 provenance(&root, &command),
                 goals_table(&goals)
             ),
@@ -924,7 +964,9 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
 
     if args.million {
         let n = 1_000_000;
+        let check_before = host_check(&bin, &cache);
         let s = measure(&bin, &cache, n, 3, 1, args.fresh, &args.relaxation)?;
+        let check = host_check_line(check_before, host_check(&bin, &cache));
         let relaxation = format!(
             "Packing relaxation `{}`{}.",
             args.relaxation,
@@ -955,7 +997,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         sections.push((
             "bench-million".into(),
             format!(
-                "## One million elements\n\n{}\nThree steps per configuration, one repetition. {relaxation}\n\n{tables}\n{}",
+                "## One million elements\n\n{}\n{check}\nThree steps per configuration, one repetition. {relaxation}\n\n{tables}\n{}",
                 provenance(&root, &command),
                 goals_table(&goals)
             ),
@@ -965,8 +1007,10 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
     if run_cyclic {
         let quick = args.quick;
         let mut goals = Vec::new();
+        let check_before = host_check(&bin, &cache);
         let body = cyclic(quick, &target, &mut goals)?;
-        println!("\n{body}");
+        let check = host_check_line(check_before, host_check(&bin, &cache));
+        println!("\n{check}\n{body}");
         let (name, title) = if quick {
             ("bench-cyclic-quick", "Cyclic case (small)")
         } else {
@@ -975,7 +1019,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         sections.push((
             name.into(),
             format!(
-                "## {title}\n\n{}\n{body}\n{}",
+                "## {title}\n\n{}\n{check}\n{body}\n{}",
                 provenance(&root, &command),
                 goals_table(&goals)
             ),
