@@ -282,41 +282,77 @@ fn steps_for(n: usize) -> u64 {
     ((1e7 / (3.1 * n as f64)) as u64).clamp(3, 400)
 }
 
-/// The host check's work: 5,000 elements, `dbm`, 1 thread, 400 steps, 3
-/// repetitions; its bond pass fits in the cache, so its time changes only
-/// with what else the host runs.
-const HOST_CHECK: (usize, u64, usize, &str) = (5000, 400, 3, "dbm:1");
+/// The host check's work: 5,000 elements, `dbm` on 1 and on 2 threads, 400
+/// steps, 3 repetitions; its bond pass fits in the cache, so its time
+/// changes only with what else the host runs (on 2 threads, also on the
+/// second core).
+const HOST_CHECK: (usize, u64, usize, &str) = (5000, 400, 3, "dbm:1,dbm:2");
 
-/// The host check: the median bond pass (ns per bond) of [`HOST_CHECK`],
-/// `None` when it could not run. The same work before and after a section's
-/// timings says whether the host's speed changed under them, and against
-/// other runs' checks on the same machine, which hour the section was in.
-fn host_check(bin: &Path, cache: &Path) -> Option<f64> {
-    let (n, steps, reps, only) = HOST_CHECK;
-    eprintln!("== host check: {n} elements, {only}, {steps} steps x {reps}");
-    // The default packing relaxation whatever `--relaxation` says, so that
-    // every section's check does the same work.
-    let env = [
-        ("STEP_BENCH_ONLY", only),
-        ("STEP_BENCH_RELAXATION", "dynamic"),
-    ];
-    let lines = step_bench(bin, cache, n, steps, reps, &env).ok()?;
-    lines
-        .iter()
-        .find_map(|l| l.get("bond_pass_ns_per_bond").and_then(Value::as_f64))
+/// One host check: the median bond pass (ns per bond) of [`HOST_CHECK`] on
+/// 1 and on 2 threads (NaN where it could not run).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HostCheck {
+    one_thread: f64,
+    two_threads: f64,
+}
+
+impl HostCheck {
+    /// Runs the check. The same work before and after a section's timings
+    /// says whether the host's speed changed under them, and against other
+    /// runs' checks on the same machine, which hour the section was in.
+    fn run(bin: &Path, cache: &Path) -> Self {
+        let (n, steps, reps, only) = HOST_CHECK;
+        eprintln!("== host check: {n} elements, {only}, {steps} steps x {reps}");
+        // The default packing relaxation whatever `--relaxation` says, so
+        // that every section's check does the same work.
+        let env = [
+            ("STEP_BENCH_ONLY", only),
+            ("STEP_BENCH_RELAXATION", "dynamic"),
+        ];
+        let lines = step_bench(bin, cache, n, steps, reps, &env).unwrap_or_default();
+        Self::of(&lines)
+    }
+
+    /// The check's figures in `step_bench`'s lines.
+    fn of(lines: &[Value]) -> Self {
+        let ns = |threads: u64| {
+            lines
+                .iter()
+                .find(|l| l["scene"] == "dbm" && l["threads"].as_u64() == Some(threads))
+                .and_then(|l| l["bond_pass_ns_per_bond"].as_f64())
+                .unwrap_or(f64::NAN)
+        };
+        HostCheck {
+            one_thread: ns(1),
+            two_threads: ns(2),
+        }
+    }
+
+    fn describe(&self) -> String {
+        if self.one_thread.is_finite() && self.two_threads.is_finite() {
+            format!(
+                "{:.1} / {:.1} ns (speed-up {:.2})",
+                self.one_thread,
+                self.two_threads,
+                self.one_thread / self.two_threads
+            )
+        } else {
+            "not measured".into()
+        }
+    }
 }
 
 /// The report's line for the host checks before and after a section's
 /// timings.
-fn host_check_line(before: Option<f64>, after: Option<f64>) -> String {
+fn host_check_line(before: HostCheck, after: HostCheck) -> String {
     let (n, steps, reps, _) = HOST_CHECK;
-    let ns = |x: Option<f64>| x.map_or_else(|| "not measured".into(), |v| format!("{v:.1} ns"));
     format!(
         "Host check (the same in-cache work before and after these timings: {n} elements, `dbm`, \
-         1 thread, bond pass, {steps} steps, median of {reps}): {} before, {} after. On one machine \
-         a higher check means a busier host: compare sections by their checks.\n",
-        ns(before),
-        ns(after)
+         bond pass, 1 / 2 threads, {steps} steps, median of {reps}): {} before, {} after. On one \
+         machine a slower check means a busier host, and a lower speed-up a busy second core: \
+         compare sections by their checks.\n",
+        before.describe(),
+        after.describe()
     )
 }
 
@@ -920,7 +956,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         };
         let mut measured = Vec::new();
         let mut failed = String::new();
-        let check_before = host_check(&bin, &cache);
+        let check_before = HostCheck::run(&bin, &cache);
         for &n in &sizes {
             match measure(
                 &bin,
@@ -939,7 +975,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
                 }
             }
         }
-        let check = host_check_line(check_before, host_check(&bin, &cache));
+        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
         let tables = kernel_tables(&measured) + &failed;
         println!("\n{check}\n{tables}");
         let mut goals = Vec::new();
@@ -964,9 +1000,9 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
 
     if args.million {
         let n = 1_000_000;
-        let check_before = host_check(&bin, &cache);
+        let check_before = HostCheck::run(&bin, &cache);
         let s = measure(&bin, &cache, n, 3, 1, args.fresh, &args.relaxation)?;
-        let check = host_check_line(check_before, host_check(&bin, &cache));
+        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
         let relaxation = format!(
             "Packing relaxation `{}`{}.",
             args.relaxation,
@@ -1007,9 +1043,9 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
     if run_cyclic {
         let quick = args.quick;
         let mut goals = Vec::new();
-        let check_before = host_check(&bin, &cache);
+        let check_before = HostCheck::run(&bin, &cache);
         let body = cyclic(quick, &target, &mut goals)?;
-        let check = host_check_line(check_before, host_check(&bin, &cache));
+        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
         println!("\n{check}\n{body}");
         let (name, title) = if quick {
             ("bench-cyclic-quick", "Cyclic case (small)")
@@ -1033,4 +1069,28 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         eprintln!("== report: {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn host_check_reads_both_thread_counts_and_says_when_one_is_missing() {
+        let line = |threads: u64, ns: f64| json!({"scene": "dbm", "threads": threads, "bond_pass_ns_per_bond": ns});
+        let other = json!({"scene": "elastic", "threads": 1, "bond_pass_ns_per_bond": 1.0});
+        let check = HostCheck::of(&[other.clone(), line(2, 15.0), line(1, 30.0)]);
+        assert_eq!(
+            check,
+            HostCheck {
+                one_thread: 30.0,
+                two_threads: 15.0
+            }
+        );
+        assert_eq!(check.describe(), "30.0 / 15.0 ns (speed-up 2.00)");
+        let half = HostCheck::of(&[other, line(1, 30.0)]);
+        assert_eq!(half.describe(), "not measured");
+        let text = host_check_line(check, half);
+        assert!(text.contains("30.0 / 15.0 ns (speed-up 2.00) before, not measured after"));
+    }
 }
