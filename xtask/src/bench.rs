@@ -17,6 +17,11 @@
 //!   loading rate halved), kept under `<target>/bench/cyclic/*/reference`
 //!   and reused while its case is unchanged.
 //!
+//! * Host check: before and after each of these sections, the same small
+//!   in-cache work (5,000 elements, `dbm`, bond pass, 1 and 2 threads),
+//!   printed under the section's provenance, so that a table says how busy
+//!   the shared host was while it was measured.
+//!
 //! Goals print as `measured | goal | PASS/FAIL`; the command reports and
 //! exits 0 unless something could not run. `--report FILE` writes (or
 //! updates) the Markdown sections this run measured, each with its command,
