@@ -223,17 +223,27 @@ struct Size {
     wall_s: f64,
 }
 
+/// The `step_bench` line of one (scene, threads) configuration.
+fn config_line<'a>(lines: &'a [Value], scene: &str, threads: u64) -> Option<&'a Value> {
+    lines
+        .iter()
+        .find(|c| c["scene"] == scene && c["threads"].as_u64() == Some(threads))
+}
+
+/// A figure of that line (NaN without it).
+fn config_ns(lines: &[Value], scene: &str, threads: u64, key: &str) -> f64 {
+    config_line(lines, scene, threads)
+        .and_then(|c| c[key].as_f64())
+        .unwrap_or(f64::NAN)
+}
+
 impl Size {
     fn config(&self, scene: &str, threads: u64) -> Option<&Value> {
-        self.configs
-            .iter()
-            .find(|c| c["scene"] == scene && c["threads"].as_u64() == Some(threads))
+        config_line(&self.configs, scene, threads)
     }
 
     fn ns(&self, scene: &str, threads: u64, key: &str) -> f64 {
-        self.config(scene, threads)
-            .and_then(|c| c[key].as_f64())
-            .unwrap_or(f64::NAN)
+        config_ns(&self.configs, scene, threads, key)
     }
 
     fn prep_s(&self) -> f64 {
@@ -320,13 +330,7 @@ impl HostCheck {
 
     /// The check's figures in `step_bench`'s lines.
     fn of(lines: &[Value]) -> Self {
-        let ns = |threads: u64| {
-            lines
-                .iter()
-                .find(|l| l["scene"] == "dbm" && l["threads"].as_u64() == Some(threads))
-                .and_then(|l| l["bond_pass_ns_per_bond"].as_f64())
-                .unwrap_or(f64::NAN)
-        };
+        let ns = |threads: u64| config_ns(lines, "dbm", threads, "bond_pass_ns_per_bond");
         HostCheck {
             one_thread: ns(1),
             two_threads: ns(2),
