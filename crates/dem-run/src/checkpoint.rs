@@ -18,8 +18,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Format version this build writes and reads (2: the state carries the
 /// contact history; 3: the contact history carries each polyhedral
 /// contact's pair of faces, `dem_contact::ContactFaces`; 4: the bond
-/// histories in the scene's bond order, `dem_solver::scene::FusedLayout`).
-pub const CHECKPOINT_VERSION: u32 = 4;
+/// histories in the scene's bond order, `dem_solver::scene::FusedLayout`;
+/// 5: the run state as one record, `dem_solver::SimState`, with the active
+/// contacts of the last evaluation).
+pub const CHECKPOINT_VERSION: u32 = 5;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 const HEADER: usize = 8 + 4 + 8 + 4;
 

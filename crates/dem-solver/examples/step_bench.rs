@@ -186,13 +186,10 @@ fn main() {
     };
     let dbm = ModelSpec {
         damage: Some(DamageSpec {
-            g_fi: 101.0,
-            eps_ei: 7.18e-5,
-            alpha: 8.0,
-            area_ratio: Default::default(),
-            mode_ii_stiffness: Default::default(),
-            eq6_magnitudes: Default::default(),
             snap_back: dem_solver::config::SnapBackSpec::CapStrength,
+            // Timings only: whatever share of the bonds is capped.
+            max_capped_fraction: 1.0,
+            ..DamageSpec::new(101.0, 7.18e-5, 8.0)
         }),
         closure: Some(ClosureSpec::default()),
         ..ModelSpec::default()

@@ -170,6 +170,36 @@ pub struct DamageSpec {
     /// Bonds whose law would snap back.
     #[serde(default)]
     pub snap_back: SnapBackSpec,
+    /// The largest share of the bonds whose strength `snap_back:
+    /// cap_strength` may cap, in [0, 1]: beyond it the case is refused
+    /// before the run (the lattice would not be the one the law describes).
+    /// Known only once the specimen exists (`dem-run prepare` or `run`).
+    #[serde(default = "default_max_capped_fraction")]
+    pub max_capped_fraction: f64,
+}
+
+impl DamageSpec {
+    /// The law of `g_fi`, `eps_ei` and `alpha` with every other option at
+    /// its default.
+    pub fn new(g_fi: f64, eps_ei: f64, alpha: f64) -> Self {
+        DamageSpec {
+            g_fi,
+            eps_ei,
+            alpha,
+            area_ratio: AreaRatioSpec::default(),
+            mode_ii_stiffness: ModeIIStiffnessSpec::default(),
+            eq6_magnitudes: Eq6MagnitudesSpec::default(),
+            snap_back: SnapBackSpec::default(),
+            max_capped_fraction: DEFAULT_MAX_CAPPED_FRACTION,
+        }
+    }
+}
+
+/// Default `model.damage.max_capped_fraction`: 1 % of the bonds.
+pub const DEFAULT_MAX_CAPPED_FRACTION: f64 = 0.01;
+
+fn default_max_capped_fraction() -> f64 {
+    DEFAULT_MAX_CAPPED_FRACTION
 }
 
 /// How the closure bending/torsion/shear are measured (`dem_closure::closure`).
@@ -545,6 +575,12 @@ pub struct SolverSpec {
     /// (external work + initial elastic energy) by more than this fraction.
     #[serde(default = "default_energy_growth")]
     pub energy_growth_tolerance: f64,
+    /// The energy balance error (either sign) a run may reach past the
+    /// first 10 % of its rows without a warning: beyond it the run says so
+    /// on stderr and `summary.json` has `balance_ok: false` (the run goes
+    /// on; the exit code is unchanged).
+    #[serde(default = "default_balance_tolerance")]
+    pub balance_tolerance: f64,
 }
 
 impl Default for SolverSpec {
@@ -556,6 +592,7 @@ impl Default for SolverSpec {
             damping: DampingSpec::default(),
             max_steps: default_max_steps(),
             energy_growth_tolerance: default_energy_growth(),
+            balance_tolerance: default_balance_tolerance(),
         }
     }
 }
@@ -566,6 +603,13 @@ fn default_safety() -> f64 {
 
 fn default_max_steps() -> u64 {
     20_000_000
+}
+
+/// Default `solver.balance_tolerance`: 1 % of the energy put in.
+pub const DEFAULT_BALANCE_TOLERANCE: f64 = 0.01;
+
+fn default_balance_tolerance() -> f64 {
+    DEFAULT_BALANCE_TOLERANCE
 }
 
 fn default_energy_growth() -> f64 {
@@ -709,6 +753,13 @@ impl ModelSpec {
                     ),
                 });
             }
+            let f = d.max_capped_fraction;
+            if !(0.0..=1.0).contains(&f) {
+                e.push(InputError {
+                    path: format!("{p}.max_capped_fraction"),
+                    reason: format!("must be in [0, 1] (a fraction of the bonds), got {f}"),
+                });
+            }
             let m = &d.mode_ii_stiffness;
             let pm = format!("{p}.mode_ii_stiffness");
             finite_positive(&mut e, &pm, "shear", m.shear);
@@ -817,6 +868,7 @@ impl SolverSpec {
             "energy_growth_tolerance",
             self.energy_growth_tolerance,
         );
+        finite_positive(&mut e, path, "balance_tolerance", self.balance_tolerance);
         let q = &self.quasi_static;
         let pq = format!("{path}.quasi_static");
         if !(q.time_step_fraction > 0.0 && q.time_step_fraction < 1.0) {

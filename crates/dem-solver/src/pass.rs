@@ -29,10 +29,9 @@ mod lanes;
 
 use dem_beam::simd::Lanes;
 
-use crate::config::{DampingSpec, PlatenSpec};
 use crate::scene::{
-    Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Elements, FusedLayout, Scene,
-    SceneParams, role,
+    Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Damping, Elements, FusedLayout,
+    Platens, Scene, SceneParams, role,
 };
 
 /// Bonds per parallel chunk.
@@ -1203,9 +1202,8 @@ fn update_chunk<L: LoadSource + ?Sized>(
 
 struct Ctx {
     dt: f64,
-    damping: DampingSpec,
-    viscous_c: f64,
-    platens: PlatenSpec,
+    damping: Damping,
+    platens: Platens,
     drive: Drive,
 }
 
@@ -1214,7 +1212,6 @@ impl Ctx {
         Ctx {
             dt: p.dt,
             damping: p.damping,
-            viscous_c: p.viscous_c,
             platens: p.platens,
             drive,
         }
@@ -1256,7 +1253,7 @@ fn update_element(
     *s.t = t;
 
     let held = ctx.drive.platens_active && role & role::PLATEN != 0;
-    let rotation_free = !held || ctx.platens == PlatenSpec::Sliding;
+    let rotation_free = !held || ctx.platens == Platens::Sliding;
     if held {
         // External work over the last drift: the platen holds the element
         // against the bonds' force (trapezoid in time).
@@ -1272,7 +1269,7 @@ fn update_element(
     // Translation: the free components get the two half kicks.
     let free = if !held {
         DVec3::ONE
-    } else if ctx.platens == PlatenSpec::Sliding {
+    } else if ctx.platens == Platens::Sliding {
         DVec3::new(1.0, 0.0, 1.0)
     } else {
         DVec3::ZERO
@@ -1469,9 +1466,9 @@ fn kick(
     free: DVec3,
 ) -> (DVec3, f64) {
     let fd = match ctx.damping {
-        DampingSpec::None => DVec3::ZERO,
-        DampingSpec::Local { coefficient } => -coefficient * f.abs() * signum0(v),
-        DampingSpec::Viscous { .. } => -ctx.viscous_c * m * v,
+        Damping::None => DVec3::ZERO,
+        Damping::Local { coefficient } => -coefficient * f.abs() * signum0(v),
+        Damping::Viscous { c } => -c * m * v,
     };
     let fd = fd * free;
     (v + (f * free + fd) * (h * inv_m), -fd.dot(v) * h)
@@ -1482,10 +1479,10 @@ fn kick(
 #[inline(always)]
 fn kick_rot(ctx: &Ctx, l: DVec3, t: DVec3, omega: DVec3, h: f64) -> (DVec3, f64) {
     let td = match ctx.damping {
-        DampingSpec::None => DVec3::ZERO,
-        DampingSpec::Local { coefficient } => -coefficient * t.abs() * signum0(omega),
+        Damping::None => DVec3::ZERO,
+        Damping::Local { coefficient } => -coefficient * t.abs() * signum0(omega),
         // c I omega = c L.
-        DampingSpec::Viscous { .. } => -ctx.viscous_c * l,
+        Damping::Viscous { c } => -c * l,
     };
     (l + (t + td) * h, -td.dot(omega) * h)
 }

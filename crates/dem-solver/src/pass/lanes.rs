@@ -25,8 +25,8 @@ use dem_beam::simd::{Lanes, V3, mat_vec, transpose_mat_vec};
 use glam::{DMat3, DQuat, DVec3};
 
 use super::{Ctx, ElementStats, LoadSource, add_gauges, check_finite, gather};
-use crate::config::DampingSpec;
 use crate::scene::Adjacency;
+use crate::scene::Damping;
 
 /// The lanes of the element pass: `f64x4` where AVX holds four `f64` in one
 /// register, else `f64x2`.
@@ -186,9 +186,9 @@ fn signum0(v: V) -> V {
 #[inline(always)]
 fn kick(ctx: &Ctx, v: V, f: V, m: T, h_inv_m: T, h: T) -> (V, T) {
     let fd = match ctx.damping {
-        DampingSpec::None => V::default(),
-        DampingSpec::Local { coefficient } => f.abs().scale(T::splat(-coefficient)).mul(signum0(v)),
-        DampingSpec::Viscous { .. } => v.scale(T::splat(-ctx.viscous_c) * m),
+        Damping::None => V::default(),
+        Damping::Local { coefficient } => f.abs().scale(T::splat(-coefficient)).mul(signum0(v)),
+        Damping::Viscous { c } => v.scale(T::splat(-c) * m),
     };
     (v.add(f.add(fd).scale(h_inv_m)), -fd.dot(v) * h)
 }
@@ -197,11 +197,9 @@ fn kick(ctx: &Ctx, v: V, f: V, m: T, h_inv_m: T, h: T) -> (V, T) {
 #[inline(always)]
 fn kick_rot(ctx: &Ctx, l: V, t: V, omega: V, h: T) -> (V, T) {
     let td = match ctx.damping {
-        DampingSpec::None => V::default(),
-        DampingSpec::Local { coefficient } => {
-            t.abs().scale(T::splat(-coefficient)).mul(signum0(omega))
-        }
-        DampingSpec::Viscous { .. } => l.scale(T::splat(-ctx.viscous_c)),
+        Damping::None => V::default(),
+        Damping::Local { coefficient } => t.abs().scale(T::splat(-coefficient)).mul(signum0(omega)),
+        Damping::Viscous { c } => l.scale(T::splat(-c)),
     };
     (l.add(t.add(td).scale(h)), -td.dot(omega) * h)
 }
@@ -331,8 +329,8 @@ mod tests {
 
     use super::super::{Ctx, Drive, ElementSlot, ElementStats, update_element};
     use super::*;
-    use crate::config::{DampingSpec, PlatenSpec};
     use crate::scene::{BondConst, BondLoads};
+    use crate::scene::{Damping, Platens};
 
     /// xorshift64*, in [-1, 1).
     struct Rng(u64);
@@ -435,9 +433,9 @@ mod tests {
             role: &role,
         };
         let dampings = [
-            DampingSpec::None,
-            DampingSpec::Local { coefficient: 0.7 },
-            DampingSpec::Viscous { ratio: 0.1 },
+            Damping::None,
+            Damping::Local { coefficient: 0.7 },
+            Damping::Viscous { c: 3e4 },
         ];
         let mut checked = 0;
         for damping in dampings {
@@ -447,8 +445,7 @@ mod tests {
                         let ctx = Ctx {
                             dt: 1e-7,
                             damping,
-                            viscous_c: 3e4,
-                            platens: PlatenSpec::Glued,
+                            platens: Platens::Glued,
                             drive: Drive {
                                 platens_active: true,
                                 top_velocity: 0.1,

@@ -6,10 +6,10 @@
 
 use dem_beam::{BeamSection, BondAnchors};
 use dem_damage::BondMaterial;
-use dem_solver::config::{DampingSpec, PlatenSpec};
 use dem_solver::pass::{self, Drive, bond_pass, element_pass, sum_bond_stats, sum_element_stats};
 use dem_solver::scene::{
-    BondConst, BondLaw, BondLoads, Components, Elements, Scene, SceneParams, max_frequency,
+    BondConst, BondLaw, BondLoads, Components, Damping, Elements, Platens, Scene, SceneParams,
+    max_frequency,
 };
 use glam::{DQuat, DVec3};
 
@@ -82,9 +82,8 @@ fn params(components: Components, dt: f64) -> SceneParams {
         closure_friction: None,
         eq6_norm: true,
         capped_bonds: 0,
-        damping: DampingSpec::None,
-        viscous_c: 0.0,
-        platens: PlatenSpec::Glued,
+        damping: Damping::None,
+        platens: Platens::Glued,
         net_section_area: 1.0,
         gauge_length: 1.0,
         height: 1.0,

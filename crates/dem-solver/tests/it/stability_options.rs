@@ -82,6 +82,13 @@ fn damage(snap_back: &str) -> ModelSpec {
     .unwrap()
 }
 
+/// [`damage`] capping on purpose: `cap_strength`, whatever share of the bonds.
+fn damage_capped(max_capped_fraction: f64) -> ModelSpec {
+    let mut m = damage("cap_strength");
+    m.damage.as_mut().unwrap().max_capped_fraction = max_capped_fraction;
+    m
+}
+
 fn scene(s: &Specimen, m: &MaterialSpec, model: &ModelSpec) -> Result<Scene, Vec<InputError>> {
     Scene::assemble(s, m, model, &SolverSpec::default(), PlatenSpec::Glued)
 }
@@ -172,13 +179,38 @@ fn stiff_bonds_that_snap_back_are_refused_or_capped() {
         );
     }
     let base = scene(s, &material(None), &damage("cap_strength")).unwrap();
-    let capped = scene(s, &material(spec), &damage("cap_strength")).unwrap();
+    let capped = scene(s, &material(spec), &damage_capped(1.0)).unwrap();
     assert!(
         capped.params.capped_bonds >= base.params.capped_bonds + count,
         "{} capped, {} without stiff bonds, {count} stiff",
         capped.params.capped_bonds,
         base.params.capped_bonds
     );
+}
+
+/// More capped bonds than `model.damage.max_capped_fraction` allows (the
+/// default 1 %) are refused with that path, naming the count; a fraction
+/// that covers them runs.
+#[test]
+fn more_capped_bonds_than_allowed_are_refused() {
+    let s = plain();
+    let nb = s.bonds.len();
+    let spec = stiff(0.02, 1000.0, 1);
+    let capped = scene(s, &material(spec.clone()), &damage_capped(1.0))
+        .unwrap()
+        .params
+        .capped_bonds;
+    assert!(capped as f64 > 0.01 * nb as f64, "{capped} of {nb}");
+    let errors = scene(s, &material(spec.clone()), &damage("cap_strength")).unwrap_err();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    let e = &errors[0];
+    assert_eq!(e.path, "model.damage.max_capped_fraction", "{e}");
+    assert!(e.reason.contains(&format!("{capped} of {nb} bonds")), "{e}");
+    // Half a bond above the share capped is allowed, half a bond below not.
+    let above = (capped as f64 + 0.5) / nb as f64;
+    assert!(scene(s, &material(spec.clone()), &damage_capped(above)).is_ok());
+    let below = (capped as f64 - 0.5) / nb as f64;
+    assert!(scene(s, &material(spec), &damage_capped(below)).is_err());
 }
 
 #[test]

@@ -3,24 +3,23 @@
 //!
 //! Which models are present is decided here, once: [`Components`] selects the
 //! monomorphised bond pass, so an elastic scene carries no damage or closure
-//! code in its loop.
+//! code in its loop. The case's options become the scene's own plain values
+//! ([`Damping`], [`Platens`], [`SceneParams`]) at assembly
+//! ([`Scene::assemble`], `assemble.rs`); the time step and the quasi-static
+//! mass scaling are computed in `time_step.rs`.
+
+mod assemble;
+mod time_step;
+
+pub use assemble::estimate_modulus;
+pub use time_step::{contact_max_frequency, frequency_bound, max_frequency};
 
 use dem_beam::{BeamSection, BondAnchors, ElementLoads};
 use dem_closure::closure::{ClosureMoments, ClosureState};
-use dem_closure::prestress::RestLength;
 use dem_damage::lanes::PastOnsetLaw;
-use dem_damage::{
-    AreaRatio, BondGeometry, BondMaterial, MixedModeLaw, ModeIIFactors, ModeIIStiffness,
-    OnsetCriterion, SnapBack,
-};
-use dem_geometry::{InputError, Specimen};
+use dem_damage::{MixedModeLaw, ModeIIStiffness, OnsetCriterion};
 use glam::{DMat3, DQuat, DVec3};
 
-use crate::config::{
-    AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, DampingSpec, Eq6MagnitudesSpec,
-    MassFactorExcessSpec, MaterialSpec, ModelSpec, PlatenSpec, SnapBackSpec, SolverModeSpec,
-    SolverSpec,
-};
 use crate::contact::ContactScene;
 use crate::pass::ELEMENT_CHUNK;
 
@@ -37,16 +36,17 @@ pub struct Components {
     pub contact: bool,
 }
 
-/// Role of an element in the loading (bit flags).
+/// Role of an element in the loading (bit flags). The first four are the
+/// specimen's element sets, with the bits of `ElementSets::codes`.
 pub mod role {
     /// Bottom platen layer (held fixed).
-    pub const BOTTOM: u8 = 1;
+    pub const BOTTOM: u8 = dem_geometry::SET_BOTTOM;
     /// Top platen layer (driven along y).
-    pub const TOP: u8 = 2;
+    pub const TOP: u8 = dem_geometry::SET_TOP;
     /// Lower gauge plane.
-    pub const GAUGE_LOW: u8 = 4;
+    pub const GAUGE_LOW: u8 = dem_geometry::SET_GAUGE_LOW;
     /// Upper gauge plane.
-    pub const GAUGE_HIGH: u8 = 8;
+    pub const GAUGE_HIGH: u8 = dem_geometry::SET_GAUGE_HIGH;
     /// Layer along the x = min face (lateral strain).
     pub const SIDE_X_LOW: u8 = 16;
     /// Layer along the x = max face.
@@ -497,6 +497,34 @@ impl Adjacency {
     }
 }
 
+/// Damping of the element pass (MODEL.md section 5), from `solver.damping`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Damping {
+    /// No damping: dynamics.
+    None,
+    /// Local (Cundall) damping: each force and torque component reduced by
+    /// `coefficient |F|` against the velocity.
+    Local {
+        /// In [0, 1).
+        coefficient: f64,
+    },
+    /// Viscous damping `F = -c m v`, `T = -c L` (`c` in 1/s: twice the
+    /// case's `ratio` times the lowest axial mode's angular frequency).
+    Viscous {
+        /// Damping constant `c` (1/s).
+        c: f64,
+    },
+}
+
+/// Lateral and rotational freedom of the platen elements (`loading.platens`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Platens {
+    /// Lateral translation and rotation held.
+    Glued,
+    /// Free to slide laterally and rotate; only y is imposed.
+    Sliding,
+}
+
 /// Global parameters of the scene.
 #[derive(Clone, Debug)]
 pub struct SceneParams {
@@ -511,11 +539,9 @@ pub struct SceneParams {
     /// Bonds whose onset opening was capped (`SnapBack::CapStrength`).
     pub capped_bonds: usize,
     /// Damping.
-    pub damping: DampingSpec,
-    /// Viscous damping constant `c` (1/s) when damping is viscous.
-    pub viscous_c: f64,
+    pub damping: Damping,
     /// Platen freedom.
-    pub platens: PlatenSpec,
+    pub platens: Platens,
     /// Net section area (m^2) for the stress.
     pub net_section_area: f64,
     /// Gauge length (m) for the strain.
@@ -552,490 +578,7 @@ pub struct Scene {
     pub contact: Option<ContactScene>,
 }
 
-/// Largest `sqrt(k/m)` over bonds, axial and rotational (MODEL.md section 5):
-/// axial and shear stiffness against the lighter element, bending and torsion
-/// against the smaller principal inertia. With closure, the compressive axial
-/// stiffness may reach `E A_vorono / L0`, so the larger area is used: the step
-/// stays valid however the damage evolves (damage only lowers stiffness).
-pub fn max_frequency(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
-    let mut w2 = 0.0f64;
-    for b in constant {
-        let (i, j) = (b.i as usize, b.j as usize);
-        let m = elements.mass[i].min(elements.mass[j]);
-        let ii = elements.inertia[i]
-            .min_element()
-            .min(elements.inertia[j].min_element());
-        w2 = w2
-            .max(translational_stiffness(b, closure) / m)
-            .max(rotational_stiffness(b) / ii);
-    }
-    w2.sqrt()
-}
-
-/// The larger of a bond's axial and shear stiffness (`E A / L0`,
-/// `12 E I / L0^3`), with the closure area when closure is on: what the
-/// frequency bounds and the mass scaling count per bond.
-fn translational_stiffness(b: &BondConst, closure: bool) -> f64 {
-    let s = b.section();
-    let area = if closure {
-        s.area.max(b.a_closure)
-    } else {
-        s.area
-    };
-    (s.e * area / s.l0).max(12.0 * s.e * s.i / (s.l0 * s.l0 * s.l0))
-}
-
-/// The larger of a bond's bending and torsion stiffness (`4 E I / L0`,
-/// `G J / L0`).
-fn rotational_stiffness(b: &BondConst) -> f64 {
-    let s = b.section();
-    (4.0 * s.e * s.i / s.l0).max(s.g * s.j / s.l0)
-}
-
-/// Per element, the squared frequencies `sum_b k_b / m` (translation: axial
-/// or shear stiffness over the mass) and `sum_b k_b / I_min` (rotation:
-/// bending or torsion stiffness over the smallest principal inertia).
-///
-/// With contacts, each element also gets, per facet neighbour, the largest
-/// contact stiffness it can see ([`ContactScene::element_frequencies`]): the
-/// bound holds when every neighbour presses on it.
-fn element_frequencies(
-    elements: &Elements,
-    constant: &[BondConst],
-    closure: bool,
-    contact: Option<&ContactScene>,
-) -> Vec<(f64, f64)> {
-    let mut k = vec![(0.0f64, 0.0f64); elements.len()];
-    for b in constant {
-        let k_t = translational_stiffness(b, closure);
-        let k_r = rotational_stiffness(b);
-        for e in [b.i as usize, b.j as usize] {
-            k[e].0 += k_t;
-            k[e].1 += k_r;
-        }
-    }
-    let mut w: Vec<(f64, f64)> = k
-        .iter()
-        .enumerate()
-        .map(|(e, (kt, kr))| {
-            (
-                kt / elements.mass[e],
-                kr / elements.inertia[e].min_element(),
-            )
-        })
-        .collect();
-    if let Some(c) = contact {
-        for (w, (t, r, n)) in w.iter_mut().zip(c.element_frequencies(elements)) {
-            w.0 += f64::from(n) * t;
-            w.1 += f64::from(n) * r;
-        }
-    }
-    w
-}
-
-/// Largest `sqrt(k/m)` of one contact (the explicit-mode counterpart of
-/// [`max_frequency`]): the largest contact stiffness each element can see,
-/// against its mass and, with the lever arm of its bounding radius, against
-/// its smallest principal inertia.
-pub fn contact_max_frequency(contact: &ContactScene, elements: &Elements) -> f64 {
-    contact
-        .element_frequencies(elements)
-        .iter()
-        .fold(0.0f64, |w, (t, r, _)| w.max(*t).max(*r))
-        .sqrt()
-}
-
-/// Gershgorin-type bound on the highest angular frequency of the lattice:
-/// `omega^2 <= 2 max_e sum_b k_b / m_e` (each bond puts `k` on the diagonal
-/// and `-k` off it), over translation and rotation.
-pub fn frequency_bound(elements: &Elements, constant: &[BondConst], closure: bool) -> f64 {
-    (element_frequencies(elements, constant, closure, None)
-        .iter()
-        .fold(0.0f64, |w, (t, r)| w.max(*t).max(*r))
-        * 2.0)
-        .sqrt()
-}
-
-/// Mass scaling of the quasi-static mode: the mass and inertia of every
-/// element whose frequency exceeds the median are raised to bring it to the
-/// median, by at most `max_factor`.
-struct MassScaling {
-    /// Total mass over the true one.
-    total_ratio: f64,
-    /// Largest factor applied to one element.
-    max_factor: f64,
-    /// Elements that needed more than `max_factor` (they got `max_factor`).
-    capped: usize,
-    /// The element needing the largest factor, and that factor.
-    worst: (usize, f64),
-}
-
-impl MassScaling {
-    const NONE: MassScaling = MassScaling {
-        total_ratio: 1.0,
-        max_factor: 1.0,
-        capped: 0,
-        worst: (0, 1.0),
-    };
-}
-
-fn scale_masses(
-    elements: &mut Elements,
-    constant: &[BondConst],
-    closure: bool,
-    contact: Option<&ContactScene>,
-    max_factor: f64,
-) -> MassScaling {
-    let w = element_frequencies(elements, constant, closure, contact);
-    let mut out = MassScaling::NONE;
-    if w.is_empty() {
-        return out;
-    }
-    let mut peak: Vec<f64> = w.iter().map(|(t, r)| t.max(*r)).collect();
-    peak.sort_by(f64::total_cmp);
-    let median = peak[peak.len() / 2];
-    let before: f64 = elements.mass.iter().sum();
-    for (e, (t, r)) in w.iter().enumerate() {
-        let needed = t.max(*r) / median;
-        if needed > out.worst.1 {
-            out.worst = (e, needed);
-        }
-        if needed > 1.0 {
-            let f = needed.min(max_factor);
-            out.capped += usize::from(needed > max_factor);
-            out.max_factor = out.max_factor.max(f);
-            elements.mass[e] *= f;
-            elements.inertia[e] *= f;
-        }
-    }
-    out.total_ratio = elements.mass.iter().sum::<f64>() / before;
-    out
-}
-
-/// The refusal of a mass factor above `max_mass_factor`, naming the element
-/// and its stiffest bond (by [`translational_stiffness`], as the mass
-/// scaling counts it).
-fn mass_factor_error(
-    e: usize,
-    needed: f64,
-    max: f64,
-    constant: &[BondConst],
-    closure: bool,
-) -> InputError {
-    let stiffness = |b: &BondConst| translational_stiffness(b, closure);
-    let mut l0: Vec<f64> = constant.iter().map(|b| b.l0).collect();
-    l0.sort_by(f64::total_cmp);
-    let median_l0 = l0.get(l0.len() / 2).copied().unwrap_or(f64::NAN);
-    let stiffest = constant
-        .iter()
-        .enumerate()
-        .filter(|(_, b)| b.i as usize == e || b.j as usize == e)
-        .max_by(|a, b| stiffness(a.1).total_cmp(&stiffness(b.1)));
-    let bond = match stiffest {
-        Some((k, b)) => format!(
-            "; its stiffest bond is bond {k} (elements {}-{}, L0 = {:.4e} m = {:.3e} x the median L0)",
-            b.i,
-            b.j,
-            b.l0,
-            b.l0 / median_l0
-        ),
-        None => String::new(),
-    };
-    InputError {
-        path: "solver.quasi_static.max_mass_factor".into(),
-        reason: format!(
-            "element {e} would need its mass scaled by {needed:.3e} to come down to the median \
-             frequency, above max_mass_factor = {max}{bond}. So heavy an element lags the loading \
-             (the result is no longer quasi-static). Use `solver.mode: explicit`, \
-             `mass_factor_excess: cap` (that element keeps a higher frequency: a smaller time \
-             step), or a larger max_mass_factor"
-        ),
-    }
-}
-
 impl Scene {
-    /// Assembles the scene. Every problem is returned with its JSON path:
-    /// a bond whose law is invalid (e.g. `2 G <= K delta_e^2` for a long bond)
-    /// is refused here, before any step.
-    pub fn assemble(
-        specimen: &Specimen,
-        material: &MaterialSpec,
-        model: &ModelSpec,
-        solver: &SolverSpec,
-        platens: PlatenSpec,
-    ) -> Result<Scene, Vec<InputError>> {
-        let damping = solver.damping;
-        let components = Components {
-            damage: model.damage.is_some(),
-            closure: model.closure.is_some(),
-            prestress: model.prestress.is_some(),
-            contact: model.contact.is_some(),
-        };
-        let closure_area = model
-            .closure
-            .as_ref()
-            .map_or(ClosureAreaSpec::Vorono, |c| c.area);
-        let rest = if components.prestress {
-            RestLength::Prestressed
-        } else {
-            RestLength::Initial
-        };
-        let el = &specimen.elements;
-        let n = el.centroid.len();
-        let mut errors = Vec::new();
-        if n == 0 {
-            errors.push(InputError {
-                path: "specimen".into(),
-                reason: "the specimen has no element".into(),
-            });
-        }
-        if specimen.bonds.is_empty() {
-            errors.push(InputError {
-                path: "specimen".into(),
-                reason: "the specimen has no bond".into(),
-            });
-        }
-        let mut elements = Elements::at_rest(
-            el.centroid.clone(),
-            el.orientation.clone(),
-            el.volume.iter().map(|v| v * material.density).collect(),
-            el.inertia.iter().map(|i| *i * material.density).collect(),
-            vec![0; n],
-        );
-        let sets = &specimen.sets;
-        for (list, flag, name) in [
-            (&sets.bottom, role::BOTTOM, "bottom"),
-            (&sets.top, role::TOP, "top"),
-            (&sets.gauge_low, role::GAUGE_LOW, "gauge_low"),
-            (&sets.gauge_high, role::GAUGE_HIGH, "gauge_high"),
-        ] {
-            if list.is_empty() {
-                errors.push(InputError {
-                    path: "specimen.sets".into(),
-                    reason: format!("the element set `{name}` is empty"),
-                });
-            }
-            for &e in list {
-                elements.role[e as usize] |= flag;
-            }
-        }
-        // Lateral strain layers: the elements within one mean sphere
-        // diameter of the x and z faces of the box.
-        let layer = 2.0 * specimen.packing.mean_radius;
-        let (lo, hi) = (specimen.domain.box_min, specimen.domain.box_max);
-        for (e, x) in el.centroid.iter().enumerate() {
-            for (axis, low, high) in [
-                (0, role::SIDE_X_LOW, role::SIDE_X_HIGH),
-                (2, role::SIDE_Z_LOW, role::SIDE_Z_HIGH),
-            ] {
-                if x[axis] - lo[axis] < layer {
-                    elements.role[e] |= low;
-                }
-                if hi[axis] - x[axis] < layer {
-                    elements.role[e] |= high;
-                }
-            }
-        }
-
-        let material_law = model.damage.as_ref().map(|d| BondMaterial {
-            e0: material.e_mu,
-            nu: material.nu_mu,
-            eps_ei: d.eps_ei,
-            g_fi: d.g_fi,
-            alpha: d.alpha,
-            area_ratio: match d.area_ratio {
-                AreaRatioSpec::VoronoiOverBeam => AreaRatio::VoronoiOverBeam,
-                AreaRatioSpec::BeamOverVoronoi => AreaRatio::BeamOverVoronoi,
-            },
-            mode_ii_stiffness: ModeIIFactors {
-                shear: d.mode_ii_stiffness.shear,
-                bending: d.mode_ii_stiffness.bending,
-                torsion: d.mode_ii_stiffness.torsion,
-            },
-        });
-
-        let b = &specimen.bonds;
-        let nb = b.len();
-        // `material.stiff_bonds`: the factor on E0 is folded into each bond's
-        // section and law here, so the step loop is the same with or without.
-        let e_factor = material.stiff_bonds.as_ref().map(|s| s.factors(nb));
-        let mut constant = Vec::with_capacity(nb);
-        let mut law = Vec::with_capacity(if components.damage { nb } else { 0 });
-        let mut law_errors = 0usize;
-        let mut stiff_law_errors = 0usize;
-        let mut capped_bonds = 0usize;
-        let snap_back = match model.damage.as_ref().map(|d| d.snap_back) {
-            Some(SnapBackSpec::CapStrength) => SnapBack::CapStrength,
-            _ => SnapBack::Refuse,
-        };
-        for k in 0..nb {
-            let (i, j) = (b.i[k] as usize, b.j[k] as usize);
-            let l0 = rest.of(b.l0[k], b.l0_free[k]);
-            let r_beam = b.r_beam(k, material.r_mu);
-            let factor = e_factor.as_ref().map_or(1.0, |f| f[k]);
-            let e0 = factor * material.e_mu;
-            let section = BeamSection::circular(e0, material.nu_mu, r_beam, l0);
-            let anchors = BondAnchors::new(
-                el.centroid[i],
-                el.orientation[i],
-                el.centroid[j],
-                el.orientation[j],
-            );
-            let a_closure = match closure_area {
-                ClosureAreaSpec::Vorono => b.a_vorono[k],
-                ClosureAreaSpec::Beam => section.area,
-            };
-            constant.push(BondConst::new(
-                i as u32, j as u32, anchors, &section, r_beam, a_closure,
-            ));
-            if let Some(m) = &material_law {
-                let geometry = BondGeometry {
-                    l0,
-                    a_beam: section.area,
-                    a_vorono: b.a_vorono[k],
-                };
-                let m = BondMaterial { e0, ..*m };
-                match m.bond_law_with(&geometry, snap_back) {
-                    Ok((l, mode_ii, capped)) => {
-                        capped_bonds += usize::from(capped);
-                        law.push(BondLaw { law: l, mode_ii })
-                    }
-                    Err(e) => {
-                        law_errors += 1;
-                        stiff_law_errors += usize::from(factor != 1.0);
-                        if law_errors <= 5 {
-                            errors.push(InputError {
-                                // A stiff bond's law fails because of its factor.
-                                path: if factor == 1.0 {
-                                    "model.damage.g_fi".into()
-                                } else {
-                                    "material.stiff_bonds.factor".into()
-                                },
-                                reason: if factor == 1.0 {
-                                    format!(
-                                        "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)",
-                                        b.a_vorono[k] / section.area
-                                    )
-                                } else {
-                                    format!(
-                                        "stiff bond {k} (elements {i}-{j}, E0 = {factor} x e_mu, L0 = {l0:.4e} m, A_vorono/A_beam = {:.3}) has an invalid law: {e} (its K = E0/L0 grew with the factor, its fracture energy did not; `model.damage.snap_back: cap_strength` lowers the strength of such bonds instead)",
-                                        b.a_vorono[k] / section.area
-                                    )
-                                },
-                            });
-                        }
-                    }
-                }
-            }
-        }
-        if law_errors > 5 {
-            errors.push(InputError {
-                path: if stiff_law_errors == law_errors {
-                    "material.stiff_bonds.factor".into()
-                } else {
-                    "model.damage.g_fi".into()
-                },
-                reason: if stiff_law_errors > 0 {
-                    format!(
-                        "{law_errors} bonds in all have an invalid law ({stiff_law_errors} of them stiff bonds)"
-                    )
-                } else {
-                    format!("{law_errors} bonds in all have an invalid law")
-                },
-            });
-        }
-        if !errors.is_empty() {
-            return Err(errors);
-        }
-        let contact = match &model.contact {
-            Some(spec) => Some(ContactScene::new(
-                specimen,
-                spec,
-                material,
-                &constant,
-                components.closure,
-            )?),
-            None => None,
-        };
-        let (dt, mass_scaling) = match solver.mode {
-            SolverModeSpec::Explicit => {
-                let mut w = max_frequency(&elements, &constant, components.closure);
-                if let Some(c) = &contact {
-                    w = w.max(contact_max_frequency(c, &elements));
-                }
-                (solver.time_step_safety / w, MassScaling::NONE)
-            }
-            SolverModeSpec::QuasiStatic => {
-                let q = &solver.quasi_static;
-                let scaling = if q.mass_scaling {
-                    let m = scale_masses(
-                        &mut elements,
-                        &constant,
-                        components.closure,
-                        contact.as_ref(),
-                        q.max_mass_factor,
-                    );
-                    if m.capped > 0 && q.mass_factor_excess == MassFactorExcessSpec::Refuse {
-                        let (e, needed) = m.worst;
-                        return Err(vec![mass_factor_error(
-                            e,
-                            needed,
-                            q.max_mass_factor,
-                            &constant,
-                            components.closure,
-                        )]);
-                    }
-                    m
-                } else {
-                    MassScaling::NONE
-                };
-                let w =
-                    element_frequencies(&elements, &constant, components.closure, contact.as_ref())
-                        .iter()
-                        .fold(0.0f64, |w, (t, r)| w.max(*t).max(*r));
-                (q.time_step_fraction * 2.0 / (2.0 * w).sqrt(), scaling)
-            }
-        };
-        let height = specimen.domain.box_max.y - specimen.domain.box_min.y;
-        // Viscous damping is tuned on the lowest axial mode of the specimen
-        // (fixed-free bar estimate, omega = pi c / (2 H)).
-        let total_mass: f64 = elements.mass.iter().sum();
-        let volume = (specimen.domain.box_max - specimen.domain.box_min).element_product();
-        let e_estimate = estimate_modulus(material);
-        let wave_speed = (e_estimate / (total_mass / volume)).sqrt();
-        let omega_ref = std::f64::consts::PI * wave_speed / (2.0 * height);
-        let viscous_c = match damping {
-            DampingSpec::Viscous { ratio } => 2.0 * ratio * omega_ref,
-            _ => 0.0,
-        };
-        let params = SceneParams {
-            components,
-            closure_moments: match model.closure.as_ref().map(|c| c.moments) {
-                Some(ClosureMomentsSpec::Intact) => ClosureMoments::Intact,
-                _ => ClosureMoments::LockedAtClosure,
-            },
-            closure_friction: model.closure.as_ref().and_then(|c| c.friction_coefficient),
-            eq6_norm: model.damage.as_ref().map(|d| d.eq6_magnitudes)
-                != Some(Eq6MagnitudesSpec::ComponentSum),
-            capped_bonds,
-            damping,
-            viscous_c,
-            platens,
-            net_section_area: specimen.domain.net_section_area,
-            gauge_length: specimen.domain.gauge_length,
-            height,
-            dt,
-            transit_time: height / wave_speed,
-            mass_scaling: mass_scaling.total_ratio,
-            max_mass_factor: mass_scaling.max_factor,
-            mass_capped_elements: mass_scaling.capped,
-            critical: solver.quasi_static.critical,
-        };
-        let mut scene = Scene::from_parts(elements, constant, law, params);
-        scene.contact = contact;
-        Ok(scene)
-    }
-
     /// A scene from its parts (tests build small scenes this way): the
     /// adjacency, fresh bond histories and zero loads are made here, and the
     /// bonds put in the order of the [`FusedLayout`] (`Bonds::source` says
@@ -1101,13 +644,6 @@ fn permute<T>(v: &mut [T], order: &[u32]) {
             k = from;
         }
     }
-}
-
-/// Macroscopic modulus estimate from the lattice values (MODEL.md section 2:
-/// `E_M / E_mu` about 0.21 at `r_mu = 0.6`, scaling about as `r_mu^2`);
-/// only used to size viscous damping and report expectations.
-pub fn estimate_modulus(material: &MaterialSpec) -> f64 {
-    material.e_mu * 0.208 * (material.r_mu / 0.6).powi(2)
 }
 
 #[cfg(test)]
