@@ -11,3 +11,4 @@ mod checkpoint;
 mod cli;
 mod contact;
 mod pipeline;
+mod warnings;

@@ -752,6 +752,7 @@ fn reference(dir: &Path, case: &Value) -> Result<Run, String> {
     if let Some(r) = stored_run(dir, "ref", case).or_else(|| {
         let mut c = case.clone();
         set(&mut c, "model.damage.snap_back", json!("cap_strength"));
+        set(&mut c, "model.damage.max_capped_fraction", json!(1.0));
         stored_run(dir, "ref_cap", &c)
     }) {
         eprintln!("== reference: reusing {}", dir.display());

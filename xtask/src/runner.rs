@@ -326,6 +326,8 @@ impl Runner {
                 "model.damage.snap_back",
                 Value::String("cap_strength".into()),
             );
+            // Capping on purpose: as many bonds as the law needs.
+            set(&mut c, "model.damage.max_capped_fraction", Value::from(1.0));
             let mut r2 = self.run(&format!("{name}_cap"), &c);
             r2.notes.push(format!(
                 "refused with `snap_back: refuse` ({}); run with `cap_strength` ({} bonds capped)",

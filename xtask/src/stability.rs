@@ -245,6 +245,8 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             expect: "runs with the stiff bonds capped",
             case: edit(&[
                 ("material.stiff_bonds", stiff.clone()),
+                // Capping on purpose: every bond the law needs.
+                ("model.damage.max_capped_fraction", json!(1.0)),
                 ("loading.path", json!([{"kind": "strain", "target": 6e-4}])),
             ]),
         },
@@ -264,7 +266,10 @@ pub fn run(runner: &mut Runner, report: &mut Report) {
             id: "6g",
             what: "extreme: alpha = 100 (the case's `snap_back: cap_strength`)".into(),
             expect: "runs with capped bonds, or refused",
-            case: edit(&[("model.damage.alpha", json!(100.0))]),
+            case: edit(&[
+                ("model.damage.alpha", json!(100.0)),
+                ("model.damage.max_capped_fraction", json!(1.0)),
+            ]),
         },
         Scenario {
             id: "6h",

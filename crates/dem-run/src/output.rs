@@ -6,8 +6,12 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use dem_solver::Sample;
-use serde::Serialize;
+use dem_geometry::Specimen;
+use dem_solver::config::SolverModeSpec;
+use dem_solver::{Sample, Simulation};
+use serde::{Deserialize, Serialize};
+
+use crate::case::Case;
 
 /// Writes `bytes` to `path` atomically: a killed process leaves either the old
 /// file or the whole new one, never a part.
@@ -182,8 +186,104 @@ pub fn read_series(path: &Path) -> io::Result<Vec<Sample>> {
     Ok(rows)
 }
 
+/// One row of `series.csv` in the energy-balance check.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BalanceRow {
+    /// Row of `series.csv` (0: the first row after the header).
+    pub row: usize,
+    /// Loading step of the row.
+    pub step: u64,
+    /// Its `balance_error`.
+    pub error: f64,
+}
+
+/// The energy-balance check of a run (`solver.balance_tolerance`): the rows
+/// past the first 10 % whose balance error exceeds the tolerance. The first
+/// rows are left out: there the energy put in is still small, so round-off
+/// and the first waves weigh more in the relative error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BalanceCheck {
+    /// The tolerance (`solver.balance_tolerance`).
+    pub tolerance: f64,
+    /// First row checked: the rows before it, the first 10 % (rounded up),
+    /// are not.
+    pub from_row: usize,
+    /// Rows checked.
+    pub rows_checked: usize,
+    /// Rows checked whose balance error exceeds the tolerance.
+    pub rows_over: usize,
+    /// The first of them.
+    pub first_over: Option<BalanceRow>,
+    /// The largest balance error of the rows checked.
+    pub worst: Option<BalanceRow>,
+}
+
+impl BalanceCheck {
+    /// The check of `samples` (the rows of `series.csv`) against `tolerance`.
+    pub fn of(samples: &[Sample], tolerance: f64) -> Self {
+        let from_row = samples.len().div_ceil(10);
+        let rows = samples
+            .iter()
+            .enumerate()
+            .skip(from_row)
+            .map(|(row, s)| BalanceRow {
+                row,
+                step: s.step,
+                error: s.balance_error,
+            });
+        let mut check = BalanceCheck {
+            tolerance,
+            from_row,
+            rows_checked: samples.len() - from_row,
+            rows_over: 0,
+            first_over: None,
+            worst: None,
+        };
+        for r in rows {
+            // A NaN error is over any tolerance.
+            if r.error.is_nan() || r.error > tolerance {
+                check.rows_over += 1;
+                check.first_over.get_or_insert(r);
+            }
+            // A NaN error is the worst, and stays it.
+            if check
+                .worst
+                .is_none_or(|w| !w.error.is_nan() && (r.error.is_nan() || r.error > w.error))
+            {
+                check.worst = Some(r);
+            }
+        }
+        check
+    }
+
+    /// No row checked exceeds the tolerance.
+    pub fn ok(&self) -> bool {
+        self.rows_over == 0
+    }
+
+    /// What a run whose check failed says (None when it passed).
+    pub fn warning(&self) -> Option<String> {
+        let (first, worst) = (self.first_over?, self.worst?);
+        Some(format!(
+            "the energy balance error exceeds solver.balance_tolerance = {} in {} of the {} rows \
+             past the first 10 %: first at row {} (step {}, {:.3e}), largest {:.3e} at row {} \
+             (step {}); the energies of this run do not add up (a smaller time step, or \
+             solver.damping, usually closes the balance)",
+            self.tolerance,
+            self.rows_over,
+            self.rows_checked,
+            first.row,
+            first.step,
+            first.error,
+            worst.error,
+            worst.row,
+            worst.step
+        ))
+    }
+}
+
 /// `summary.json` of a run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Version of dem-run that wrote it.
     pub version: String,
@@ -231,6 +331,11 @@ pub struct Summary {
     pub mean_prestress_pa: f64,
     /// Largest energy balance error over the samples.
     pub max_balance_error: f64,
+    /// No row past the first 10 % has a balance error above
+    /// `solver.balance_tolerance` (see `balance`).
+    pub balance_ok: bool,
+    /// The energy-balance check: where and how large.
+    pub balance: BalanceCheck,
     /// Energy dissipated by damage at the end (J).
     pub w_damage_j: f64,
     /// Net section area (m^2).
@@ -253,9 +358,108 @@ pub struct Summary {
     pub capped_bonds: usize,
     /// Rows of series.csv.
     pub rows: u64,
+    /// What the run could not vouch for, one line each (also printed on
+    /// stderr): capped bonds or masses, an equilibration that did not
+    /// converge, an energy balance off. Empty: nothing.
+    pub warnings: Vec<String>,
+}
+
+/// The times and counts of a run that the simulation does not keep.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunTimes {
+    /// Steps of the prestress equilibration.
+    pub equilibration_steps: u64,
+    /// Wall time of the whole run (s), resumed parts included.
+    pub runtime_s: f64,
+    /// Wall time of the specimen preparation or loading (s).
+    pub specimen_s: f64,
+    /// Wall time in the step loop (s).
+    pub step_loop_s: f64,
 }
 
 impl Summary {
+    /// The summary of a run of `case` on `specimen` that ended as
+    /// `outcome` (its name), from the simulation's counters and the rows
+    /// of `series.csv`; the energy-balance check against
+    /// `solver.balance_tolerance` is made here, its warning (if any) is the
+    /// last of `warnings`.
+    pub fn of(
+        case: &Case,
+        (specimen, sim): (&Specimen, &Simulation),
+        samples: &[Sample],
+        (outcome, times): (&str, RunTimes),
+        mut warnings: Vec<String>,
+    ) -> Summary {
+        let p = &sim.scene.params;
+        let c = p.components;
+        let mut components = vec!["elastic".to_string()];
+        for (on, name) in [
+            (c.damage, "damage"),
+            (c.closure, "closure"),
+            (c.prestress, "prestress"),
+            (c.contact, "contact"),
+        ] {
+            if on {
+                components.push(name.into());
+            }
+        }
+        let balance = BalanceCheck::of(samples, case.solver.balance_tolerance);
+        warnings.extend(balance.warning());
+        let eps_ei = case.model.damage.as_ref().map_or(1e-4, |d| d.eps_ei);
+        let (peak, strain_at_peak) = sim.peak();
+        Summary {
+            version: env!("CARGO_PKG_VERSION").into(),
+            title: case.title.clone(),
+            outcome: outcome.into(),
+            n_elements: specimen.packing.elements,
+            n_bonds: specimen.packing.bonds,
+            components,
+            solver_mode: match case.solver.mode {
+                SolverModeSpec::Explicit => "explicit".into(),
+                SolverModeSpec::QuasiStatic => "quasi_static".into(),
+            },
+            mass_scaling: p.mass_scaling,
+            max_mass_factor: p.max_mass_factor,
+            mass_capped_elements: p.mass_capped_elements,
+            dt_s: sim.dt(),
+            steps: sim.steps(),
+            equilibration_steps: times.equilibration_steps,
+            runtime_s: times.runtime_s,
+            specimen_s: times.specimen_s,
+            step_loop_s: times.step_loop_s,
+            threads: rayon::current_num_threads(),
+            peak_stress_pa: peak,
+            strain_at_peak,
+            min_stress_pa: samples.iter().map(|s| s.stress_pa).fold(0.0, f64::min),
+            e_initial_pa: dem_solver::initial_slope(samples, 0.5 * eps_ei),
+            mean_prestress_pa: sim.mean_prestress(),
+            max_balance_error: samples.iter().map(|s| s.balance_error).fold(0.0, f64::max),
+            balance_ok: balance.ok(),
+            balance,
+            w_damage_j: samples.last().map_or(0.0, |s| s.w_damage_j),
+            net_section_area_m2: p.net_section_area,
+            law_evaluations: sim.law_evaluations(),
+            past_onset_bond_steps: sim.past_onset_bond_steps(),
+            max_past_onset_bonds: sim.max_past_onset_bonds(),
+            contact_evaluations: sim.contact_evaluations(),
+            contacts_at_end: sim.active_contacts(),
+            capped_bonds: p.capped_bonds,
+            rows: samples.len() as u64,
+            warnings,
+        }
+    }
+
+    /// Reads a `summary.json`.
+    pub fn read(path: &Path) -> io::Result<Summary> {
+        let text = std::fs::read_to_string(path)?;
+        serde_json::from_str(&text).map_err(|e| {
+            io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("{}: {e}", path.display()),
+            )
+        })
+    }
+
     /// Writes it atomically as pretty JSON.
     pub fn write(&self, path: &Path) -> io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(io::Error::other)?;
@@ -295,5 +499,82 @@ mod tests {
         write_atomic(&path, b"two").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"two");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    /// Rows with these balance errors, steps 10, 20, ...
+    fn rows(errors: &[f64]) -> Vec<Sample> {
+        (errors.iter().enumerate())
+            .map(|(k, &e)| Sample {
+                step: 10 * k as u64,
+                balance_error: e,
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_first_tenth_of_the_rows_is_not_checked() {
+        // 20 rows: rows 0 and 1 are the first 10 %.
+        let mut e = vec![0.001; 20];
+        e[0] = 0.5;
+        e[1] = 0.5;
+        let c = BalanceCheck::of(&rows(&e), 0.01);
+        assert_eq!((c.from_row, c.rows_checked), (2, 18));
+        assert!(c.ok() && c.warning().is_none());
+        assert_eq!(c.worst.unwrap().error, 0.001);
+    }
+
+    #[test]
+    fn rows_over_the_tolerance_are_counted_with_the_first_and_the_worst() {
+        // 11 rows: the first 10 % rounds up to 2 rows.
+        let mut e = vec![0.001; 11];
+        e[1] = 0.9; // not checked
+        e[4] = 0.02;
+        e[7] = 0.05;
+        e[9] = 0.03;
+        let c = BalanceCheck::of(&rows(&e), 0.01);
+        assert_eq!(c.from_row, 2);
+        assert_eq!(c.rows_over, 3);
+        assert_eq!(
+            c.first_over.unwrap(),
+            BalanceRow {
+                row: 4,
+                step: 40,
+                error: 0.02
+            }
+        );
+        assert_eq!(
+            c.worst.unwrap(),
+            BalanceRow {
+                row: 7,
+                step: 70,
+                error: 0.05
+            }
+        );
+        assert!(!c.ok());
+        let w = c.warning().unwrap();
+        assert!(
+            w.contains("3 of the 9 rows") && w.contains("row 4 (step 40"),
+            "{w}"
+        );
+        // A tolerance above the worst passes the same rows.
+        assert!(BalanceCheck::of(&rows(&e), 0.05).ok());
+    }
+
+    #[test]
+    fn a_nan_balance_error_fails_the_check() {
+        let mut e = vec![0.0; 10];
+        e[5] = f64::NAN;
+        let c = BalanceCheck::of(&rows(&e), 0.01);
+        assert_eq!(c.rows_over, 1);
+        assert_eq!(c.first_over.unwrap().row, 5);
+        assert!(c.worst.unwrap().error.is_nan());
+    }
+
+    #[test]
+    fn no_rows_pass_with_nothing_checked() {
+        let c = BalanceCheck::of(&[], 0.01);
+        assert_eq!((c.rows_checked, c.rows_over), (0, 0));
+        assert!(c.ok() && c.worst.is_none());
     }
 }
