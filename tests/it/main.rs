@@ -10,5 +10,6 @@ mod bad_cases;
 mod checkpoint;
 mod cli;
 mod contact;
+mod fresh_state;
 mod pipeline;
 mod warnings;
