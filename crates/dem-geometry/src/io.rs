@@ -43,9 +43,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GeometryError;
 use crate::spec::SpecimenSpec;
-use crate::specimen::{
-    Bonds, CellMeshes, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, Specimen,
-};
+use crate::specimen::{Bonds, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, Specimen};
+use crate::voronoi::CellMeshes;
 
 /// Magic bytes of the specimen file.
 pub const SPECIMEN_MAGIC: [u8; 8] = *b"DEMSPEC\0";
@@ -200,36 +199,12 @@ impl<'a> Dec<'a> {
     }
 }
 
-/// Writes `path` atomically: `write` fills a temporary file in the same
-/// directory, which is synced and renamed onto `path`.
-pub fn write_atomic(
+/// Writes `path` whole or not at all ([`dem_io::write_atomic`]).
+fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), GeometryError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| GeometryError::io(dir, e))?;
-    {
-        let mut w = std::io::BufWriter::new(tmp.as_file());
-        write(&mut w).map_err(|e| GeometryError::io(path, e))?;
-        w.flush().map_err(|e| GeometryError::io(path, e))?;
-    }
-    #[cfg(unix)]
-    {
-        // Temporary files are private (0600); the outputs are ordinary files.
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .map_err(|e| GeometryError::io(path, e))?;
-    }
-    tmp.as_file()
-        .sync_all()
-        .map_err(|e| GeometryError::io(path, e))?;
-    tmp.persist(path)
-        .map_err(|e| GeometryError::io(path, e.error))?;
-    Ok(())
+    dem_io::write_atomic(path, write).map_err(|e| GeometryError::io(path, e))
 }
 
 impl Specimen {
@@ -666,125 +641,45 @@ impl Specimen {
     pub fn write_vtu(&self, w: &mut dyn Write) -> std::io::Result<()> {
         let c = &self.cells;
         let n = c.len();
-        let mut connectivity: Vec<i64> = Vec::with_capacity(c.vertices.len());
-        let mut offsets: Vec<i64> = Vec::with_capacity(n);
-        let mut faces: Vec<i64> = Vec::new();
-        let mut faceoffsets: Vec<i64> = Vec::with_capacity(n);
         // Cells ordered by vertex count, then id: meshio 5.3 groups polyhedra
         // by vertex count and only matches their cell data in that order.
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by_key(|&k| (c.vertex_start[k + 1] - c.vertex_start[k], k));
+        let points: Vec<f64> = c.vertices.iter().flat_map(|v| v.to_array()).collect();
+        let mut grid = dem_io::vtu::Grid {
+            points: &points,
+            ..Default::default()
+        };
+        let (mut faces, mut faceoffsets) = (Vec::new(), Vec::with_capacity(n));
         for &cell in &order {
-            for k in c.vertex_start[cell]..c.vertex_start[cell + 1] {
-                connectivity.push(k as i64);
-            }
-            offsets.push(connectivity.len() as i64);
+            let vertices = c.vertex_start[cell]..c.vertex_start[cell + 1];
+            grid.connectivity.extend(vertices.map(i64::from));
+            grid.offsets.push(grid.connectivity.len() as i64);
+            grid.types.push(dem_io::vtu::POLYHEDRON);
             let fr = c.faces(cell);
             faces.push(fr.len() as i64);
             for f in fr {
                 let fv = c.face(f);
                 faces.push(fv.len() as i64);
-                faces.extend(fv.iter().map(|&k| k as i64));
+                faces.extend(fv.iter().map(|&k| i64::from(k)));
             }
             faceoffsets.push(faces.len() as i64);
         }
-        let points: Vec<f64> = c.vertices.iter().flat_map(|v| v.to_array()).collect();
+        grid.faces = Some((faces, faceoffsets));
         let ids: Vec<i64> = order.iter().map(|&k| k as i64).collect();
         let all_codes = self.sets.codes(n);
         let codes: Vec<i32> = order.iter().map(|&k| i32::from(all_codes[k])).collect();
         let volume: Vec<f64> = order.iter().map(|&k| self.elements.volume[k]).collect();
         let radius: Vec<f64> = order.iter().map(|&k| self.elements.radius[k]).collect();
-        writeln!(w, "<?xml version=\"1.0\"?>")?;
-        writeln!(
-            w,
-            "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">"
-        )?;
-        writeln!(w, "  <UnstructuredGrid>")?;
-        writeln!(
-            w,
-            "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{n}\">",
-            c.vertices.len()
-        )?;
-        writeln!(w, "      <Points>")?;
-        data_array(w, "Float64", "Points", 3, &le_bytes_f64(&points))?;
-        writeln!(w, "      </Points>")?;
-        writeln!(w, "      <Cells>")?;
-        data_array(w, "Int64", "connectivity", 1, &le_bytes_i64(&connectivity))?;
-        data_array(w, "Int64", "offsets", 1, &le_bytes_i64(&offsets))?;
-        data_array(w, "UInt8", "types", 1, &vec![42u8; n])?;
-        data_array(w, "Int64", "faces", 1, &le_bytes_i64(&faces))?;
-        data_array(w, "Int64", "faceoffsets", 1, &le_bytes_i64(&faceoffsets))?;
-        writeln!(w, "      </Cells>")?;
-        writeln!(w, "      <CellData Scalars=\"id\">")?;
-        data_array(w, "Int64", "id", 1, &le_bytes_i64(&ids))?;
-        data_array(w, "Float64", "volume", 1, &le_bytes_f64(&volume))?;
-        data_array(w, "Float64", "radius", 1, &le_bytes_f64(&radius))?;
-        let code_bytes: Vec<u8> = codes.iter().flat_map(|c| c.to_le_bytes()).collect();
-        data_array(w, "Int32", "set", 1, &code_bytes)?;
-        writeln!(w, "      </CellData>")?;
-        writeln!(w, "    </Piece>")?;
-        writeln!(w, "  </UnstructuredGrid>")?;
-        writeln!(w, "</VTKFile>")?;
-        Ok(())
+        use dem_io::vtu::Array;
+        grid.cell_data = vec![
+            Array::i64("id", 1, &ids),
+            Array::f64("volume", 1, &volume),
+            Array::f64("radius", 1, &radius),
+            Array::i32("set", 1, &codes),
+        ];
+        grid.write(w)
     }
-}
-
-fn le_bytes_f64(v: &[f64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn le_bytes_i64(v: &[i64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-/// One inline binary `DataArray` (UInt64 byte-count header + data, base64).
-fn data_array(
-    w: &mut dyn Write,
-    ty: &str,
-    name: &str,
-    components: usize,
-    data: &[u8],
-) -> std::io::Result<()> {
-    let mut block = Vec::with_capacity(8 + data.len());
-    block.extend_from_slice(&(data.len() as u64).to_le_bytes());
-    block.extend_from_slice(data);
-    // NumberOfComponents only for vectors: meshio reshapes 1-component cell
-    // arrays to columns and then fails to read the polyhedra.
-    let comps = if components > 1 {
-        format!(" NumberOfComponents=\"{components}\"")
-    } else {
-        String::new()
-    };
-    writeln!(
-        w,
-        "        <DataArray type=\"{ty}\" Name=\"{name}\"{comps} format=\"binary\">"
-    )?;
-    w.write_all(base64(&block).as_bytes())?;
-    writeln!(w)?;
-    writeln!(w, "        </DataArray>")
-}
-
-/// Standard base64 (RFC 4648, with padding).
-pub(crate) fn base64(data: &[u8]) -> String {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
-    for ch in data.chunks(3) {
-        let b = [ch[0], *ch.get(1).unwrap_or(&0), *ch.get(2).unwrap_or(&0)];
-        let v = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        out.push(T[(v >> 18) as usize & 63] as char);
-        out.push(T[(v >> 12) as usize & 63] as char);
-        out.push(if ch.len() > 1 {
-            T[(v >> 6) as usize & 63] as char
-        } else {
-            '='
-        });
-        out.push(if ch.len() > 2 {
-            T[v as usize & 63] as char
-        } else {
-            '='
-        });
-    }
-    out
 }
 
 /// A notch in `specimen.json`.
@@ -852,18 +747,4 @@ pub struct SpecimenSummary {
     pub packing: PackingStats,
     /// The specimen description.
     pub spec: SpecimenSpec,
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn base64_matches_rfc4648() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-    }
 }

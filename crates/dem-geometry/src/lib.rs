@@ -59,7 +59,7 @@ pub use spec::{
     DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation, SetsSpec, SpecimenSpec,
 };
 pub use specimen::{
-    Aabb, Bonds, CellMeshes, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, SET_BOTTOM,
+    Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, SET_BOTTOM,
     SET_GAUGE_HIGH, SET_GAUGE_LOW, SET_TOP, Specimen, StageTimes, assemble, prepare, prepare_timed,
 };
-pub use voronoi::{Tessellation, principal_axes, radical_voronoi};
+pub use voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::GeometryError;
 use crate::packing::{Packing, morton_order, pack};
 use crate::spec::{DomainSpec, SpecimenSpec};
-use crate::voronoi::{Tessellation, principal_axes, radical_voronoi};
+use crate::voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};
 
 /// Face neighbour id, in [`CellMeshes::face_neighbour`], of a face shared with
 /// a cell removed in a notch (MODEL.md 1.3). Walls are `-1..=-6` (see
@@ -329,49 +329,6 @@ pub struct PackingStats {
     pub relaxation_iterations: usize,
 }
 
-/// The polyhedra of the kept cells (world frame at preparation), for output
-/// (`cells.vtu`) and checks. Flat arrays, as in [`Tessellation`].
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct CellMeshes {
-    /// Vertices, cell by cell.
-    pub vertices: Vec<DVec3>,
-    /// `vertices[vertex_start[c]..vertex_start[c + 1]]` belong to element `c`.
-    pub vertex_start: Vec<u32>,
-    /// Faces of element `c`: `cell_face_start[c]..cell_face_start[c + 1]`.
-    pub cell_face_start: Vec<u32>,
-    /// Face `f` has vertices `face_vertices[face_start[f]..face_start[f + 1]]`.
-    pub face_start: Vec<u32>,
-    /// Vertex indices (into `vertices`), counter-clockwise seen from outside.
-    pub face_vertices: Vec<u32>,
-    /// Neighbour across each face: an element id (`>= 0`), a wall (`-1..=-6`,
-    /// voro++ numbering) or [`NOTCH_FACE`].
-    pub face_neighbour: Vec<i64>,
-    /// Area of each face (m^2).
-    pub face_area: Vec<f64>,
-}
-
-impl CellMeshes {
-    /// Number of cells.
-    pub fn len(&self) -> usize {
-        self.cell_face_start.len().saturating_sub(1)
-    }
-
-    /// Whether there is no cell.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The face indices of cell `c`.
-    pub fn faces(&self, c: usize) -> std::ops::Range<usize> {
-        self.cell_face_start[c] as usize..self.cell_face_start[c + 1] as usize
-    }
-
-    /// The vertex indices of face `f`.
-    pub fn face(&self, f: usize) -> &[u32] {
-        &self.face_vertices[self.face_start[f] as usize..self.face_start[f + 1] as usize]
-    }
-}
-
 /// A prepared specimen: everything the solver needs (MODEL.md 1). Element ids
 /// are indices into the arrays of [`Elements`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -450,22 +407,61 @@ pub fn assemble(
     packing: &Packing,
     tess: &Tessellation,
 ) -> Result<Specimen, GeometryError> {
-    let n = packing.centre.len();
-    // Notches (MODEL.md 1.3): remove by sphere centre.
-    let kept: Vec<usize> = (0..n)
-        .filter(|&k| !domain.in_notch(packing.centre[k]))
-        .collect();
-    // Renumber the kept cells along a Morton curve of the centroids.
-    let kept_centroids: Vec<DVec3> = kept.iter().map(|&k| tess.centroid[k]).collect();
-    let order = morton_order(&kept_centroids, domain.box_min, domain.box_max);
-    let old_of_new: Vec<usize> = order.iter().map(|&o| kept[o]).collect();
-    let mut new_of_old = vec![u32::MAX; n];
-    for (new, &old) in old_of_new.iter().enumerate() {
-        new_of_old[old] = new as u32;
-    }
-    let m = old_of_new.len();
+    let order = Renumbering::of_kept(&domain, packing, tess);
+    let (elements, cells) = elements_and_cells(&order, packing, tess);
+    let bonds = bonds_of(&order, packing, tess)?;
+    let sets = element_sets(spec, &domain, packing, &elements);
+    let stats = packing_stats(packing, order.old_of_new.len(), &bonds);
+    Ok(Specimen {
+        spec: spec.clone(),
+        domain,
+        elements,
+        bonds,
+        sets,
+        packing: stats,
+        cells,
+    })
+}
 
-    // Elements.
+/// The cells kept (outside the notches) and their new numbers.
+struct Renumbering {
+    /// The tessellation's cell of each element.
+    old_of_new: Vec<usize>,
+    /// The element of each cell (`u32::MAX`: removed).
+    new_of_old: Vec<u32>,
+}
+
+impl Renumbering {
+    /// Notches (MODEL.md 1.3) removed by sphere centre; the kept cells
+    /// renumbered along a Morton curve of their centroids.
+    fn of_kept(domain: &Domain, packing: &Packing, tess: &Tessellation) -> Self {
+        let n = packing.centre.len();
+        let kept: Vec<usize> = (0..n)
+            .filter(|&k| !domain.in_notch(packing.centre[k]))
+            .collect();
+        let kept_centroids: Vec<DVec3> = kept.iter().map(|&k| tess.centroid[k]).collect();
+        let order = morton_order(&kept_centroids, domain.box_min, domain.box_max);
+        let old_of_new: Vec<usize> = order.iter().map(|&o| kept[o]).collect();
+        let mut new_of_old = vec![u32::MAX; n];
+        for (new, &old) in old_of_new.iter().enumerate() {
+            new_of_old[old] = new as u32;
+        }
+        Renumbering {
+            old_of_new,
+            new_of_old,
+        }
+    }
+}
+
+/// The elements (mass properties in their principal frame, free surface)
+/// and their cells, in the new numbering: a face towards a removed cell
+/// becomes a [`NOTCH_FACE`] and counts as free surface, as a wall does.
+fn elements_and_cells(
+    order: &Renumbering,
+    packing: &Packing,
+    tess: &Tessellation,
+) -> (Elements, CellMeshes) {
+    let m = order.old_of_new.len();
     let mut el = Elements {
         centroid: Vec::with_capacity(m),
         sphere_centre: Vec::with_capacity(m),
@@ -475,13 +471,9 @@ pub fn assemble(
         orientation: Vec::with_capacity(m),
         boundary_area: Vec::with_capacity(m),
     };
-    let mut cells = CellMeshes {
-        vertex_start: vec![0],
-        cell_face_start: vec![0],
-        face_start: vec![0],
-        ..Default::default()
-    };
-    for &old in &old_of_new {
+    let mut cells = CellMeshes::new();
+    let t = &tess.cells;
+    for &old in &order.old_of_new {
         el.centroid.push(tess.centroid[old]);
         el.sphere_centre.push(packing.centre[old]);
         el.radius.push(packing.radius[old]);
@@ -489,38 +481,44 @@ pub fn assemble(
         let (moments, axes) = principal_axes(tess.inertia[old]);
         el.inertia.push(moments);
         el.orientation.push(DQuat::from_mat3(&axes).normalize());
-        // Mesh and free surface.
-        let v0 = tess.vertex_start[old] as usize;
-        let v1 = tess.vertex_start[old + 1] as usize;
+        let v0 = t.vertex_start[old] as usize;
+        let v1 = t.vertex_start[old + 1] as usize;
         let base = cells.vertices.len() as i64 - v0 as i64;
-        cells.vertices.extend_from_slice(&tess.vertices[v0..v1]);
+        cells.vertices.extend_from_slice(&t.vertices[v0..v1]);
         cells.vertex_start.push(cells.vertices.len() as u32);
         let mut free = 0.0;
-        for f in tess.faces(old) {
-            for &k in tess.face(f) {
+        for f in t.faces(old) {
+            for &k in t.face(f) {
                 cells.face_vertices.push((k as i64 + base) as u32);
             }
             cells.face_start.push(cells.face_vertices.len() as u32);
-            let nb = tess.face_neighbour[f];
+            let nb = t.face_neighbour[f];
             let nb_new = if nb < 0 {
-                free += tess.face_area[f];
+                free += t.face_area[f];
                 nb
-            } else if new_of_old[nb as usize] == u32::MAX {
-                free += tess.face_area[f];
+            } else if order.new_of_old[nb as usize] == u32::MAX {
+                free += t.face_area[f];
                 NOTCH_FACE
             } else {
-                new_of_old[nb as usize] as i64
+                order.new_of_old[nb as usize] as i64
             };
             cells.face_neighbour.push(nb_new);
-            cells.face_area.push(tess.face_area[f]);
+            cells.face_area.push(t.face_area[f]);
         }
-        cells
-            .cell_face_start
-            .push(cells.face_neighbour.len() as u32);
+        (cells.cell_face_start).push(cells.face_neighbour.len() as u32);
         el.boundary_area.push(free);
     }
+    (el, cells)
+}
 
-    // Bonds (MODEL.md 1.4): the contact pairs with both ends kept.
+/// Bonds (MODEL.md 1.4): the contact pairs with both ends kept, in the
+/// order of their new numbers; the facet area the mean of both cells'.
+fn bonds_of(
+    order: &Renumbering,
+    packing: &Packing,
+    tess: &Tessellation,
+) -> Result<Bonds, GeometryError> {
+    let new_of_old = &order.new_of_old;
     let mut pairs: Vec<(u32, u32, usize, usize)> = Vec::with_capacity(packing.bonds.len());
     for &[a, b] in &packing.bonds {
         let (a, b) = (a as usize, b as usize);
@@ -537,8 +535,8 @@ pub fn assemble(
     pairs.sort_unstable();
     let mut bonds = Bonds::default();
     for &(ni, nj, a, b) in &pairs {
-        let fa = tess.facet_area(a, b as i64);
-        let fb = tess.facet_area(b, a as i64);
+        let fa = tess.cells.facet_area(a, b as i64);
+        let fb = tess.cells.facet_area(b, a as i64);
         let a_vorono = match (fa, fb) {
             (Some(x), Some(y)) => 0.5 * (x + y),
             (Some(x), None) | (None, Some(x)) => x,
@@ -557,8 +555,16 @@ pub fn assemble(
         bonds.r_mean.push(0.5 * rs);
         bonds.a_vorono.push(a_vorono);
     }
+    Ok(bonds)
+}
 
-    // Sets, by centroid position.
+/// The platen layers and the gauge layers, by centroid position.
+fn element_sets(
+    spec: &SpecimenSpec,
+    domain: &Domain,
+    packing: &Packing,
+    el: &Elements,
+) -> ElementSets {
     let d_mean = 2.0 * packing.mean_radius;
     let t_platen = spec.sets.platen_layer * d_mean;
     let half_gauge_layer = 0.5 * spec.sets.gauge_layer * d_mean;
@@ -581,9 +587,14 @@ pub fn assemble(
             sets.gauge_high.push(k);
         }
     }
+    sets
+}
 
+/// The statistics of a packing of which `m` elements and `bonds` were kept.
+fn packing_stats(packing: &Packing, m: usize, bonds: &Bonds) -> PackingStats {
+    let n = packing.centre.len();
     let ip = &packing.interpenetration;
-    let stats = PackingStats {
+    PackingStats {
         spheres: n,
         removed_in_notches: n - m,
         elements: m,
@@ -608,14 +619,5 @@ pub fn assemble(
         compaction_steps: packing.compaction_steps,
         relaxation_steps: packing.relaxation_steps,
         relaxation_iterations: packing.relaxation_iterations,
-    };
-    Ok(Specimen {
-        spec: spec.clone(),
-        domain,
-        elements: el,
-        bonds,
-        sets,
-        packing: stats,
-        cells,
-    })
+    }
 }

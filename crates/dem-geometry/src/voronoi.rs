@@ -24,6 +24,7 @@
 
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error::GeometryError;
 use crate::grid::Grid;
@@ -44,42 +45,49 @@ pub const WALL_Z_MAX: i64 = -6;
 /// Relative tolerance of the plane tests (times the cell's length scale).
 const PLANE_EPS: f64 = 1e-11;
 
-/// A radical Voronoi tessellation: one convex cell per sphere, in flat arrays.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Tessellation {
-    /// Cell volumes.
-    pub volume: Vec<f64>,
-    /// Cell centroids (world frame).
-    pub centroid: Vec<DVec3>,
-    /// Second-moment (inertia) tensor of each cell about its centroid per unit
-    /// density (m^5), world axes: `I = tr(C) 1 - C`, `C = int (x - x_c)(x - x_c)^T dV`.
-    pub inertia: Vec<DMat3>,
-    /// Vertices of all cells (world frame), cell by cell.
+/// The convex polyhedra of a set of cells in flat arrays: of the
+/// tessellation ([`Tessellation::cells`]) and of a specimen's kept cells
+/// (`Specimen::cells`, world frame at preparation, for `cells.vtu`, the
+/// contact shapes and checks).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellMeshes {
+    /// Vertices, cell by cell.
     pub vertices: Vec<DVec3>,
     /// `vertices[vertex_start[c]..vertex_start[c + 1]]` belong to cell `c`.
     pub vertex_start: Vec<u32>,
     /// Faces of cell `c`: `cell_face_start[c]..cell_face_start[c + 1]`.
     pub cell_face_start: Vec<u32>,
-    /// Vertices of face `f` (indices into `vertices`, counter-clockwise seen
-    /// from outside the cell): `face_vertices[face_start[f]..face_start[f + 1]]`.
+    /// Face `f` has vertices `face_vertices[face_start[f]..face_start[f + 1]]`.
     pub face_start: Vec<u32>,
-    /// Vertex indices of the faces (into `vertices`).
+    /// Vertex indices (into `vertices`), counter-clockwise seen from outside.
     pub face_vertices: Vec<u32>,
-    /// What made each face: a sphere index (`>= 0`) or a wall (`-1..=-6`).
+    /// What is across each face: a cell (`>= 0`: a sphere of the
+    /// tessellation, an element of a specimen), a wall (`-1..=-6`, voro++
+    /// numbering) or, in a specimen, [`crate::NOTCH_FACE`].
     pub face_neighbour: Vec<i64>,
-    /// Area of each face.
+    /// Area of each face (m^2).
     pub face_area: Vec<f64>,
 }
 
-impl Tessellation {
+impl CellMeshes {
+    /// No cell, ready for [`CellMeshes::push_cell`].
+    pub fn new() -> Self {
+        CellMeshes {
+            vertex_start: vec![0],
+            cell_face_start: vec![0],
+            face_start: vec![0],
+            ..Default::default()
+        }
+    }
+
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.volume.len()
+        self.cell_face_start.len().saturating_sub(1)
     }
 
     /// Whether there is no cell.
     pub fn is_empty(&self) -> bool {
-        self.volume.is_empty()
+        self.len() == 0
     }
 
     /// The face indices of cell `c`.
@@ -92,11 +100,58 @@ impl Tessellation {
         &self.face_vertices[self.face_start[f] as usize..self.face_start[f + 1] as usize]
     }
 
-    /// Area of the face of cell `c` made by `neighbour`, if there is one.
+    /// Area of the face of cell `c` across which `neighbour` is, if any.
     pub fn facet_area(&self, c: usize, neighbour: i64) -> Option<f64> {
         self.faces(c)
             .find(|&f| self.face_neighbour[f] == neighbour)
             .map(|f| self.face_area[f])
+    }
+
+    /// Appends a cell: its vertices, and its faces as (vertex indices into
+    /// `vertices`, what is across, area).
+    pub fn push_cell<'a>(
+        &mut self,
+        vertices: &[DVec3],
+        faces: impl IntoIterator<Item = (&'a [u32], i64, f64)>,
+    ) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend_from_slice(vertices);
+        self.vertex_start.push(self.vertices.len() as u32);
+        for (idx, neighbour, area) in faces {
+            self.face_vertices.extend(idx.iter().map(|&k| base + k));
+            self.face_start.push(self.face_vertices.len() as u32);
+            self.face_neighbour.push(neighbour);
+            self.face_area.push(area);
+        }
+        self.cell_face_start.push(self.face_neighbour.len() as u32);
+    }
+}
+
+/// A radical Voronoi tessellation: one convex cell per sphere, with its
+/// mass properties.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tessellation {
+    /// Cell volumes.
+    pub volume: Vec<f64>,
+    /// Cell centroids (world frame).
+    pub centroid: Vec<DVec3>,
+    /// Second-moment (inertia) tensor of each cell about its centroid per unit
+    /// density (m^5), world axes: `I = tr(C) 1 - C`, `C = int (x - x_c)(x - x_c)^T dV`.
+    pub inertia: Vec<DMat3>,
+    /// The cells (world frame); across a face, the sphere index (`>= 0`)
+    /// or a wall (`-1..=-6`).
+    pub cells: CellMeshes,
+}
+
+impl Tessellation {
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.volume.len()
+    }
+
+    /// Whether there is no cell.
+    pub fn is_empty(&self) -> bool {
+        self.volume.is_empty()
     }
 }
 
@@ -536,28 +591,18 @@ pub fn radical_voronoi(
         volume: Vec::with_capacity(n),
         centroid: Vec::with_capacity(n),
         inertia: Vec::with_capacity(n),
-        vertex_start: vec![0],
-        cell_face_start: vec![0],
-        face_start: vec![0],
-        ..Default::default()
+        cells: CellMeshes::new(),
     };
     for c in cells {
         let c = c?;
-        let base = t.vertices.len() as u32;
         t.volume.push(c.volume);
         t.centroid.push(c.centroid);
         t.inertia.push(c.inertia);
-        t.vertices.extend_from_slice(&c.verts);
-        t.vertex_start.push(t.vertices.len() as u32);
-        for f in 0..c.face_nb.len() {
-            for &k in &c.face_idx[c.face_start[f] as usize..c.face_start[f + 1] as usize] {
-                t.face_vertices.push(base + k);
-            }
-            t.face_start.push(t.face_vertices.len() as u32);
-            t.face_neighbour.push(c.face_nb[f]);
-            t.face_area.push(c.face_area[f]);
-        }
-        t.cell_face_start.push(t.face_neighbour.len() as u32);
+        let faces = (0..c.face_nb.len()).map(|f| {
+            let idx = &c.face_idx[c.face_start[f] as usize..c.face_start[f + 1] as usize];
+            (idx, c.face_nb[f], c.face_area[f])
+        });
+        t.cells.push_cell(&c.verts, faces);
     }
     Ok(t)
 }
@@ -729,7 +774,11 @@ mod tests {
                 "cell {i}: {vol} vs {}",
                 t.volume[i]
             );
-            let mut ours: Vec<i64> = t.faces(i).map(|f| t.face_neighbour[f]).collect();
+            let mut ours: Vec<i64> = t
+                .cells
+                .faces(i)
+                .map(|f| t.cells.face_neighbour[f])
+                .collect();
             ours.sort_unstable();
             assert_eq!(ours, nb, "cell {i}");
         }

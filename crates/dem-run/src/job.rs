@@ -19,7 +19,7 @@ use dem_solver::{Outcome, Sample, SampleEvery, Simulation};
 use crate::case::Case;
 use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, Every};
 use crate::observe::{CheckpointPlan, Progress, RunObserver};
-use crate::output::{RunTimes, SeriesWriter, Summary, write_atomic};
+use crate::output::{RunTimes, SeriesWriter, Summary};
 use crate::plot;
 use crate::vtk::VtkSeries;
 
@@ -513,7 +513,9 @@ fn report_outcome(outcome: &Outcome, out: &Path, max_steps: u64) {
                 text.push_str(&format!("  {l}\n"));
             }
             eprint!("error: {text}");
-            if let Err(e) = write_atomic(&out.join("diagnostic.txt"), text.as_bytes()) {
+            if let Err(e) = dem_io::write_atomic(&out.join("diagnostic.txt"), |w| {
+                w.write_all(text.as_bytes())
+            }) {
                 eprintln!("error: diagnostic.txt: {e}");
             }
         }

@@ -1,6 +1,6 @@
 //! Output files of a run: `series.csv` (streamed, flushed row by row),
 //! `summary.json`, `diagnostic.txt`, each other file written whole or not at
-//! all (temporary name in the same directory, then rename).
+//! all ([`dem_io::write_atomic`]).
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -12,17 +12,6 @@ use dem_solver::{Sample, Simulation};
 use serde::{Deserialize, Serialize};
 
 use crate::case::Case;
-
-/// Writes `bytes` to `path` atomically: a killed process leaves either the old
-/// file or the whole new one, never a part.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let mut tmp = tempfile::NamedTempFile::new_in(dir.unwrap_or(Path::new(".")))?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_data()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
-}
 
 /// Columns of `series.csv`, in order.
 pub const SERIES_COLUMNS: [&str; 19] = [
@@ -463,7 +452,7 @@ impl Summary {
     /// Writes it atomically as pretty JSON.
     pub fn write(&self, path: &Path) -> io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(io::Error::other)?;
-        write_atomic(path, format!("{text}\n").as_bytes())
+        dem_io::write_atomic(path, |w| writeln!(w, "{text}"))
     }
 }
 
@@ -489,16 +478,6 @@ mod tests {
         w.write(&s).unwrap();
         let back = read_series(&path).unwrap();
         assert_eq!(back, vec![s, s]);
-    }
-
-    #[test]
-    fn atomic_write_replaces_whole() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("a.json");
-        write_atomic(&path, b"one").unwrap();
-        write_atomic(&path, b"two").unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
     /// Rows with these balance errors, steps 10, 20, ...

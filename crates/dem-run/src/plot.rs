@@ -6,6 +6,8 @@
 use std::path::Path;
 use std::sync::Once;
 
+use image::codecs::png::PngEncoder;
+use image::{ColorType, ImageEncoder};
 use plotters::prelude::*;
 
 /// One curve of a plot.
@@ -26,26 +28,33 @@ fn register_font() {
     });
 }
 
+/// Pixels of the PNG plot.
+const SIZE: (u32, u32) = (1000, 700);
+
 /// Writes `stem.png` and `stem.svg`: stress (MPa) against strain (x 1e-3).
+/// Both are drawn in memory, then written whole ([`dem_io::write_atomic`]).
 pub fn stress_strain(stem: &Path, title: &str, curves: &[Curve]) -> Result<(), String> {
     register_font();
+    let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+        draw(root, title, curves)?;
+    }
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        draw(root, title, curves)?;
+    }
     let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    // Draw to temporary names, then rename: whole files or none.
-    // The bitmap backend picks the format from the extension: keep it last.
-    let tmp_png = stem.with_extension("partial.png");
-    let tmp_svg = stem.with_extension("partial.svg");
-    {
-        let root = BitMapBackend::new(&tmp_png, (1000, 700)).into_drawing_area();
-        draw(root, title, curves)?;
-    }
-    {
-        let root = SVGBackend::new(&tmp_svg, (1000, 700)).into_drawing_area();
-        draw(root, title, curves)?;
-    }
-    std::fs::rename(&tmp_png, &png).map_err(|e| e.to_string())?;
-    std::fs::rename(&tmp_svg, &svg).map_err(|e| e.to_string())?;
-    Ok(())
+    dem_io::write_atomic(&png, |w| {
+        PngEncoder::new(w)
+            .write_image(&rgb, SIZE.0, SIZE.1, ColorType::Rgb8)
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    let svg_path = stem.with_extension("svg");
+    dem_io::write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))
+        .map_err(|e| format!("{}: {e}", svg_path.display()))
 }
 
 fn draw<DB: DrawingBackend>(

@@ -28,19 +28,19 @@ fn packing(n: usize, seed: u64) -> (Vec<DVec3>, Vec<f64>, Vec<[u32; 2]>, DVec3) 
 /// the face of j made by i (to `tol` times the mean face area); a face present
 /// on one side only must be smaller than that.
 fn check_symmetric_facets(t: &Tessellation, tol: f64) {
-    let mean_area = t.face_area.iter().sum::<f64>() / t.face_area.len() as f64;
+    let mean_area = t.cells.face_area.iter().sum::<f64>() / t.cells.face_area.len() as f64;
     for i in 0..t.len() {
-        for f in t.faces(i) {
-            let j = t.face_neighbour[f];
+        for f in t.cells.faces(i) {
+            let j = t.cells.face_neighbour[f];
             if j < 0 {
                 continue;
             }
-            let other = t.facet_area(j as usize, i as i64).unwrap_or(0.0);
-            let diff = (t.face_area[f] - other).abs();
+            let other = t.cells.facet_area(j as usize, i as i64).unwrap_or(0.0);
+            let diff = (t.cells.face_area[f] - other).abs();
             assert!(
                 diff <= tol * mean_area,
                 "facet {i}-{j}: area {} from {i}, {other} from {j}",
-                t.face_area[f]
+                t.cells.face_area[f]
             );
         }
     }
@@ -57,26 +57,26 @@ fn packed_cells_tile_the_box_with_symmetric_facets() {
     // Every contact pair of the packing shares a facet (MODEL.md 1.2, 1.4).
     for &[i, j] in &bonds {
         assert!(
-            t.facet_area(i as usize, j as i64).is_some(),
+            t.cells.facet_area(i as usize, j as i64).is_some(),
             "no facet {i}-{j}"
         );
         assert!(
-            t.facet_area(j as usize, i as i64).is_some(),
+            t.cells.facet_area(j as usize, i as i64).is_some(),
             "no facet {j}-{i}"
         );
     }
     // About 14 facets per cell in a random packing, ~6 of them bonds.
-    let faces = t.face_area.len() as f64 / t.len() as f64;
+    let faces = t.cells.face_area.len() as f64 / t.len() as f64;
     assert!((11.0..17.0).contains(&faces), "{faces} faces per cell");
     // Walls: each face of a cell on the box boundary lies in the box face.
     for i in 0..t.len() {
-        for f in t.faces(i) {
-            let nb = t.face_neighbour[f];
+        for f in t.cells.faces(i) {
+            let nb = t.cells.face_neighbour[f];
             if nb < 0 {
                 let axis = ((-nb - 1) / 2) as usize;
                 let at = if (-nb - 1) % 2 == 0 { 0.0 } else { hi[axis] };
-                for &k in t.face(f) {
-                    assert!((t.vertices[k as usize][axis] - at).abs() < 1e-12);
+                for &k in t.cells.face(f) {
+                    assert!((t.cells.vertices[k as usize][axis] - at).abs() < 1e-12);
                 }
             }
         }
@@ -103,10 +103,10 @@ fn simple_cubic_lattice_gives_unit_cubes() {
             "cell {i}: {}",
             t.volume[i]
         );
-        assert_eq!(t.faces(i).len(), 6, "cell {i}");
-        for f in t.faces(i) {
-            assert!((t.face_area[f] - a * a).abs() < 1e-13);
-            assert_eq!(t.face(f).len(), 4);
+        assert_eq!(t.cells.faces(i).len(), 6, "cell {i}");
+        for f in t.cells.faces(i) {
+            assert!((t.cells.face_area[f] - a * a).abs() < 1e-13);
+            assert_eq!(t.cells.face(f).len(), 4);
         }
         assert!((t.centroid[i] - *ci).length() < 1e-13);
         // Cube of edge a: I = V a^2 / 6 about every axis.
@@ -152,8 +152,9 @@ fn bcc_lattice_gives_truncated_octahedra() {
             t.volume[i]
         );
         let mut areas: Vec<(usize, f64)> = t
+            .cells
             .faces(i)
-            .map(|f| (t.face(f).len(), t.face_area[f]))
+            .map(|f| (t.cells.face(f).len(), t.cells.face_area[f]))
             .collect();
         areas.sort_by(|x, y| x.partial_cmp(y).unwrap());
         assert_eq!(areas.len(), 14, "cell {i}");
@@ -181,10 +182,10 @@ fn mass_properties_match_parry3d() {
     let (c, r, _, hi) = packing(400, 2);
     let t = radical_voronoi(&c, &r, DVec3::ZERO, hi).unwrap();
     for i in (0..t.len()).step_by(7) {
-        let v0 = t.vertex_start[i] as usize;
-        let v1 = t.vertex_start[i + 1] as usize;
+        let v0 = t.cells.vertex_start[i] as usize;
+        let v1 = t.cells.vertex_start[i + 1] as usize;
         // Local coordinates about the centroid (the hull is computed afresh by parry).
-        let pts: Vec<_> = t.vertices[v0..v1]
+        let pts: Vec<_> = t.cells.vertices[v0..v1]
             .iter()
             .map(|v| *v - t.centroid[i])
             .collect();
@@ -279,7 +280,7 @@ fn agrees_with_voro_plus_plus_cell_by_cell() {
         let out = std::fs::read_to_string(dir.path().join("points.txt.vol")).unwrap();
         let cells = parse_voro(&out);
         assert_eq!(cells.len(), c.len());
-        let mean_area = t.face_area.iter().sum::<f64>() / t.face_area.len() as f64;
+        let mean_area = t.cells.face_area.iter().sum::<f64>() / t.cells.face_area.len() as f64;
         for (i, vol, faces) in cells {
             // voro++ prints 6 significant digits (%g): agree to its last digit.
             assert!(
@@ -291,15 +292,16 @@ fn agrees_with_voro_plus_plus_cell_by_cell() {
             let tiny = 1e-5 * mean_area;
             let mut theirs: Vec<i64> = faces.iter().filter(|f| f.1 > tiny).map(|f| f.0).collect();
             let mut ours: Vec<i64> = t
+                .cells
                 .faces(i)
-                .filter(|&f| t.face_area[f] > tiny)
-                .map(|f| t.face_neighbour[f])
+                .filter(|&f| t.cells.face_area[f] > tiny)
+                .map(|f| t.cells.face_neighbour[f])
                 .collect();
             theirs.sort_unstable();
             ours.sort_unstable();
             assert_eq!(theirs, ours, "cell {i}");
             for (nb, area) in faces.iter().filter(|f| f.1 > tiny) {
-                let a = t.facet_area(i, *nb).unwrap();
+                let a = t.cells.facet_area(i, *nb).unwrap();
                 assert!(
                     (a - area).abs() <= 6e-6 * a + 1e-12 * mean_area,
                     "cell {i} face {nb}: {a} vs {area}"
