@@ -163,7 +163,10 @@ pub(crate) enum Manifold {
 /// The manifold and its loads for cells `i`, `j` at centres `xi`, `xj` with
 /// body -> world rotations `rot_i`, `rot_j`: `k_n` the normal stiffness,
 /// `d_0` the depth tolerance (m), `kept` the pair of faces of the previous
-/// step (`None` for a new contact: the best pair).
+/// step (`None` for a new contact: the best pair). In steps: the poses in
+/// each other's frames, the reference face by separating axes (with
+/// hysteresis), the incident face and its clipped polygon, the penetration
+/// integrals over it, the nodal loads, their resultant in the world frame.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn manifold(
     shapes: &CellShapes,
@@ -175,25 +178,131 @@ pub(crate) fn manifold(
     kept: Option<ContactFaces>,
     scratch: &mut Scratch,
 ) -> Manifold {
-    // Each cell's vertices in the other's body frame.
-    let rot_ij = rot_i.transpose() * *rot_j;
-    let rot_ji = rot_ij.transpose();
-    let (d_i, d_j) = (rot_i.transpose() * (xj - xi), rot_j.transpose() * (xi - xj));
-    let [j_in_i, i_in_j] = &mut scratch.other;
-    j_in_i.clear();
-    j_in_i.extend(shapes.vertices(j).iter().map(|v| rot_ij * *v + d_i));
-    i_in_j.clear();
-    i_in_j.extend(shapes.vertices(i).iter().map(|v| rot_ji * *v + d_j));
+    let rel = RelativePoses::of(shapes, (i, j), (xi, xj), (rot_i, rot_j), scratch);
+    let Some(choice) = reference_faces(shapes, (i, j), d_0, kept, scratch) else {
+        return Manifold::Separated;
+    };
+    let Some(faces) = contact_faces(shapes, (i, j), d_0, &rel, choice, scratch) else {
+        return Manifold::Empty;
+    };
+    let side = faces.reference_is_j as usize;
+    let r = faces.reference_face as usize;
+    let (reference, incident, rot_ri) = if side == 0 {
+        (i, j, rel.rot_ij)
+    } else {
+        (j, i, rel.rot_ji)
+    };
+    let (normals_r, offsets_r) = shapes.planes(reference);
+    let (n_r, h_r) = (normals_r[r], offsets_r[r]);
+    let Scratch {
+        polygon,
+        penetration: f,
+        load,
+        ..
+    } = scratch;
+    f.clear();
+    f.extend(
+        polygon
+            .iter()
+            .map(|(y, _)| (h_r - d_0 - n_r.dot(*y)).max(0.0)),
+    );
+    let (j1, j3, moment) = fan_integrals(polygon, f);
+    if !(j1 > 0.0 && j3 > 0.0) {
+        return Manifold::Empty;
+    }
+    let mu = j3 / j1;
+    let scale = k_n / (2.0 * j1);
+    let face = Face {
+        reference,
+        r,
+        n_r,
+        n_inc: rot_ri * shapes.planes(incident).0[faces.incident_face as usize],
+    };
+    nodal_loads(shapes, &face, polygon, f, (mu, scale), load);
+    let contact = Penetration {
+        k_n,
+        d_0,
+        j1,
+        mu,
+        moment,
+    };
+    let loads = resultant(
+        &rel,
+        side == 0,
+        (xi, xj),
+        (rot_i, rot_j),
+        &face,
+        &contact,
+        scratch,
+    );
+    Manifold::Contact(loads, faces)
+}
 
-    // Separating-axis test over the face normals of both cells (side 0: the
-    // faces of i, 1: those of j); the best reference face is the one of
-    // least overlap (i's faces first: ties go to i, so the choice is a
-    // function of the poses only). The kept one's overlap, if it names a
-    // face (an index out of range is no face: ignored).
+/// Each cell's vertices in the other's body frame (in `scratch.other`:
+/// `j` in `i`'s, `i` in `j`'s), and the relative rotations and offsets.
+struct RelativePoses {
+    rot_ij: DMat3,
+    rot_ji: DMat3,
+    /// `j`'s centre in `i`'s frame.
+    d_i: DVec3,
+    /// `i`'s centre in `j`'s frame.
+    d_j: DVec3,
+}
+
+impl RelativePoses {
+    fn of(
+        shapes: &CellShapes,
+        (i, j): (usize, usize),
+        (xi, xj): (DVec3, DVec3),
+        (rot_i, rot_j): (&DMat3, &DMat3),
+        scratch: &mut Scratch,
+    ) -> Self {
+        let rot_ij = rot_i.transpose() * *rot_j;
+        let rot_ji = rot_ij.transpose();
+        let (d_i, d_j) = (rot_i.transpose() * (xj - xi), rot_j.transpose() * (xi - xj));
+        let [j_in_i, i_in_j] = &mut scratch.other;
+        j_in_i.clear();
+        j_in_i.extend(shapes.vertices(j).iter().map(|v| rot_ij * *v + d_i));
+        i_in_j.clear();
+        i_in_j.extend(shapes.vertices(i).iter().map(|v| rot_ji * *v + d_j));
+        RelativePoses {
+            rot_ij,
+            rot_ji,
+            d_i,
+            d_j,
+        }
+    }
+}
+
+/// The reference faces to try, as (side, face) with side 0 the faces of
+/// `i`: the kept one (if still near the best), the best one.
+#[derive(Clone, Copy)]
+struct ReferenceChoice {
+    first: (usize, usize),
+    best: (usize, usize),
+    /// The previous step's faces, if kept.
+    kept: Option<ContactFaces>,
+}
+
+/// Separating-axis test over the face normals of both cells; `None` when
+/// a face plane separates them (beyond `d_0`). The best reference face is
+/// the one of least overlap (i's faces first: ties go to i, so the choice
+/// is a function of the poses only). Hysteresis: the kept reference face
+/// while its penetration is not clearly larger than the best one's, so
+/// that nearly equivalent faces do not take turns (U jumps at each
+/// change). A kept face index out of range is no face: ignored.
+fn reference_faces(
+    shapes: &CellShapes,
+    (i, j): (usize, usize),
+    d_0: f64,
+    kept: Option<ContactFaces>,
+    scratch: &Scratch,
+) -> Option<ReferenceChoice> {
+    let [j_in_i, i_in_j] = &scratch.other;
     let kept_reference = kept.map(|f| (f.reference_is_j as usize, f.reference_face as usize));
     let mut best = (f64::INFINITY, 0usize, 0usize);
     let mut kept_overlap = f64::INFINITY;
-    for (side, other) in [&*j_in_i, &*i_in_j].into_iter().enumerate() {
+    for (side, other) in [j_in_i, i_in_j].into_iter().enumerate() {
         let (normals, offsets) = shapes.planes([i, j][side]);
         for (k, (n, h)) in normals.iter().zip(offsets).enumerate() {
             let low = other
@@ -203,7 +312,7 @@ pub(crate) fn manifold(
             let overlap = h - low;
             // NaN poses count as separated.
             if overlap.is_nan() || overlap <= d_0 {
-                return Manifold::Separated;
+                return None;
             }
             if overlap < best.0 {
                 best = (overlap, side, k);
@@ -213,33 +322,39 @@ pub(crate) fn manifold(
             }
         }
     }
-    // Hysteresis: the kept reference face while its penetration is not
-    // clearly larger than the best one's, so that nearly equivalent faces do
-    // not take turns (U jumps at each change).
     let size = shapes.bounding_radius(i) + shapes.bounding_radius(j);
     let margin = FACE_SWITCH_RELATIVE * (best.0 - d_0) + FACE_SWITCH_ABSOLUTE * size;
     let kept = kept.filter(|_| kept_overlap - best.0 <= margin);
-    let best_reference = (best.1, best.2);
-    let first = kept.map_or(best_reference, |f| {
+    let best = (best.1, best.2);
+    let first = kept.map_or(best, |f| {
         (f.reference_is_j as usize, f.reference_face as usize)
     });
-    // The kept reference face first; if it gives no polygon (the cells slid
-    // apart along it), the best one.
-    let mut chosen = None;
-    for (side, r) in [
-        Some(first),
-        (first != best_reference).then_some(best_reference),
-    ]
-    .into_iter()
-    .flatten()
+    Some(ReferenceChoice { first, best, kept })
+}
+
+/// The kept reference face first; if it gives no polygon (the cells slid
+/// apart along it), the best one. The faces found, their polygon in
+/// `scratch.polygon`; `None`: no face gives one.
+fn contact_faces(
+    shapes: &CellShapes,
+    (i, j): (usize, usize),
+    d_0: f64,
+    rel: &RelativePoses,
+    choice: ReferenceChoice,
+    scratch: &mut Scratch,
+) -> Option<ContactFaces> {
+    let ReferenceChoice { first, best, kept } = choice;
+    for (side, r) in [Some(first), (first != best).then_some(best)]
+        .into_iter()
+        .flatten()
     {
         let kept_incident = kept
             .filter(|f| (f.reference_is_j as usize, f.reference_face as usize) == (side, r))
             .map(|f| f.incident_face as usize);
         let (reference, incident, rot_ri) = if side == 0 {
-            (i, j, rot_ij)
+            (i, j, rel.rot_ij)
         } else {
-            (j, i, rot_ji)
+            (j, i, rel.rot_ji)
         };
         let Scratch {
             other,
@@ -256,42 +371,23 @@ pub(crate) fn manifold(
             kept_incident,
             (polygon, clipped),
         ) {
-            chosen = Some((side, r, face));
-            break;
+            return Some(ContactFaces {
+                reference_is_j: side == 1,
+                reference_face: r as u32,
+                incident_face: face as u32,
+            });
         }
     }
-    let Some((side, r, face)) = chosen else {
-        return Manifold::Empty;
-    };
-    let faces = ContactFaces {
-        reference_is_j: side == 1,
-        reference_face: r as u32,
-        incident_face: face as u32,
-    };
-    let reference_is_i = side == 0;
-    let (reference, incident, rot_ri) = if reference_is_i {
-        (i, j, rot_ij)
-    } else {
-        (j, i, rot_ji)
-    };
-    let (normals_r, offsets_r) = shapes.planes(reference);
-    let (n_r, h_r) = (normals_r[r], offsets_r[r]);
-    let n_inc = rot_ri * shapes.planes(incident).0[face];
-    let polygon = &scratch.polygon;
-    let np = polygon.len();
+    None
+}
 
-    // Penetrations and the integrals J_1, J_3 and int f y dA over a fan of
-    // triangles (exact for the linear f of a planar face).
-    let f = &mut scratch.penetration;
-    f.clear();
-    f.extend(
-        polygon
-            .iter()
-            .map(|(y, _)| (h_r - d_0 - n_r.dot(*y)).max(0.0)),
-    );
+/// The penetration integrals `J_1 = int f dA`, `J_3 = int f^3 dA` and
+/// `int f y dA` over a fan of triangles of the polygon (exact for the
+/// linear `f` of a planar face).
+fn fan_integrals(polygon: &Polygon, f: &[f64]) -> (f64, f64, DVec3) {
     let y0 = polygon[0].0;
     let (mut j1, mut j3, mut moment) = (0.0, 0.0, DVec3::ZERO);
-    for t in 1..np - 1 {
+    for t in 1..polygon.len() - 1 {
         let (ya, yb) = (polygon[t].0, polygon[t + 1].0);
         let area = 0.5 * (ya - y0).cross(yb - y0).length();
         let (a, b, c) = (f[0], f[t], f[t + 1]);
@@ -306,14 +402,43 @@ pub(crate) fn manifold(
                 + a * b * c);
         moment += area / 12.0 * (a * y0 + b * ya + c * yb + (a + b + c) * (y0 + ya + yb));
     }
-    if !(j1 > 0.0 && j3 > 0.0) {
-        return Manifold::Empty;
-    }
-    let mu = j3 / j1;
-    let scale = k_n / (2.0 * j1);
+    (j1, j3, moment)
+}
 
-    // Nodal loads on I: the pressure (3 f^2 - mu) over each fan triangle...
-    let load = &mut scratch.load;
+/// The reference face of a contact, in the reference cell's frame.
+struct Face {
+    reference: usize,
+    r: usize,
+    /// Its outward normal.
+    n_r: DVec3,
+    /// The incident face's outward normal.
+    n_inc: DVec3,
+}
+
+/// The penetration's integrals and the contact's constants.
+struct Penetration {
+    k_n: f64,
+    d_0: f64,
+    j1: f64,
+    mu: f64,
+    moment: DVec3,
+}
+
+/// Nodal loads on the incident cell at the polygon's vertices (reference
+/// frame, in `load`): the pressure `(3 f^2 - mu)` over each fan triangle,
+/// and the line loads `f (f^2 - mu) m_s` along the segments cut by the
+/// face planes `s` of the reference cell.
+fn nodal_loads(
+    shapes: &CellShapes,
+    face: &Face,
+    polygon: &Polygon,
+    f: &[f64],
+    (mu, scale): (f64, f64),
+    load: &mut Vec<DVec3>,
+) {
+    let np = polygon.len();
+    let y0 = polygon[0].0;
+    let n_r = face.n_r;
     load.clear();
     load.resize(np, DVec3::ZERO);
     for t in 1..np - 1 {
@@ -327,8 +452,7 @@ pub(crate) fn manifold(
             load[idx[k]] += (scale * (3.0 * f2 - mu * area / 3.0)) * n_r;
         }
     }
-    // ... and the line loads f (f^2 - mu) m_s along the segments cut by the
-    // face planes s of R.
+    let normals_r = shapes.planes(face.reference).0;
     for k in 0..np {
         let label = polygon[k].1;
         if label == INCIDENT_EDGE || label == ZERO_PENETRATION {
@@ -337,11 +461,11 @@ pub(crate) fn manifold(
         let l = (k + 1) % np;
         let length = (polygon[l].0 - polygon[k].0).length();
         let m = if label >= SIDE {
-            shapes.face_sides(reference, r).0[(label - SIDE) as usize]
+            shapes.face_sides(face.reference, face.r).0[(label - SIDE) as usize]
         } else {
             normals_r[label as usize]
         };
-        let grad = (m - m.dot(n_inc) * n_inc).length();
+        let grad = (m - m.dot(face.n_inc) * face.n_inc).length();
         if !(length > 0.0 && grad > 1e-12) {
             continue;
         }
@@ -355,9 +479,22 @@ pub(crate) fn manifold(
         load[k] += (c * end(a, b)) * m;
         load[l] += (c * end(b, a)) * m;
     }
+}
 
-    // Resultant and moments (R's frame), then world.
-    let x_inc = if reference_is_i { d_i } else { d_j };
+/// The resultant of the nodal loads and its moments (reference frame),
+/// then in the world frame as the loads on `i` and `j`.
+fn resultant(
+    rel: &RelativePoses,
+    reference_is_i: bool,
+    (xi, xj): (DVec3, DVec3),
+    (rot_i, rot_j): (&DMat3, &DMat3),
+    face: &Face,
+    c: &Penetration,
+    scratch: &Scratch,
+) -> NormalLoads {
+    let (polygon, f, load) = (&scratch.polygon, &scratch.penetration, &scratch.load);
+    let n_r = face.n_r;
+    let x_inc = if reference_is_i { rel.d_i } else { rel.d_j };
     let (mut force, mut torque_inc, mut torque_ref) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
     for ((y, _), p) in polygon.iter().zip(load.iter()) {
         force += *p;
@@ -370,12 +507,13 @@ pub(crate) fn manifold(
         (rot_j, xj)
     };
     let normal_force = force.dot(n_r).max(0.0);
-    let depth = f.iter().copied().fold(0.0, f64::max) + d_0;
-    let point = x_r + *rot_r * (moment / j1);
+    let depth = f.iter().copied().fold(0.0, f64::max) + c.d_0;
+    let point = x_r + *rot_r * (c.moment / c.j1);
     let (force, torque_inc, torque_ref) =
         (*rot_r * force, *rot_r * torque_inc, *rot_r * torque_ref);
     let n_world = *rot_r * n_r;
-    let loads = if reference_is_i {
+    let np = polygon.len() as u32;
+    if reference_is_i {
         NormalLoads {
             point,
             normal: n_world,
@@ -384,8 +522,8 @@ pub(crate) fn manifold(
             force_j: force,
             torque_i: torque_ref,
             torque_j: torque_inc,
-            energy: 0.5 * k_n * mu,
-            points: np as u32,
+            energy: 0.5 * c.k_n * c.mu,
+            points: np,
         }
     } else {
         NormalLoads {
@@ -396,11 +534,10 @@ pub(crate) fn manifold(
             force_j: -force,
             torque_i: torque_inc,
             torque_j: torque_ref,
-            energy: 0.5 * k_n * mu,
-            points: np as u32,
+            energy: 0.5 * c.k_n * c.mu,
+            points: np,
         }
-    };
-    Manifold::Contact(loads, faces)
+    }
 }
 
 /// The incident face of cell `incident` against reference face `r` of cell

@@ -985,7 +985,9 @@ pub fn porosity(centre: &[DVec3], radius: &[f64], pairs: &[[u32; 2]], lo: DVec3,
 }
 
 /// Packs `spec.elements` spheres in the box `[box_min, box_max]` (MODEL.md
-/// 1.1; method in the module documentation). Deterministic for `spec.seed`,
+/// 1.1; method in the module documentation): insertion, compaction to the
+/// target coordination, relaxation to the target interpenetration, then
+/// the similarity transform onto the box. Deterministic for `spec.seed`,
 /// independent of the rayon thread count.
 pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packing, GeometryError> {
     let n = spec.elements;
@@ -994,11 +996,47 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
             "need at least 2 spheres (got {n})"
         )));
     }
-    let size = box_max - box_min;
+    let (mut sim, unit_scale) = inserted(spec, box_max - box_min);
+    let mut log = Vec::new();
+    let compaction_steps = compact(&mut sim, spec, &mut log)?;
+    // Bonds: the overlapping pairs of the accepted state.
+    let disp2 = sim.forces().disp2;
+    if sim.list_stale(disp2) {
+        sim.rebuild();
+    }
+    let bonds = sim.contact_pairs();
+    let coordination = 2.0 * bonds.len() as f64 / n as f64;
+    let (relaxation_steps, relaxation_iterations) = relax(&mut sim, spec, &bonds, &mut log)?;
+    let stats = InterpenetrationStats::of(&sim.bond_overlaps(&bonds));
+    let (centre, radius) = onto_box(&sim, unit_scale, box_min, box_max);
+    let mean_radius = radius.iter().sum::<f64>() / n as f64;
+    let contacts_now = sim_contact_pairs_scaled(&centre, &radius, &sim);
+    let porosity = porosity(&centre, &radius, &contacts_now, box_min, box_max);
+    Ok(Packing {
+        centre,
+        radius,
+        bonds,
+        box_min,
+        box_max,
+        coordination,
+        interpenetration: stats,
+        porosity,
+        mean_radius,
+        compaction_steps,
+        relaxation_steps,
+        relaxation_iterations,
+        log,
+    })
+}
+
+/// The spheres inserted at random (seeded) in a box of the specimen's
+/// aspect ratio that holds the nominal spheres at `PHI_REF`, in Morton
+/// order, and the scale of that box over the specimen's.
+fn inserted(spec: &PackingSpec, size: DVec3) -> (Sim, f64) {
+    let n = spec.elements;
     let s = spec.radius_spread;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let r0_raw: Vec<f64> = (0..n).map(|_| 1.0 - s + 2.0 * s * unit(&mut rng)).collect();
-    // Box of the specimen's aspect ratio holding the nominal spheres at PHI_REF.
     let mean_r3 = 1.0 + s * s;
     let v_box = n as f64 * 4.0 / 3.0 * std::f64::consts::PI * mean_r3 / PHI_REF;
     let unit_scale = (v_box / (size.x * size.y * size.z)).cbrt();
@@ -1009,7 +1047,6 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
     let pos: Vec<DVec3> = perm.iter().map(|&k| pos_raw[k]).collect();
     let r0: Vec<f64> = perm.iter().map(|&k| r0_raw[k]).collect();
     let r0_max = r0.iter().cloned().fold(0.0, f64::max);
-
     let mut sim = Sim {
         l,
         r0,
@@ -1026,15 +1063,23 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
         tether: Vec::new(),
     };
     sim.rebuild();
+    (sim, unit_scale)
+}
 
-    // --- Compaction: search the scale at which Z(equilibrium) = target. ---
+/// Compaction: searches the scale at which the coordination of the
+/// equilibrium is the target; the closest state if none is within the
+/// tolerance (refused beyond 0.1). Returns the minimiser's iterations.
+fn compact(
+    sim: &mut Sim,
+    spec: &PackingSpec,
+    log: &mut Vec<PackingStep>,
+) -> Result<usize, GeometryError> {
+    let n = spec.elements;
     let target_z = spec.coordination;
     let tol_z = COORDINATION_TOL.max(1.0 / n as f64);
-    let mut log = Vec::new();
     let mut compaction_steps = 0usize;
     let mut search = ScaleSearch::new(target_z, 0.004, 0.7, 0.008);
     let mut best: Option<(f64, f64, Vec<DVec3>)> = None;
-    let mut accepted = false;
     for _ in 0..MAX_EVAL {
         let r = sim.minimise();
         compaction_steps += r.iterations;
@@ -1050,49 +1095,46 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
             best = Some((sim.scale, z, sim.pos.clone()));
         }
         if err <= tol_z {
-            accepted = true;
-            break;
+            return Ok(compaction_steps);
         }
         let next = search.next(sim.scale, z);
         sim.set_scale(next);
     }
-    if !accepted {
-        let (bs, bz, bpos) = best.expect("at least one evaluation");
-        if (bz - target_z).abs() > 0.1 {
-            return Err(GeometryError::Packing(format!(
-                "mean coordination {target_z} not reached with {n} spheres: closest equilibrium has {bz:.4}"
-            )));
-        }
-        sim.set_scale(bs);
-        sim.pos = bpos;
-        let r = sim.minimise();
-        compaction_steps += r.iterations;
+    let (bs, bz, bpos) = best.expect("at least one evaluation");
+    if (bz - target_z).abs() > 0.1 {
+        return Err(GeometryError::Packing(format!(
+            "mean coordination {target_z} not reached with {n} spheres: closest equilibrium has {bz:.4}"
+        )));
     }
-    // Bonds: the overlapping pairs of the accepted state.
-    let disp2 = sim.forces().disp2;
-    if sim.list_stale(disp2) {
-        sim.rebuild();
-    }
-    let bonds = sim.contact_pairs();
-    let coordination = 2.0 * bonds.len() as f64 / n as f64;
+    sim.set_scale(bs);
+    sim.pos = bpos;
+    let r = sim.minimise();
+    Ok(compaction_steps + r.iterations)
+}
 
-    // --- Relaxation (see the module documentation). ---
+/// Relaxation to the target interpenetration (module documentation):
+/// returns its steps and its damped-dynamics iterations.
+fn relax(
+    sim: &mut Sim,
+    spec: &PackingSpec,
+    bonds: &[[u32; 2]],
+    log: &mut Vec<PackingStep>,
+) -> Result<(usize, usize), GeometryError> {
     let target_m = spec.interpenetration;
-    let mut relaxation_steps = 0usize;
-    let mut relaxation_iterations = 0usize;
     match spec.relaxation {
         Relaxation::UniformShrink => {
             // The radii shrink uniformly (by similarity, the walls move
             // outward and carry the centres along) until the mean relative
             // interpenetration of the bonds is <= target.
-            let (m0, _) = sim.interpenetration(&bonds);
+            let mut relaxation_steps = 0usize;
+            let (m0, _) = sim.interpenetration(bonds);
             if m0 > target_m {
                 // mean(1 - d / (s S0)) = target  <=>  s = mean(d / S0) / (1 - target).
-                let mean_ratio = sim.mean_distance_ratio(&bonds);
+                let mean_ratio = sim.mean_distance_ratio(bonds);
                 let mut s_new = mean_ratio / (1.0 - target_m);
                 sim.set_scale(s_new);
                 // Rounding: step down until the mean is at or below the target.
-                while sim.interpenetration(&bonds).0 > target_m {
+                while sim.interpenetration(bonds).0 > target_m {
                     s_new *= 1.0 - 1e-15;
                     sim.set_scale(s_new);
                     relaxation_steps += 1;
@@ -1100,22 +1142,21 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
                 log.push(PackingStep {
                     stage: Stage::Relaxation,
                     scale: sim.scale,
-                    value: sim.interpenetration(&bonds).0,
+                    value: sim.interpenetration(bonds).0,
                     iterations: relaxation_steps,
                 });
             }
+            Ok((relaxation_steps, 0))
         }
-        Relaxation::Dynamic => {
-            let (steps, iterations) = relax_dynamic(&mut sim, &bonds, target_m, &mut log)?;
-            relaxation_steps = steps;
-            relaxation_iterations = iterations;
-        }
+        Relaxation::Dynamic => relax_dynamic(sim, bonds, target_m, log),
     }
-    let stats = InterpenetrationStats::of(&sim.bond_overlaps(&bonds));
+}
 
-    // --- Similarity transform onto the specimen box: the bounding box of the
-    // sphere surfaces is centred in the box and scaled to fit it exactly
-    // along its tightest axis (so every centre is inside the box). ---
+/// Similarity transform onto the specimen box: the bounding box of the
+/// sphere surfaces is centred in the box and scaled to fit it exactly
+/// along its tightest axis (so every centre is inside the box). The
+/// centres and radii there.
+fn onto_box(sim: &Sim, unit_scale: f64, box_min: DVec3, box_max: DVec3) -> (Vec<DVec3>, Vec<f64>) {
     let (blo, bhi) = sim.pos.iter().zip(&sim.r0).fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), (p, r0)| {
@@ -1136,24 +1177,7 @@ pub fn pack(spec: &PackingSpec, box_min: DVec3, box_max: DVec3) -> Result<Packin
         })
         .collect();
     let radius: Vec<f64> = sim.r0.iter().map(|r| r * sim.scale * lambda * f).collect();
-    let mean_radius = radius.iter().sum::<f64>() / n as f64;
-    let contacts_now = sim_contact_pairs_scaled(&centre, &radius, &sim);
-    let porosity = porosity(&centre, &radius, &contacts_now, box_min, box_max);
-    Ok(Packing {
-        centre,
-        radius,
-        bonds,
-        box_min,
-        box_max,
-        coordination,
-        interpenetration: stats,
-        porosity,
-        mean_radius,
-        compaction_steps,
-        relaxation_steps,
-        relaxation_iterations,
-        log,
-    })
+    (centre, radius)
 }
 
 /// Overlapping pairs of the final packing (for the porosity), from the neighbour list.

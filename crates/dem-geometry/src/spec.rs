@@ -252,6 +252,16 @@ impl SpecimenSpec {
     /// (prefixed by `path`, e.g. `"specimen"`) and the reason. Empty when valid.
     pub fn validate(&self, path: &str) -> Vec<InputError> {
         let mut errors = Vec::new();
+        let domain_ok = self.domain_errors(path, &mut errors);
+        self.packing_errors(path, &mut errors);
+        self.sets_errors(path, domain_ok, &mut errors);
+        errors.extend(self.edits.validate(&join_path(path, "edits")));
+        errors
+    }
+
+    /// The problems of `domain`; true when it has none (the sets' checks
+    /// need its size).
+    fn domain_errors(&self, path: &str, errors: &mut Vec<InputError>) -> bool {
         let dpath = join_path(path, "domain");
         let mut push = |field: &str, reason: String| {
             errors.push(InputError::new(field.to_string(), reason));
@@ -317,6 +327,14 @@ impl SpecimenSpec {
             }
         }
 
+        domain_ok
+    }
+
+    /// The problems of `packing`.
+    fn packing_errors(&self, path: &str, errors: &mut Vec<InputError>) {
+        let mut push = |field: &str, reason: String| {
+            errors.push(InputError::new(field.to_string(), reason));
+        };
         let ppath = join_path(path, "packing");
         let p = &self.packing;
         if p.elements < MIN_ELEMENTS || p.elements > MAX_ELEMENTS {
@@ -352,7 +370,16 @@ impl SpecimenSpec {
                 ),
             );
         }
+    }
 
+    /// The problems of `sets`; those that need the domain's size only when
+    /// it is valid.
+    fn sets_errors(&self, path: &str, domain_ok: bool, errors: &mut Vec<InputError>) {
+        let mut push = |field: &str, reason: String| {
+            errors.push(InputError::new(field.to_string(), reason));
+        };
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let p = &self.packing;
         let spath = join_path(path, "sets");
         let s = &self.sets;
         if !positive(s.platen_layer) {
@@ -414,7 +441,5 @@ impl SpecimenSpec {
                 }
             }
         }
-        errors.extend(self.edits.validate(&join_path(path, "edits")));
-        errors
     }
 }

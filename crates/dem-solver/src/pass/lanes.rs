@@ -376,6 +376,184 @@ mod tests {
         b
     }
 
+    const N_EL: usize = 16;
+
+    /// A ring of elements with two bonds each, random loads, masses,
+    /// inertias, gauge roles and contact loads.
+    struct Fixture {
+        adj: Adjacency,
+        loads: Vec<BondLoads>,
+        mass: Vec<f64>,
+        inv_mass: Vec<f64>,
+        inv_inertia: Vec<DVec3>,
+        role: Vec<u8>,
+        contact_f: Vec<DVec3>,
+        contact_t: Vec<DVec3>,
+    }
+
+    impl Fixture {
+        fn new(rng: &mut Rng) -> Self {
+            let q0 = DQuat::IDENTITY;
+            let section = dem_beam::BeamSection::circular(30e9, 0.2, 1e-3, 1e-2);
+            let bonds: Vec<BondConst> = (0..N_EL as u32)
+                .flat_map(|i| [(i, (i + 1) % N_EL as u32), (i, (i + 5) % N_EL as u32)])
+                .map(|(i, j)| {
+                    let anchors = dem_beam::BondAnchors::new(DVec3::ZERO, q0, DVec3::X, q0);
+                    BondConst::new(i, j, anchors, &section, 1e-3, section.area)
+                })
+                .collect();
+            let adj = Adjacency::build(N_EL, &bonds);
+            let mut loads: Vec<_> = bonds
+                .iter()
+                .map(|_| BondLoads::new(rng.vec(3.0), rng.vec(1e-3), rng.vec(1e-3)))
+                .collect();
+            loads.push(BondLoads::default());
+            let mass: Vec<f64> = (0..N_EL).map(|_| 1e-3 * (1.5 + rng.next())).collect();
+            let inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
+            let inv_inertia: Vec<DVec3> = (0..N_EL)
+                .map(|_| DVec3::splat(1e8) + rng.vec(5e7))
+                .collect();
+            // Every gauge flag somewhere, no platen.
+            let role: Vec<u8> = (0..N_EL).map(|e| (4u8 << (e % 6)) & !0b11).collect();
+            let contact_f: Vec<DVec3> = (0..N_EL).map(|_| rng.vec(0.5)).collect();
+            let contact_t: Vec<DVec3> = (0..N_EL).map(|_| rng.vec(1e-4)).collect();
+            Fixture {
+                adj,
+                loads,
+                mass,
+                inv_mass,
+                inv_inertia,
+                role,
+                contact_f,
+                contact_t,
+            }
+        }
+
+        fn consts(&self) -> ElementConsts<'_> {
+            ElementConsts {
+                mass: &self.mass,
+                inv_mass: &self.inv_mass,
+                inv_inertia: &self.inv_inertia,
+                role: &self.role,
+            }
+        }
+
+        /// The scalar update of element `e` of `s`.
+        fn scalar_update(
+            &self,
+            ctx: &Ctx,
+            contact: bool,
+            s: &mut State,
+            e: usize,
+            st: &mut ElementStats,
+        ) {
+            let mut slot = ElementSlot {
+                x: &mut s.x[e],
+                v: &mut s.v[e],
+                q: &mut s.q[e],
+                r: &mut s.r[e],
+                l: &mut s.l[e],
+                f: &mut s.f[e],
+                t: &mut s.t[e],
+            };
+            update_element(
+                ctx,
+                e,
+                (self.mass[e], self.inv_mass[e]),
+                self.inv_inertia[e],
+                self.role[e],
+                &self.adj,
+                &self.loads[..],
+                contact.then(|| (self.contact_f[e], self.contact_t[e])),
+                &mut slot,
+                st,
+            );
+        }
+
+        /// The lanes' update of every group of `s` (the scalar code for a
+        /// group the lanes leave, which only the spun group 2 may).
+        fn lane_update(&self, ctx: &Ctx, contact: bool, spin: bool, s: &mut State) -> ElementStats {
+            let init = s.clone();
+            let extra = contact.then_some((&self.contact_f[..], &self.contact_t[..]));
+            let mut st = ElementStats::empty();
+            for g in 0..N_EL / T::N {
+                let e = g * T::N;
+                let n = e..e + T::N;
+                let done = update_free(
+                    ctx,
+                    e,
+                    &self.consts(),
+                    &self.adj,
+                    &self.loads[..],
+                    extra,
+                    FreeSlots {
+                        x: &mut s.x[n.clone()],
+                        v: &mut s.v[n.clone()],
+                        q: &mut s.q[n.clone()],
+                        r: &mut s.r[n.clone()],
+                        l: &mut s.l[n.clone()],
+                        f: &mut s.f[n.clone()],
+                        t: &mut s.t[n.clone()],
+                    },
+                    &mut st,
+                );
+                let spun = spin && g == 2;
+                assert_eq!(done, !spun, "group {g}: lanes unless spun");
+                if spun {
+                    // Nothing written: the scalar code's turn.
+                    assert_eq!(bits(&s.x[n.clone()]), bits(&init.x[n.clone()]));
+                    assert_eq!(bits(&s.f[n.clone()]), bits(&init.f[n.clone()]));
+                    for k in n {
+                        self.scalar_update(ctx, contact, s, k, &mut st);
+                    }
+                }
+            }
+            st
+        }
+    }
+
+    /// A random state of the ring, some velocity components exactly zero
+    /// (the damping's sign).
+    fn random_state(rng: &mut Rng) -> State {
+        let q: Vec<DQuat> = (0..N_EL)
+            .map(|_| DQuat::from_scaled_axis(rng.vec(2.0)))
+            .collect();
+        State {
+            x: (0..N_EL).map(|_| rng.vec(0.05)).collect(),
+            v: (0..N_EL)
+                .map(|e| rng.vec(1e-3) * DVec3::new(1.0, (e % 3) as f64, 1.0))
+                .collect(),
+            r: q.iter().map(|q| DMat3::from_quat(*q)).collect(),
+            q,
+            l: (0..N_EL).map(|_| rng.vec(3e-5)).collect(),
+            f: (0..N_EL).map(|_| rng.vec(1.0)).collect(),
+            t: (0..N_EL).map(|_| rng.vec(1e-3)).collect(),
+        }
+    }
+
+    fn quat_bits(s: &State) -> Vec<[u64; 4]> {
+        s.q.iter().map(|q| q.to_array().map(f64::to_bits)).collect()
+    }
+
+    /// The same state bit for bit, moved from `init` (the comparison is
+    /// not of two untouched copies).
+    fn assert_same_moved_state(lanes: &State, scalar: &State, init: &State, case: &str) {
+        assert_eq!(bits(&lanes.x), bits(&scalar.x), "x, {case}");
+        assert_eq!(bits(&lanes.v), bits(&scalar.v), "v, {case}");
+        assert_eq!(bits(&lanes.l), bits(&scalar.l), "l, {case}");
+        assert_eq!(bits(&lanes.f), bits(&scalar.f), "f, {case}");
+        assert_eq!(bits(&lanes.t), bits(&scalar.t), "t, {case}");
+        assert_eq!(quat_bits(lanes), quat_bits(scalar), "q, {case}");
+        let rb = |s: &State| {
+            s.r.iter()
+                .map(|r| r.to_cols_array().map(f64::to_bits))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(rb(lanes), rb(scalar), "r, {case}");
+        assert_ne!(bits(&lanes.x), bits(&init.x), "{case}");
+        assert_ne!(quat_bits(lanes), quat_bits(init), "{case}");
+    }
+
     /// Every lane of [`update_free`] against the scalar `update_element`,
     /// bit for bit (state and statistics), for each damping, with and
     /// without the completing half kick and contact loads; and a lane
@@ -383,55 +561,8 @@ mod tests {
     /// code.
     #[test]
     fn lanes_are_the_scalar_update_bit_for_bit() {
-        const N_EL: usize = 16;
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-        let q0 = DQuat::IDENTITY;
-        let section = dem_beam::BeamSection::circular(30e9, 0.2, 1e-3, 1e-2);
-        let bonds: Vec<BondConst> = (0..N_EL as u32)
-            .flat_map(|i| [(i, (i + 1) % N_EL as u32), (i, (i + 5) % N_EL as u32)])
-            .map(|(i, j)| {
-                let anchors = dem_beam::BondAnchors::new(DVec3::ZERO, q0, DVec3::X, q0);
-                BondConst::new(i, j, anchors, &section, 1e-3, section.area)
-            })
-            .collect();
-        let adj = Adjacency::build(N_EL, &bonds);
-        let mut loads: Vec<_> = bonds
-            .iter()
-            .map(|_| BondLoads::new(rng.vec(3.0), rng.vec(1e-3), rng.vec(1e-3)))
-            .collect();
-        loads.push(BondLoads::default());
-        let mass: Vec<f64> = (0..N_EL).map(|_| 1e-3 * (1.5 + rng.next())).collect();
-        let inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
-        let inv_inertia: Vec<DVec3> = (0..N_EL)
-            .map(|_| DVec3::splat(1e8) + rng.vec(5e7))
-            .collect();
-        // Every gauge flag somewhere, no platen.
-        let role: Vec<u8> = (0..N_EL).map(|e| (4u8 << (e % 6)) & !0b11).collect();
-        let contact_f: Vec<DVec3> = (0..N_EL).map(|_| rng.vec(0.5)).collect();
-        let contact_t: Vec<DVec3> = (0..N_EL).map(|_| rng.vec(1e-4)).collect();
-        let state = |rng: &mut Rng| {
-            let q: Vec<DQuat> = (0..N_EL)
-                .map(|_| DQuat::from_scaled_axis(rng.vec(2.0)))
-                .collect();
-            State {
-                x: (0..N_EL).map(|_| rng.vec(0.05)).collect(),
-                // Some components exactly zero (the damping's sign).
-                v: (0..N_EL)
-                    .map(|e| rng.vec(1e-3) * DVec3::new(1.0, (e % 3) as f64, 1.0))
-                    .collect(),
-                r: q.iter().map(|q| DMat3::from_quat(*q)).collect(),
-                q,
-                l: (0..N_EL).map(|_| rng.vec(3e-5)).collect(),
-                f: (0..N_EL).map(|_| rng.vec(1.0)).collect(),
-                t: (0..N_EL).map(|_| rng.vec(1e-3)).collect(),
-            }
-        };
-        let consts = ElementConsts {
-            mass: &mass,
-            inv_mass: &inv_mass,
-            inv_inertia: &inv_inertia,
-            role: &role,
-        };
+        let fx = Fixture::new(&mut rng);
         let dampings = [
             Damping::None,
             Damping::Local { coefficient: 0.7 },
@@ -452,105 +583,22 @@ mod tests {
                                 complete_kick,
                             },
                         };
-                        let mut init = state(&mut rng);
+                        let mut init = random_state(&mut rng);
                         if spin {
                             // |l / I dt / 2| ~ 1e-2 * 1e8 * 5e-8: past the series (1e-3).
                             init.l[2 * T::N + 1] = DVec3::new(0.0, 1e-2, 0.0);
                         }
-                        let extra = contact.then_some((&contact_f[..], &contact_t[..]));
-                        // The scalar update of element `e` of `s`.
-                        let scalar_update = |s: &mut State, e: usize, st: &mut ElementStats| {
-                            let mut slot = ElementSlot {
-                                x: &mut s.x[e],
-                                v: &mut s.v[e],
-                                q: &mut s.q[e],
-                                r: &mut s.r[e],
-                                l: &mut s.l[e],
-                                f: &mut s.f[e],
-                                t: &mut s.t[e],
-                            };
-                            update_element(
-                                &ctx,
-                                e,
-                                (mass[e], inv_mass[e]),
-                                inv_inertia[e],
-                                role[e],
-                                &adj,
-                                &loads[..],
-                                extra.map(|(f, t)| (f[e], t[e])),
-                                &mut slot,
-                                st,
-                            );
-                        };
                         let mut scalar = init.clone();
                         let mut st_scalar = ElementStats::empty();
                         for e in 0..N_EL {
-                            scalar_update(&mut scalar, e, &mut st_scalar);
+                            fx.scalar_update(&ctx, contact, &mut scalar, e, &mut st_scalar);
                         }
                         let mut lanes = init.clone();
-                        let mut st_lanes = ElementStats::empty();
-                        for g in 0..N_EL / T::N {
-                            let e = g * T::N;
-                            let n = e..e + T::N;
-                            let done = update_free(
-                                &ctx,
-                                e,
-                                &consts,
-                                &adj,
-                                &loads[..],
-                                extra,
-                                FreeSlots {
-                                    x: &mut lanes.x[n.clone()],
-                                    v: &mut lanes.v[n.clone()],
-                                    q: &mut lanes.q[n.clone()],
-                                    r: &mut lanes.r[n.clone()],
-                                    l: &mut lanes.l[n.clone()],
-                                    f: &mut lanes.f[n.clone()],
-                                    t: &mut lanes.t[n.clone()],
-                                },
-                                &mut st_lanes,
-                            );
-                            let spun = spin && g == 2;
-                            assert_eq!(done, !spun, "group {g}: lanes unless spun");
-                            if spun {
-                                // Nothing written: the scalar code's turn.
-                                assert_eq!(bits(&lanes.x[n.clone()]), bits(&init.x[n.clone()]));
-                                assert_eq!(bits(&lanes.f[n.clone()]), bits(&init.f[n.clone()]));
-                                for k in n {
-                                    scalar_update(&mut lanes, k, &mut st_lanes);
-                                }
-                            }
-                        }
+                        let st_lanes = fx.lane_update(&ctx, contact, spin, &mut lanes);
                         let case =
                             format!("{damping:?} complete {complete_kick} contact {contact}");
-                        assert_eq!(bits(&lanes.x), bits(&scalar.x), "x, {case}");
-                        assert_eq!(bits(&lanes.v), bits(&scalar.v), "v, {case}");
-                        assert_eq!(bits(&lanes.l), bits(&scalar.l), "l, {case}");
-                        assert_eq!(bits(&lanes.f), bits(&scalar.f), "f, {case}");
-                        assert_eq!(bits(&lanes.t), bits(&scalar.t), "t, {case}");
-                        let qb = |s: &State| {
-                            s.q.iter()
-                                .map(|q| q.to_array().map(f64::to_bits))
-                                .collect::<Vec<_>>()
-                        };
-                        assert_eq!(qb(&lanes), qb(&scalar), "q, {case}");
-                        let rb = |s: &State| {
-                            s.r.iter()
-                                .map(|r| r.to_cols_array().map(f64::to_bits))
-                                .collect::<Vec<_>>()
-                        };
-                        assert_eq!(rb(&lanes), rb(&scalar), "r, {case}");
+                        assert_same_moved_state(&lanes, &scalar, &init, &case);
                         assert_eq!(stat_bits(&st_lanes), stat_bits(&st_scalar), "stats, {case}");
-                        // The state moved (the comparison is not of two
-                        // untouched copies).
-                        assert_ne!(bits(&lanes.x), bits(&init.x), "{case}");
-                        assert_ne!(
-                            qb(&lanes),
-                            init.q
-                                .iter()
-                                .map(|q| q.to_array().map(f64::to_bits))
-                                .collect::<Vec<_>>()
-                        );
                         checked += 1;
                     }
                 }
