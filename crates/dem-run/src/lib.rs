@@ -8,6 +8,7 @@
 #![deny(missing_docs)]
 
 pub mod app;
+pub mod batch;
 pub mod case;
 pub mod checkpoint;
 pub mod cpu;
