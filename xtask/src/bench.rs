@@ -12,7 +12,7 @@
 //!   bit-identity and the memory per element and per bond.
 //! * `--million`: the same at 1,000,000 elements (a few steps).
 //! * Cyclic table (`--cyclic`, or `--quick` at the small size): the paper's
-//!   cyclic case run through dem-run in each solver mode, with its run time
+//!   cyclic case run in-process (`dem_run::batch`) in each solver mode, with its run time
 //!   and its error against a reference (explicit, time-step safety and
 //!   loading rate halved), kept under `<target>/bench/cyclic/*/reference`
 //!   and reused while its case is unchanged.
@@ -32,11 +32,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+use dem_run::batch::{Batch, Run, capped, stored_run};
+use dem_run::case::Case;
 
 use crate::analysis::sig;
-use crate::report::{Verdict, table};
-use crate::runner::{Env, Run, Runner, num, remove, set};
+use crate::report::{Verdict, percent, table};
+use crate::runner::Env;
+use crate::step_bench_lines::{ConfigLine, Line, MemoryLine, Preparation, SpecimenLine};
 use crate::sweep;
 
 /// `cargo xtask bench`.
@@ -73,7 +77,7 @@ pub struct BenchArgs {
     /// Write or update these sections of a Markdown report (e.g. docs/performance.md).
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Do not build step_bench and dem-run first.
+    /// Do not build step_bench first.
     #[arg(long)]
     no_build: bool,
 }
@@ -210,50 +214,60 @@ fn build(root: &Path, args: &[&str]) -> Result<(), String> {
 /// What one size measured.
 struct Size {
     requested: usize,
-    elements: f64,
-    bonds: f64,
-    /// `{"specimen": ...}` line.
-    specimen: Value,
+    /// The `specimen` line (absent when `step_bench` printed none).
+    specimen: Option<SpecimenLine>,
     /// Whether this run prepared the specimen.
     prepared_now: bool,
     /// One line per (scene, threads).
-    configs: Vec<Value>,
-    identical: Value,
-    memory: Value,
+    configs: Vec<ConfigLine>,
+    identical: BTreeMap<String, bool>,
+    memory: Option<MemoryLine>,
     wall_s: f64,
 }
 
 /// The `step_bench` line of one (scene, threads) configuration.
-fn config_line<'a>(lines: &'a [Value], scene: &str, threads: u64) -> Option<&'a Value> {
+fn config_line<'a>(lines: &'a [ConfigLine], scene: &str, threads: usize) -> Option<&'a ConfigLine> {
     lines
         .iter()
-        .find(|c| c["scene"] == scene && c["threads"].as_u64() == Some(threads))
+        .find(|c| c.scene == scene && c.threads == threads)
 }
 
 /// A figure of that line (NaN without it).
-fn config_ns(lines: &[Value], scene: &str, threads: u64, key: &str) -> f64 {
-    config_line(lines, scene, threads)
-        .and_then(|c| c[key].as_f64())
-        .unwrap_or(f64::NAN)
+fn config_ns(lines: &[ConfigLine], scene: &str, threads: usize, f: fn(&ConfigLine) -> f64) -> f64 {
+    config_line(lines, scene, threads).map_or(f64::NAN, f)
 }
 
 impl Size {
-    fn config(&self, scene: &str, threads: u64) -> Option<&Value> {
+    fn config(&self, scene: &str, threads: usize) -> Option<&ConfigLine> {
         config_line(&self.configs, scene, threads)
     }
 
-    fn ns(&self, scene: &str, threads: u64, key: &str) -> f64 {
-        config_ns(&self.configs, scene, threads, key)
+    fn ns(&self, scene: &str, threads: usize, f: fn(&ConfigLine) -> f64) -> f64 {
+        config_ns(&self.configs, scene, threads, f)
+    }
+
+    fn preparation(&self) -> Option<&Preparation> {
+        self.specimen.as_ref()?.preparation.as_ref()
     }
 
     fn prep_s(&self) -> f64 {
-        self.specimen["preparation"]["prep_s"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
+        self.preparation().map_or(f64::NAN, |p| p.prep_s)
     }
 
     fn peak_kib(&self) -> f64 {
-        self.memory["vmhwm_kib"].as_f64().unwrap_or(f64::NAN)
+        self.memory
+            .as_ref()
+            .map_or(f64::NAN, |m| m.vmhwm_kib as f64)
+    }
+
+    fn elements(&self) -> f64 {
+        self.specimen
+            .as_ref()
+            .map_or(f64::NAN, |s| s.elements as f64)
+    }
+
+    fn bonds(&self) -> f64 {
+        self.specimen.as_ref().map_or(f64::NAN, |s| s.bonds as f64)
     }
 }
 
@@ -265,7 +279,7 @@ fn step_bench(
     steps: u64,
     reps: usize,
     env: &[(&str, &str)],
-) -> Result<Vec<Value>, String> {
+) -> Result<Vec<Line>, String> {
     let mut cmd = Command::new(bin);
     cmd.arg(n.to_string())
         .arg(steps.to_string())
@@ -279,10 +293,17 @@ fn step_bench(
     let o = cmd
         .output()
         .map_err(|e| format!("cannot run {}: {e}", bin.display()))?;
-    let lines: Vec<Value> = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect();
+    let mut lines = Vec::new();
+    for l in String::from_utf8_lossy(&o.stdout).lines() {
+        if !l.trim_start().starts_with("{") {
+            continue;
+        }
+        match serde_json::from_str::<Line>(l) {
+            Ok(line) => lines.push(line),
+            // The same types on both sides: only a stale build of the example.
+            Err(e) => eprintln!("   step_bench {n}: unreadable line ({e}): {l}"),
+        }
+    }
     if !o.status.success() && lines.is_empty() {
         return Err(format!("step_bench {n} failed: {}", o.status));
     }
@@ -290,6 +311,17 @@ fn step_bench(
         eprintln!("   step_bench {n} exited {} (its lines are kept)", o.status);
     }
     Ok(lines)
+}
+
+/// The configuration lines among `step_bench`'s lines.
+fn configs(lines: &[Line]) -> Vec<ConfigLine> {
+    lines
+        .iter()
+        .filter_map(|l| match l {
+            Line::Config(c) => Some(c.clone()),
+            _ => None,
+        })
+        .collect()
 }
 
 /// Steps per repetition: ~1 s of single-thread work at ~100 ns per bond-step.
@@ -325,12 +357,12 @@ impl HostCheck {
             ("STEP_BENCH_RELAXATION", "dynamic"),
         ];
         let lines = step_bench(bin, cache, n, steps, reps, &env).unwrap_or_default();
-        Self::of(&lines)
+        Self::of(&configs(&lines))
     }
 
     /// The check's figures in `step_bench`'s lines.
-    fn of(lines: &[Value]) -> Self {
-        let ns = |threads: u64| config_ns(lines, "dbm", threads, "bond_pass_ns_per_bond");
+    fn of(lines: &[ConfigLine]) -> Self {
+        let ns = |threads| config_ns(lines, "dbm", threads, |c| c.bond_pass_ns_per_bond);
         HostCheck {
             one_thread: ns(1),
             two_threads: ns(2),
@@ -369,8 +401,7 @@ fn measure(
     bin: &Path,
     cache: &Path,
     n: usize,
-    steps: u64,
-    reps: usize,
+    (steps, reps): (u64, usize),
     fresh: bool,
     relaxation: &str,
 ) -> Result<Size, String> {
@@ -402,30 +433,29 @@ fn measure(
     }
     eprintln!("== {n} elements: {steps} steps x {reps} repetitions per configuration");
     let lines = step_bench(bin, cache, n, steps, reps, &[relax])?;
-    let pick = |key: &str| {
-        lines
-            .iter()
-            .find_map(|l| l.get(key).cloned())
-            .unwrap_or(Value::Null)
-    };
-    let specimen = pick("specimen");
-    if specimen["source"] == "prepared" {
+    let specimen = lines.iter().find_map(|l| match l {
+        Line::Specimen(s) => Some(s.clone()),
+        _ => None,
+    });
+    if specimen.as_ref().is_some_and(|s| s.source == "prepared") {
         // The cache did not hold a usable specimen (another description).
         prepared_now = true;
     }
-    let configs: Vec<Value> = lines
-        .iter()
-        .filter(|l| l.get("scene").is_some())
-        .cloned()
-        .collect();
     Ok(Size {
         requested: n,
-        elements: num(&specimen, "elements"),
-        bonds: num(&specimen, "bonds"),
         prepared_now,
-        configs,
-        identical: pick("identical"),
-        memory: pick("memory"),
+        configs: configs(&lines),
+        identical: lines
+            .iter()
+            .find_map(|l| match l {
+                Line::Identical(m) => Some(m.clone()),
+                _ => None,
+            })
+            .unwrap_or_default(),
+        memory: lines.iter().find_map(|l| match l {
+            Line::Memory(m) => Some(m.clone()),
+            _ => None,
+        }),
         specimen,
         wall_s: t.elapsed().as_secs_f64(),
     })
@@ -435,97 +465,109 @@ fn mib(kib: f64) -> String {
     format!("{:.0}", kib / 1024.0)
 }
 
-fn kernel_tables(sizes: &[Size]) -> String {
-    let mut spec_rows = Vec::new();
-    let mut step_rows = Vec::new();
-    for s in sizes {
-        let prep = &s.specimen["preparation"];
-        let peak = s.peak_kib();
-        spec_rows.push(vec![
-            sig(s.requested as f64, 7),
-            sig(s.elements, 7),
-            sig(s.bonds, 8),
+/// The specimen table's row of a size.
+fn specimen_row(s: &Size) -> Vec<String> {
+    let prep = s.preparation();
+    let peak = s.peak_kib();
+    let (elements, bonds) = (s.elements(), s.bonds());
+    let stage = |f: fn(&Preparation) -> Option<f64>| prep.and_then(f).unwrap_or(f64::NAN);
+    let packing_s = stage(|p| p.packing_s);
+    vec![
+        sig(s.requested as f64, 7),
+        sig(elements, 7),
+        sig(bonds, 8),
+        format!(
+            "{:.1}{}",
+            s.prep_s(),
+            if s.prepared_now { "" } else { " (cached)" }
+        ),
+        if packing_s.is_finite() {
             format!(
-                "{:.1}{}",
-                s.prep_s(),
-                if s.prepared_now { "" } else { " (cached)" }
-            ),
-            if num(prep, "packing_s").is_finite() {
-                format!(
-                    "{:.1} / {:.1} / {:.1}",
-                    num(prep, "packing_s"),
-                    num(prep, "tessellation_s"),
-                    num(prep, "bonds_s")
-                )
-            } else {
-                "– (not recorded)".into()
-            },
-            prep["relaxation"]
-                .as_str()
-                .unwrap_or("dynamic")
-                .to_lowercase(),
-            mib(num(prep, "prep_peak_kib")),
-            mib(peak),
-            format!("{:.0}", peak * 1024.0 / s.elements),
-            format!("{:.0}", peak * 1024.0 / s.bonds),
-            format!(
-                "{:.0}",
-                num(&s.memory, "rss_specimen_kib") * 1024.0 / s.elements
-            ),
-            format!(
-                "{:.0}",
-                s.config("elastic", 1)
-                    .or(s.configs.first())
-                    .map_or(f64::NAN, |c| num(c, "rss_scene_kib"))
-                    * 1024.0
-                    / s.bonds
-            ),
-            format!("{:.0}", s.wall_s),
-        ]);
-        for scene in SCENES {
-            for threads in [1, 2] {
-                let Some(c) = s.config(scene, threads) else {
-                    continue;
-                };
-                let ns = num(c, "ns_per_bond_step");
-                let speedup = s.ns(scene, 1, "ns_per_bond_step") / ns;
-                let ratio = ns / s.ns("elastic", threads, "ns_per_bond_step");
-                step_rows.push(vec![
-                    sig(s.elements, 7),
-                    scene.into(),
-                    threads.to_string(),
-                    format!("{}x{}", num(c, "reps"), num(c, "steps")),
-                    match (
-                        c.get("past_onset_steps_fraction").and_then(Value::as_f64),
-                        c.get("past_onset_fraction").and_then(Value::as_f64),
-                    ) {
-                        (Some(m), Some(f)) => format!("{:.1} / {:.1}", 100.0 * m, 100.0 * f),
-                        _ => "–".into(),
-                    },
-                    format!("{ns:.1}"),
-                    format!("{:.1}", num(c, "bond_pass_ns_per_bond")),
-                    format!("{:.1}", num(c, "gather_ns_per_bond")),
-                    format!("{:.1}", num(c, "element_pass_ns_per_element")),
-                    sig(num(c, "steps_per_s"), 4),
-                    if threads == 2 {
-                        format!("{speedup:.2}")
-                    } else {
-                        String::new()
-                    },
-                    if scene == "elastic" {
-                        String::new()
-                    } else {
-                        format!("{ratio:.2}")
-                    },
-                    match s.identical.get(scene).and_then(Value::as_bool) {
-                        Some(true) => "yes".into(),
-                        Some(false) => "**no**".into(),
-                        None => "–".into(),
-                    },
-                ]);
-            }
+                "{packing_s:.1} / {:.1} / {:.1}",
+                stage(|p| p.tessellation_s),
+                stage(|p| p.bonds_s)
+            )
+        } else {
+            "– (not recorded)".into()
+        },
+        prep.and_then(|p| p.relaxation.as_deref())
+            .unwrap_or("dynamic")
+            .to_lowercase(),
+        mib(stage(|p| p.prep_peak_kib.map(|k| k as f64))),
+        mib(peak),
+        format!("{:.0}", peak * 1024.0 / elements),
+        format!("{:.0}", peak * 1024.0 / bonds),
+        format!(
+            "{:.0}",
+            s.memory
+                .as_ref()
+                .map_or(f64::NAN, |m| m.rss_specimen_kib as f64)
+                * 1024.0
+                / elements
+        ),
+        format!(
+            "{:.0}",
+            s.config("elastic", 1)
+                .or(s.configs.first())
+                .map_or(f64::NAN, |c| c.rss_scene_kib as f64)
+                * 1024.0
+                / bonds
+        ),
+        format!("{:.0}", s.wall_s),
+    ]
+}
+
+/// The step table's rows of a size: one per (scene, threads).
+fn step_rows(s: &Size) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    for scene in SCENES {
+        for threads in [1, 2] {
+            let Some(c) = s.config(scene, threads) else {
+                continue;
+            };
+            let ns = c.ns_per_bond_step;
+            let speedup = s.ns(scene, 1, |c| c.ns_per_bond_step) / ns;
+            let ratio = ns / s.ns("elastic", threads, |c| c.ns_per_bond_step);
+            let (m, f) = (c.past_onset_steps_fraction, c.past_onset_fraction);
+            rows.push(vec![
+                sig(s.elements(), 7),
+                scene.into(),
+                threads.to_string(),
+                format!("{}x{}", c.reps, c.steps),
+                if m.is_finite() && f.is_finite() {
+                    format!("{:.1} / {:.1}", 100.0 * m, 100.0 * f)
+                } else {
+                    "–".into()
+                },
+                format!("{ns:.1}"),
+                format!("{:.1}", c.bond_pass_ns_per_bond),
+                format!("{:.1}", c.gather_ns_per_bond),
+                format!("{:.1}", c.element_pass_ns_per_element),
+                sig(c.steps_per_s, 4),
+                if threads == 2 {
+                    format!("{speedup:.2}")
+                } else {
+                    String::new()
+                },
+                if scene == "elastic" {
+                    String::new()
+                } else {
+                    format!("{ratio:.2}")
+                },
+                match s.identical.get(scene) {
+                    Some(true) => "yes".into(),
+                    Some(false) => "**no**".into(),
+                    None => "–".into(),
+                },
+            ]);
         }
     }
+    rows
+}
+
+fn kernel_tables(sizes: &[Size]) -> String {
+    let spec_rows: Vec<Vec<String>> = sizes.iter().map(specimen_row).collect();
+    let step_rows: Vec<Vec<String>> = sizes.iter().flat_map(step_rows).collect();
     format!(
         "{}\nPreparation: wall time of a fresh `dem_geometry::prepare` (2 threads) in its own process, \
          and that process's peak resident memory; `(cached)`: measured when the cached specimen was \
@@ -593,11 +635,25 @@ fn kernel_tables(sizes: &[Size]) -> String {
 /// The scenes of the step bench (`step_bench` example), in table order.
 const SCENES: [&str; 4] = ["elastic", "dbm", "dbm_loaded", "dbm_band"];
 
+/// Goal: the preparation of 5,000 elements takes at most this (s).
+const PREP_5K_MAX_S: f64 = 5.0;
+/// Goal: at 50,000 elements on 2 threads, the bond pass + gather and the
+/// whole step take at most this (ns per bond-step).
+const STEP_50K_MAX_NS: f64 = 30.0;
+/// Goal: the speed-up from 1 to 2 threads is at least this.
+const SPEEDUP_MIN: f64 = 1.8;
+/// Goal: the elastic scene is at least this much faster than DBM past onset.
+const ELASTIC_OVER_DBM_MIN: f64 = 1.5;
+/// Goal: the cyclic case's wall time, preparation included, is at most this (s).
+const CYCLIC_WALL_MAX_S: f64 = 60.0;
+/// Goal: the cyclic case's relative L2 against the reference is at most this.
+const CYCLIC_L2_MAX: f64 = 0.02;
+
 fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
     for s in sizes {
-        let n = sig(s.elements, 7);
+        let n = sig(s.elements(), 7);
         let bond_and_gather = |scene: &str| {
-            s.ns(scene, 2, "bond_pass_ns_per_bond") + s.ns(scene, 2, "gather_ns_per_bond")
+            s.ns(scene, 2, |c| c.bond_pass_ns_per_bond) + s.ns(scene, 2, |c| c.gather_ns_per_bond)
         };
         if s.requested == 5000 {
             let p = s.prep_s();
@@ -605,105 +661,51 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
                 goals,
                 format!("preparation of {n} elements"),
                 format!("{p:.2} s"),
-                "<= 5 s",
-                Verdict::of(p <= 5.0),
+                &format!("<= {PREP_5K_MAX_S} s"),
+                Verdict::of(p <= PREP_5K_MAX_S),
             );
         }
         if s.requested == 50_000 {
-            for (scene, what) in [
-                ("dbm", "DBM"),
-                ("dbm_loaded", "DBM past onset"),
-                (
-                    "dbm_band",
-                    "DBM crack band (cyclic case's mean share past onset)",
-                ),
-            ] {
-                let b = bond_and_gather(scene);
-                let (lo, hi) = (
-                    s.ns(scene, 2, "bond_gather_ns_min"),
-                    s.ns(scene, 2, "bond_gather_ns_max"),
-                );
-                let range = if lo.is_finite() && hi.is_finite() {
-                    format!(" (repetitions {lo:.1}-{hi:.1})")
-                } else {
-                    String::new()
-                };
-                let w = s.ns(scene, 2, "ns_per_bond_step");
-                if !w.is_finite() {
-                    continue;
-                }
-                goal(
-                    goals,
-                    format!("{what} bond pass + load gather, 2 threads, {n} elements"),
-                    format!("{b:.1} ns / bond-step{range}"),
-                    "<= 30 ns",
-                    Verdict::of(b <= 30.0),
-                );
-                goal(
-                    goals,
-                    format!("{what} whole step, 2 threads, {n} elements"),
-                    format!("{w:.1} ns / bond-step"),
-                    "<= 30 ns",
-                    Verdict::of(w <= 30.0),
-                );
-            }
+            step_goals_50k(s, &n, goals);
         }
         for scene in SCENES {
-            let sp = s.ns(scene, 1, "ns_per_bond_step") / s.ns(scene, 2, "ns_per_bond_step");
+            let sp =
+                s.ns(scene, 1, |c| c.ns_per_bond_step) / s.ns(scene, 2, |c| c.ns_per_bond_step);
             if sp.is_finite() {
                 goal(
                     goals,
                     format!("speed-up 1 -> 2 threads, {scene}, {n} elements"),
                     format!("{sp:.2}x"),
-                    ">= 1.8x",
-                    Verdict::of(sp >= 1.8),
+                    &format!(">= {SPEEDUP_MIN}x"),
+                    Verdict::of(sp >= SPEEDUP_MIN),
                 );
             }
         }
         // The issue's "full DBM scene": past onset, the law and closure on
         // every step (below onset the DBM scene costs about what the elastic
         // one does, by design; the table has its ratio).
-        {
-            let (scene, what) = ("dbm_loaded", "DBM past onset");
-            let r = s.ns(scene, 2, "ns_per_bond_step") / s.ns("elastic", 2, "ns_per_bond_step");
+        let (scene, what) = ("dbm_loaded", "DBM past onset");
+        let whole =
+            s.ns(scene, 2, |c| c.ns_per_bond_step) / s.ns("elastic", 2, |c| c.ns_per_bond_step);
+        let passes = bond_and_gather(scene) / bond_and_gather("elastic");
+        for (r, part) in [(whole, "whole step"), (passes, "bond pass + gather")] {
             if r.is_finite() {
                 goal(
                     goals,
-                    format!("elastic faster than {what}, whole step, 2 threads, {n} elements"),
+                    format!("elastic faster than {what}, {part}, 2 threads, {n} elements"),
                     format!("{r:.2}x"),
-                    ">= 1.5x",
-                    Verdict::of(r >= 1.5),
-                );
-            }
-            let r = bond_and_gather(scene) / bond_and_gather("elastic");
-            if r.is_finite() {
-                goal(
-                    goals,
-                    format!(
-                        "elastic faster than {what}, bond pass + gather, 2 threads, {n} elements"
-                    ),
-                    format!("{r:.2}x"),
-                    ">= 1.5x",
-                    Verdict::of(r >= 1.5),
+                    &format!(">= {ELASTIC_OVER_DBM_MIN}x"),
+                    Verdict::of(r >= ELASTIC_OVER_DBM_MIN),
                 );
             }
         }
-        if let Some(m) = s.identical.as_object().filter(|m| !m.is_empty()) {
-            let all = m.values().all(|v| v.as_bool() == Some(true));
+        if !s.identical.is_empty() {
+            let all = s.identical.values().all(|&v| v);
             goal(
                 goals,
                 format!("1 vs 2 threads bit-identical, {n} elements"),
-                m.iter()
-                    .map(|(k, v)| {
-                        format!(
-                            "{k} {}",
-                            if v.as_bool() == Some(true) {
-                                "yes"
-                            } else {
-                                "no"
-                            }
-                        )
-                    })
+                (s.identical.iter())
+                    .map(|(k, &v)| format!("{k} {}", if v { "yes" } else { "no" }))
                     .collect::<Vec<_>>()
                     .join(", "),
                 "identical",
@@ -713,48 +715,55 @@ fn kernel_goals(sizes: &[Size], goals: &mut Vec<Goal>) {
     }
 }
 
-/// A stored run (`<dir>/<name>/case.json` and `out/`), if complete and of
-/// this case.
-fn stored_run(dir: &Path, name: &str, case: &Value) -> Option<Run> {
-    let d = dir.join(name);
-    let stored: Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("case.json")).ok()?).ok()?;
-    let strip = |v: &Value| {
-        let mut v = v.clone();
-        remove(&mut v, "specimen_file");
-        v
-    };
-    if strip(&stored) != strip(case) {
-        return None;
+/// The goals of the 50,000-element size: bond pass + gather and the whole
+/// step of each DBM scene, 2 threads.
+fn step_goals_50k(s: &Size, n: &str, goals: &mut Vec<Goal>) {
+    for (scene, what) in [
+        ("dbm", "DBM"),
+        ("dbm_loaded", "DBM past onset"),
+        (
+            "dbm_band",
+            "DBM crack band (cyclic case's mean share past onset)",
+        ),
+    ] {
+        let b =
+            s.ns(scene, 2, |c| c.bond_pass_ns_per_bond) + s.ns(scene, 2, |c| c.gather_ns_per_bond);
+        let (lo, hi) = (
+            s.ns(scene, 2, |c| c.bond_gather_ns_min),
+            s.ns(scene, 2, |c| c.bond_gather_ns_max),
+        );
+        let range = if lo.is_finite() && hi.is_finite() {
+            format!(" (repetitions {lo:.1}-{hi:.1})")
+        } else {
+            String::new()
+        };
+        let w = s.ns(scene, 2, |c| c.ns_per_bond_step);
+        if !w.is_finite() {
+            continue;
+        }
+        let target = format!("<= {STEP_50K_MAX_NS} ns");
+        goal(
+            goals,
+            format!("{what} bond pass + load gather, 2 threads, {n} elements"),
+            format!("{b:.1} ns / bond-step{range}"),
+            &target,
+            Verdict::of(b <= STEP_50K_MAX_NS),
+        );
+        goal(
+            goals,
+            format!("{what} whole step, 2 threads, {n} elements"),
+            format!("{w:.1} ns / bond-step"),
+            &target,
+            Verdict::of(w <= STEP_50K_MAX_NS),
+        );
     }
-    let out = d.join("out");
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).ok()?).ok()?;
-    if summary["outcome"] != "completed" {
-        return None;
-    }
-    let series = dem_run::output::read_series(&out.join("series.csv")).ok()?;
-    let wall_s = num(&summary, "runtime_s");
-    Some(Run {
-        code: 0,
-        stderr: String::new(),
-        summary: Some(summary),
-        series,
-        wall_s,
-        notes: vec![format!("reused from {}", d.display())],
-        case: stored,
-        out,
-    })
 }
 
-/// The reference: stored, or run now (and stored).
-fn reference(dir: &Path, case: &Value) -> Result<Run, String> {
-    if let Some(r) = stored_run(dir, "ref", case).or_else(|| {
-        let mut c = case.clone();
-        set(&mut c, "model.damage.snap_back", json!("cap_strength"));
-        set(&mut c, "model.damage.max_capped_fraction", json!(1.0));
-        stored_run(dir, "ref_cap", &c)
-    }) {
+/// The reference: stored (as run, or capped), or run now (and stored).
+fn reference(dir: &Path, case: &Case) -> Result<Run, String> {
+    if let Some(r) =
+        stored_run(dir, "ref", case).or_else(|| stored_run(dir, "ref_cap", &capped(case)))
+    {
         eprintln!("== reference: reusing {}", dir.display());
         return Ok(r);
     }
@@ -762,13 +771,60 @@ fn reference(dir: &Path, case: &Value) -> Result<Run, String> {
         "== reference: running (explicit, safety and rate halved) in {}",
         dir.display()
     );
-    let mut runner = Runner::new(Env::locate(), dir.to_path_buf())?;
-    let r = runner.run_or_cap("ref", case);
+    let mut batch = Batch::new(dir.to_path_buf())?;
+    let r = batch.run_or_cap("ref", case);
     if r.ok() {
         Ok(r)
     } else {
         Err(format!("reference run: {}", r.outcome()))
     }
+}
+
+/// The share of the bond updates past onset (the law ran): over the run
+/// (its bond passes: the loading's steps and the first), and the largest in
+/// one step.
+fn onset(r: &Run) -> String {
+    let Some(s) = r.summary() else {
+        return "–".into();
+    };
+    let (bonds, passes) = (s.n_bonds as f64, s.steps as f64 + 1.0);
+    let (past, most) = (
+        s.past_onset_bond_steps as f64,
+        s.max_past_onset_bonds as f64,
+    );
+    if bonds > 0.0 {
+        format!(
+            "{:.2} / {:.1}",
+            100.0 * past / (passes * bonds),
+            100.0 * most / bonds
+        )
+    } else {
+        "–".into()
+    }
+}
+
+/// A relative error in per cent ("–" when there is none).
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.2} %", 100.0 * v)
+    } else {
+        "–".into()
+    }
+}
+
+/// A row of the cyclic table: the run's counts and times, then `rest`.
+fn cyclic_row(label: &str, r: &Run, wall: String, rest: [String; 5]) -> Vec<String> {
+    let mut row = vec![
+        label.to_string(),
+        sig(r.stat(|s| s.n_elements as f64), 6),
+        format!("{:.2e}", r.stat(|s| s.dt_s)),
+        sig(r.stat(|s| s.steps as f64), 7),
+        format!("{:.1}", r.stat(|s| s.step_loop_s)),
+        format!("{:.1}", r.runtime()),
+        wall,
+    ];
+    row.extend(rest);
+    row
 }
 
 fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, String> {
@@ -780,97 +836,63 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
     };
     let size = if quick { "quick" } else { "full" };
     let base_dir = target.join("bench").join("cyclic").join(size);
-    let mut runner = Runner::new(env, base_dir.join("runs"))?;
-    let mut base = runner.case(rel)?;
-    set(&mut base, "output.plot", json!(false));
-    let safety = num(&base, "solver.time_step_safety");
-    let rate = num(&base, "loading.strain_rate");
+    let mut batch = Batch::new(base_dir.join("runs"))?;
+    let mut base = env.case(rel)?;
+    base.output.plot = false;
+    let safety = base.solver.time_step_safety;
+    let rate = base.loading.strain_rate;
     let mut refcase = base.clone();
-    set(&mut refcase, "solver.time_step_safety", json!(safety * 0.5));
-    set(&mut refcase, "loading.strain_rate", json!(rate * 0.5));
+    refcase.solver.time_step_safety = safety * 0.5;
+    refcase.loading.strain_rate = rate * 0.5;
     let reference = reference(&base_dir.join("reference"), &refcase)?;
     // Prepared first: the run times below load it.
     let t = Instant::now();
-    runner.prepare("prepare", &base)?;
+    batch.prepare("prepare", &base).map_err(|e| {
+        let e: Vec<String> = e.iter().map(ToString::to_string).collect();
+        format!("the cyclic case is refused: {}", e.join("; "))
+    })?;
     let prep_s = t.elapsed().as_secs_f64();
-    // The share of the bond updates past onset (the law ran): over the
-    // run (its bond passes: the loading's steps and the first), and the
-    // largest in one step. A summary written before the counts: "–".
-    let onset = |r: &Run| {
-        let (bonds, passes) = (r.s("n_bonds"), r.s("steps") + 1.0);
-        let (past, most) = (r.s("past_onset_bond_steps"), r.s("max_past_onset_bonds"));
-        if past.is_finite() && most.is_finite() && bonds > 0.0 {
-            format!(
-                "{:.2} / {:.1}",
-                100.0 * past / (passes * bonds),
-                100.0 * most / bonds
-            )
-        } else {
-            "–".into()
-        }
-    };
-    let mut rows = vec![vec![
-        "reference: explicit, safety and rate halved".into(),
-        sig(reference.s("n_elements"), 6),
-        format!("{:.2e}", reference.s("dt_s")),
-        sig(reference.s("steps"), 7),
-        format!("{:.1}", reference.s("step_loop_s")),
-        format!("{:.1}", reference.runtime()),
+    let zero = || "0".to_string();
+    let mut rows = vec![cyclic_row(
+        "reference: explicit, safety and rate halved",
+        &reference,
         "–".into(),
-        "0".into(),
-        "0".into(),
-        "0".into(),
-        onset(&reference),
-        reference.notes.join("; "),
-    ]];
-    let pct = |v: f64| {
-        if v.is_finite() {
-            format!("{:.2} %", 100.0 * v)
-        } else {
-            "–".into()
-        }
-    };
-    for (label, edits) in sweep::modes() {
+        [
+            zero(),
+            zero(),
+            zero(),
+            onset(&reference),
+            reference.notes.join("; "),
+        ],
+    )];
+    for (label, edit) in sweep::modes() {
         let mut c = base.clone();
-        for (p, v) in &edits {
-            set(&mut c, p, v.clone());
-        }
+        edit(&mut c);
         let tag = label.split_whitespace().next().unwrap_or(label);
         eprintln!("== cyclic, {label}");
-        let r = runner.run_or_cap(tag, &c);
+        let r = batch.run_or_cap(tag, &c);
         let (l2, peak, energy) = sweep::errors("cyclic", &r, &reference);
         let wall = prep_s + r.wall_s;
-        rows.push(vec![
-            label.into(),
-            sig(r.s("n_elements"), 6),
-            format!("{:.2e}", r.s("dt_s")),
-            sig(r.s("steps"), 7),
-            format!("{:.1}", r.s("step_loop_s")),
-            format!("{:.1}", r.runtime()),
-            format!("{wall:.1}"),
-            pct(l2),
-            pct(peak),
-            pct(energy),
-            onset(&r),
-            if r.ok() {
-                r.notes.join("; ")
-            } else {
-                r.outcome()
-            },
-        ]);
+        let note = if r.ok() {
+            r.notes.join("; ")
+        } else {
+            r.outcome()
+        };
+        let rest = [pct(l2), pct(peak), pct(energy), onset(&r), note];
+        rows.push(cyclic_row(label, &r, format!("{wall:.1}"), rest));
         goal(
             goals,
             format!("cyclic case ({rel}), {label}: wall time, preparation included"),
             format!("{wall:.1} s"),
-            "<= 60 s",
-            Verdict::of(r.ok() && wall <= 60.0),
+            &format!("<= {CYCLIC_WALL_MAX_S} s"),
+            Verdict::of(r.ok() && wall <= CYCLIC_WALL_MAX_S),
         );
         goal(
             goals,
             format!("cyclic case, {label}: relative L2 of the stress-strain path"),
             pct(l2),
-            "<= 2 %",
-            Verdict::of(l2 <= 0.02),
+            &format!("<= {} %", percent(CYCLIC_L2_MAX)),
+            Verdict::of(l2 <= CYCLIC_L2_MAX),
         );
     }
     Ok(format!(
@@ -879,8 +901,8 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
          segment, against the normalised strain travelled in it: `analysis::path_l2`, as in `cargo \
          xtask validate`), peak = relative error of the peak tensile stress, energy = of the damage \
          dissipation at the end. Step loop and run time (`runtime_s`: specimen loading + step loop) \
-         from summary.json; wall = this run's preparation of the specimen (`dem-run prepare`, \
-         {prep_s:.1} s) + the `dem-run run` process. Past onset: the bond updates outside the \
+         from summary.json; wall = this run's preparation of the specimen ({prep_s:.1} s) + the run, \
+         both in the xtask's process (`dem_run::batch`). Past onset: the bond updates outside the \
          eq. 3 ellipse, where the damage law ran (summary `past_onset_bond_steps` over the bond \
          passes, `max_past_onset_bonds` in one step), in per cent of all bonds. The reference is \
          kept under `{}` and reused while its case is unchanged.\n\n{}",
@@ -907,34 +929,8 @@ fn cyclic(quick: bool, target: &Path, goals: &mut Vec<Goal>) -> Result<String, S
     ))
 }
 
-/// `cargo xtask bench`.
-pub fn run(args: BenchArgs) -> Result<(), String> {
-    let env = Env::locate();
-    let root = env.root.clone();
-    let target = env.target.clone();
-    let run_cyclic = args.cyclic || (args.quick && !args.million);
-    if !args.no_build {
-        build(
-            &root,
-            &[
-                "build",
-                "--release",
-                "-p",
-                "dem-solver",
-                "--example",
-                "step_bench",
-            ],
-        )?;
-        if run_cyclic {
-            env.build()?;
-        }
-    }
-    let bin = target
-        .join("release")
-        .join("examples")
-        .join(format!("step_bench{}", std::env::consts::EXE_SUFFIX));
-    let cache = target.join("bench").join("specimens");
-    std::fs::create_dir_all(&cache).map_err(|e| format!("{}: {e}", cache.display()))?;
+/// The command line that reproduces a bench run.
+fn command_line(args: &BenchArgs) -> String {
     let mut command = String::from("cargo xtask bench");
     for (on, flag) in [
         (args.quick, " --quick"),
@@ -954,9 +950,22 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         let s: Vec<String> = args.sizes.iter().map(usize::to_string).collect();
         let _ = write!(command, " --sizes {}", s.join(","));
     }
-    let mut sections: Vec<(String, String)> = Vec::new();
+    command
+}
 
-    if !args.no_kernel && !args.million {
+/// Where a bench run writes and what it says it ran.
+struct Setup<'a> {
+    args: &'a BenchArgs,
+    root: PathBuf,
+    bin: PathBuf,
+    cache: PathBuf,
+    command: String,
+}
+
+impl Setup<'_> {
+    /// The kernel table (sizes of `--sizes`, or the default ones).
+    fn kernel(&self) -> (String, String) {
+        let args = self.args;
         let sizes = if !args.sizes.is_empty() {
             args.sizes.clone()
         } else if args.quick {
@@ -966,14 +975,14 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         };
         let mut measured = Vec::new();
         let mut failed = String::new();
-        let check_before = HostCheck::run(&bin, &cache);
+        let check_before = HostCheck::run(&self.bin, &self.cache);
         for &n in &sizes {
+            let plan = (steps_for(n), args.reps);
             match measure(
-                &bin,
-                &cache,
+                &self.bin,
+                &self.cache,
                 n,
-                steps_for(n),
-                args.reps,
+                plan,
                 args.fresh,
                 &args.relaxation,
             ) {
@@ -985,7 +994,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
                 }
             }
         }
-        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
+        let check = host_check_line(check_before, HostCheck::run(&self.bin, &self.cache));
         let tables = kernel_tables(&measured) + &failed;
         println!("\n{check}\n{tables}");
         let mut goals = Vec::new();
@@ -998,21 +1007,28 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
                 format!("Step kernel, `{}` packing relaxation", args.relaxation),
             )
         };
-        sections.push((
-            name,
-            format!(
-                "## {title}\n\n{}\n{check}\n{tables}\n{}",
-                provenance(&root, &command),
-                goals_table(&goals)
-            ),
-        ));
+        let body = format!(
+            "## {title}\n\n{}\n{check}\n{tables}\n{}",
+            provenance(&self.root, &self.command),
+            goals_table(&goals)
+        );
+        (name, body)
     }
 
-    if args.million {
+    /// One million elements, three steps.
+    fn million(&self) -> Result<(String, String), String> {
+        let args = self.args;
         let n = 1_000_000;
-        let check_before = HostCheck::run(&bin, &cache);
-        let s = measure(&bin, &cache, n, 3, 1, args.fresh, &args.relaxation)?;
-        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
+        let check_before = HostCheck::run(&self.bin, &self.cache);
+        let s = measure(
+            &self.bin,
+            &self.cache,
+            n,
+            (3, 1),
+            args.fresh,
+            &args.relaxation,
+        )?;
+        let check = host_check_line(check_before, HostCheck::run(&self.bin, &self.cache));
         let relaxation = format!(
             "Packing relaxation `{}`{}.",
             args.relaxation,
@@ -1029,7 +1045,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         let done = s.configs.len() == 2 * SCENES.len();
         goal(
             &mut goals,
-            format!("{} elements prepared and stepped", sig(s.elements, 7)),
+            format!("{} elements prepared and stepped", sig(s.elements(), 7)),
             format!(
                 "{}; preparation {:.0} s, stepping peak {} MiB",
                 if done { "done" } else { "incomplete" },
@@ -1040,38 +1056,69 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
             Verdict::of(done),
         );
         kernel_goals(std::slice::from_ref(&s), &mut goals);
-        sections.push((
-            "bench-million".into(),
-            format!(
-                "## One million elements\n\n{}\n{check}\nThree steps per configuration, one repetition. {relaxation}\n\n{tables}\n{}",
-                provenance(&root, &command),
-                goals_table(&goals)
-            ),
-        ));
+        let body = format!(
+            "## One million elements\n\n{}\n{check}\nThree steps per configuration, one repetition. {relaxation}\n\n{tables}\n{}",
+            provenance(&self.root, &self.command),
+            goals_table(&goals)
+        );
+        Ok(("bench-million".into(), body))
     }
 
-    if run_cyclic {
-        let quick = args.quick;
+    /// The cyclic case in each solver mode.
+    fn cyclic(&self, target: &Path) -> Result<(String, String), String> {
+        let quick = self.args.quick;
         let mut goals = Vec::new();
-        let check_before = HostCheck::run(&bin, &cache);
-        let body = cyclic(quick, &target, &mut goals)?;
-        let check = host_check_line(check_before, HostCheck::run(&bin, &cache));
+        let check_before = HostCheck::run(&self.bin, &self.cache);
+        let body = cyclic(quick, target, &mut goals)?;
+        let check = host_check_line(check_before, HostCheck::run(&self.bin, &self.cache));
         println!("\n{check}\n{body}");
         let (name, title) = if quick {
             ("bench-cyclic-quick", "Cyclic case (small)")
         } else {
             ("bench-cyclic", "Cyclic case")
         };
-        sections.push((
-            name.into(),
-            format!(
-                "## {title}\n\n{}\n{check}\n{body}\n{}",
-                provenance(&root, &command),
-                goals_table(&goals)
-            ),
-        ));
+        let body = format!(
+            "## {title}\n\n{}\n{check}\n{body}\n{}",
+            provenance(&self.root, &self.command),
+            goals_table(&goals)
+        );
+        Ok((name.into(), body))
     }
+}
 
+/// `cargo xtask bench`.
+pub fn run(args: BenchArgs) -> Result<(), String> {
+    let env = Env::locate();
+    let root = env.root.clone();
+    let target = env.target.clone();
+    let run_cyclic = args.cyclic || (args.quick && !args.million);
+    if !args.no_build {
+        let example = ["build", "--release", "-p", "dem-solver", "--example"];
+        build(&root, &[&example[..], &["step_bench"]].concat())?;
+    }
+    let bin = target
+        .join("release")
+        .join("examples")
+        .join(format!("step_bench{}", std::env::consts::EXE_SUFFIX));
+    let cache = target.join("bench").join("specimens");
+    std::fs::create_dir_all(&cache).map_err(|e| format!("{}: {e}", cache.display()))?;
+    let setup = Setup {
+        args: &args,
+        command: command_line(&args),
+        root,
+        bin,
+        cache,
+    };
+    let mut sections: Vec<(String, String)> = Vec::new();
+    if !args.no_kernel && !args.million {
+        sections.push(setup.kernel());
+    }
+    if args.million {
+        sections.push(setup.million()?);
+    }
+    if run_cyclic {
+        sections.push(setup.cyclic(&target)?);
+    }
     if let Some(path) = &args.report {
         for (name, body) in &sections {
             update_section(path, "Performance", name, body)?;
@@ -1087,9 +1134,14 @@ mod tests {
 
     #[test]
     fn host_check_reads_both_thread_counts_and_says_when_one_is_missing() {
-        let line = |threads: u64, ns: f64| json!({"scene": "dbm", "threads": threads, "bond_pass_ns_per_bond": ns});
-        let other = json!({"scene": "elastic", "threads": 1, "bond_pass_ns_per_bond": 1.0});
-        let check = HostCheck::of(&[other.clone(), line(2, 15.0), line(1, 30.0)]);
+        let line = |scene: &str, threads: usize, ns: f64| ConfigLine {
+            scene: scene.into(),
+            threads,
+            bond_pass_ns_per_bond: ns,
+            ..Default::default()
+        };
+        let other = line("elastic", 1, 1.0);
+        let check = HostCheck::of(&[other.clone(), line("dbm", 2, 15.0), line("dbm", 1, 30.0)]);
         assert_eq!(
             check,
             HostCheck {
@@ -1098,9 +1150,30 @@ mod tests {
             }
         );
         assert_eq!(check.describe(), "30.0 / 15.0 ns (speed-up 2.00)");
-        let half = HostCheck::of(&[other, line(1, 30.0)]);
+        let half = HostCheck::of(&[other, line("dbm", 1, 30.0)]);
         assert_eq!(half.describe(), "not measured");
         let text = host_check_line(check, half);
         assert!(text.contains("30.0 / 15.0 ns (speed-up 2.00) before, not measured after"));
+    }
+
+    #[test]
+    fn step_bench_lines_read_back_and_a_nan_reads_as_nan() {
+        let c = ConfigLine {
+            scene: "dbm".into(),
+            threads: 2,
+            ns_per_bond_step: f64::NAN,
+            bond_pass_ns_per_bond: 12.5,
+            ..Default::default()
+        };
+        let text = serde_json::to_string(&Line::Config(c.clone())).unwrap();
+        assert!(text.starts_with("{\"config\":"), "{text}");
+        let Line::Config(back) = serde_json::from_str(&text).unwrap() else {
+            panic!("not a config line: {text}")
+        };
+        assert!(back.ns_per_bond_step.is_nan());
+        assert_eq!(back.bond_pass_ns_per_bond, 12.5);
+        // A preparation record of before its stage times were kept.
+        let p: Preparation = serde_json::from_str(r#"{"prep_s": 1.5}"#).unwrap();
+        assert_eq!((p.prep_s, p.packing_s), (1.5, None));
     }
 }

@@ -11,19 +11,37 @@
 use std::fmt::Write as _;
 
 use dem_contact::{ContactLaw, ContactModel, ContactSpheres};
+use dem_run::batch::{Batch, Run};
+use dem_run::case::VtkSpec;
+use dem_solver::config::ContactSpec;
 use glam::{DQuat, DVec3};
-use serde_json::json;
 
 use crate::Plan;
 use crate::cyclic::{cycles, truncate_cycles};
-use crate::report::{Report, Verdict, table};
-use crate::runner::{Run, Runner, set};
+use crate::report::{BALANCE_TOL, Report, Verdict, percent, table};
+use crate::runner::shipped;
 
 /// Friction coefficient of the friction runs (concrete on concrete ~0.5-0.7).
 const MU: f64 = 0.5;
 
 /// Cycles of the cyclic runs (the small case has 7; the last ones carry D > 0.6).
 const CYCLES: usize = 7;
+
+/// Check 7a: the sliding block's three ratios are 1 within this.
+const SLIDING_TOL: f64 = 1e-5;
+/// Check 7g: the work of the contact loads over the closed cycle, over the
+/// largest contact energy, is below this in magnitude.
+const CYCLE_WORK_TOL: f64 = 1e-6;
+/// Check 7g: the free vibration's largest relative energy error is below this.
+const VIBRATION_TOL: f64 = 1e-2;
+/// The failure pattern: elements of mean bond damage below this are intact.
+const LOW: f64 = 0.05;
+/// The failure pattern: elements of mean bond damage at least this are
+/// counted as broken.
+const BROKEN: f64 = 0.5;
+/// Check 7e: the macroscopic damage above which the paper finds the
+/// inelastic strain too small.
+const HIGH_DAMAGE: f64 = 0.6;
 
 /// The sliding block: a small sphere pressed on a large one (the plane) and
 /// dragged tangentially. Returns (steady F_t / (mu N), W_friction / (mu N
@@ -69,19 +87,35 @@ fn sliding_block() -> Result<(f64, f64, f64), String> {
 
 /// What a run dissipated by friction and its balance.
 fn friction_and_balance(r: &Run) -> (f64, f64) {
-    let s = &r.series;
+    let s = r.samples();
     (
         s.last().map_or(f64::NAN, |x| x.w_friction_j),
         s.iter().map(|x| x.balance_error.abs()).fold(0.0, f64::max),
     )
 }
 
-/// Check 7.
 /// Check 7. The cyclic runs use the plan's size (`cases/small` with
 /// `--quick`, the paper's `cases` with `--full`); the compression with
 /// contacts is the small case in both.
-pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
+pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
     let mut body = String::new();
+    sliding_block_check(report, &mut body);
+    polyhedra_check(report, &mut body);
+    if cyclic_friction(batch, report, plan, &mut body).is_err() {
+        report.section("7. Contacts and friction", body);
+        return;
+    }
+    compression_contacts(batch, report, &mut body);
+    let _ = writeln!(
+        body,
+        "`{}` reproduces this section.\n",
+        report.command_for("contact")
+    );
+    report.section("7. Contacts and friction", body);
+}
+
+/// Check 7a.
+fn sliding_block_check(report: &mut Report, body: &mut String) {
     match sliding_block() {
         Ok((force, work, balance)) => {
             let _ = writeln!(
@@ -94,18 +128,24 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             );
             let ok = [force, work, balance]
                 .iter()
-                .all(|v| (v - 1.0).abs() < 1e-5);
+                .all(|v| (v - 1.0).abs() < SLIDING_TOL);
             report.check(
                 "7a",
                 "sliding block: F_t/(mu N), W_friction/(mu N slip), W_ext/(E_spring + W_friction)",
                 format!("{force:.10}, {work:.10}, {balance:.10}"),
-                "1, 1, 1 (Coulomb law with an elastic spring), PASS within 1e-5 (the curvature of the 100 m plane moves N by ~5e-6)".into(),
+                format!(
+                    "1, 1, 1 (Coulomb law with an elastic spring), PASS within {SLIDING_TOL:e} (the curvature \
+                     of the 100 m plane moves N by ~5e-6)"
+                ),
                 Verdict::of(ok),
             );
         }
         Err(e) => report.check("7a", "sliding block", e, String::new(), Verdict::Fail),
     }
+}
 
+/// Check 7g.
+fn polyhedra_check(report: &mut Report, body: &mut String) {
     match crate::polyhedra::measure() {
         Ok([cycle_new, cycle_old, vib_new, vib_old]) => {
             let _ = writeln!(
@@ -127,8 +167,8 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 format!(
                     "{cycle_new:.2e}; {vib_new:.2e} (single point: {cycle_old:.2e}; {vib_old:.2e})"
                 ),
-                "|cycle work| < 1e-6 max energy, vibration < 1e-2".into(),
-                Verdict::of(cycle_new.abs() < 1e-6 && vib_new < 1e-2),
+                format!("|cycle work| < {CYCLE_WORK_TOL:e} max energy, vibration < {VIBRATION_TOL:e}"),
+                Verdict::of(cycle_new.abs() < CYCLE_WORK_TOL && vib_new < VIBRATION_TOL),
             );
         }
         Err(e) => report.check(
@@ -139,130 +179,77 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             Verdict::Fail,
         ),
     }
+}
 
-    // Cyclic test: no friction, crack-lip friction, contacts with friction.
+/// Checks 7b-7e: the cyclic test without friction, with crack-lip
+/// friction, and with contacts too. `Err` when its case cannot be read
+/// (reported as a failed check).
+fn cyclic_friction(
+    batch: &mut Batch,
+    report: &mut Report,
+    plan: &Plan,
+    body: &mut String,
+) -> Result<(), ()> {
     let cyclic_case = plan.case("cyclic_tc");
     let size = if plan.quick { "small" } else { "paper size" };
-    let base = match runner.case(&cyclic_case) {
+    let mut base = match shipped(&cyclic_case) {
         Ok(c) => c,
         Err(e) => {
-            report.check(
-                "7b",
-                "cyclic with friction",
-                e,
-                String::new(),
-                Verdict::Fail,
-            );
-            report.section("7. Contacts and friction", body);
-            return;
+            let f = Verdict::Fail;
+            report.check("7b", "cyclic with friction", e, String::new(), f);
+            return Err(());
         }
     };
-    let mut base = base;
     truncate_cycles(&mut base, CYCLES);
     let mut lips = base.clone();
-    set(&mut lips, "model.closure.friction_coefficient", json!(MU));
+    lips.model
+        .closure
+        .get_or_insert_with(Default::default)
+        .friction_coefficient = Some(MU);
     let mut contacts = lips.clone();
-    set(
-        &mut contacts,
-        "model.contact",
-        json!({"friction_coefficient": MU}),
-    );
-    runner.run_side_by_side(&[
-        ("contact/cyclic_plain".into(), base.clone()),
-        ("contact/cyclic_lip_friction".into(), lips.clone()),
-        ("contact/cyclic_contacts".into(), contacts.clone()),
-    ]);
+    contacts.model.contact = Some(ContactSpec {
+        friction_coefficient: MU,
+        ..Default::default()
+    });
     let variants = [
-        (
-            "no friction",
-            runner.run_or_cap("contact/cyclic_plain", &base),
-        ),
-        (
-            "crack-lip friction",
-            runner.run_or_cap("contact/cyclic_lip_friction", &lips),
-        ),
+        ("no friction", "contact/cyclic_plain", base),
+        ("crack-lip friction", "contact/cyclic_lip_friction", lips),
         (
             "crack-lip friction + contacts",
-            runner.run_or_cap("contact/cyclic_contacts", &contacts),
+            "contact/cyclic_contacts",
+            contacts,
         ),
     ];
+    batch.run_side_by_side(&variants.clone().map(|(_, name, c)| (name.to_string(), c)));
     let mut rows = Vec::new();
     let mut high_damage = Vec::new();
     // Per variant, per cycle: (D, eps0, energy of the cycle) for Figure 5.
     let mut fig5: Vec<(String, Vec<CyclePoint>)> = Vec::new();
-    for (label, r) in &variants {
+    for (id, (label, name, case)) in ["7b", "7c", "7d"].into_iter().zip(variants) {
+        let r = batch.run_or_cap(name, &case);
         if !r.ok() {
             rows.push(vec![label.to_string(), r.outcome()]);
             continue;
         }
-        let (_, cs) = cycles(r);
-        let (w_f, bal) = friction_and_balance(r);
-        let s = &r.series;
-        // Energy dissipated per cycle (damage + friction), from the series.
-        let seg_end = |seg: usize| {
-            s.iter()
-                .rev()
-                .find(|x| x.segment == seg)
-                .map_or(f64::NAN, |x| x.w_damage_j + x.w_friction_j)
-        };
-        let mut prev = 0.0;
-        let mut points = Vec::new();
-        let per_cycle: Vec<String> = cs
-            .iter()
-            .map(|c| {
-                let e = seg_end(2 * c.index - 1);
-                let d = e - prev;
-                prev = e;
-                points.push((1.0 - c.unload_ratio, c.eps0, d));
-                format!(
-                    "{}: D {:.2}, eps0 {:.2e}, {:.1} mJ",
-                    c.index,
-                    1.0 - c.unload_ratio,
-                    c.eps0,
-                    d * 1e3
-                )
-            })
-            .collect();
-        let worst_high = cs
-            .iter()
-            .filter(|c| 1.0 - c.unload_ratio > 0.6)
-            .map(|c| c.eps0)
-            .fold(0.0, f64::max);
+        let (row, points, worst_high) = friction_row(label, &r);
+        rows.push(row);
         high_damage.push((label.to_string(), worst_high));
         fig5.push((label.to_string(), points));
-        rows.push(vec![
-            label.to_string(),
-            format!("{:.1}", r.runtime()),
-            format!("{:.3e}", s.last().map_or(f64::NAN, |x| x.w_damage_j)),
-            format!("{w_f:.3e}"),
-            format!("{bal:.2e}"),
-            format!("{worst_high:.2e}"),
-            per_cycle.join("; "),
-        ]);
+        let (w_f, bal) = friction_and_balance(&r);
+        let plain = label == "no friction";
         report.check(
-            match *label {
-                "no friction" => "7b",
-                "crack-lip friction" => "7c",
-                _ => "7d",
-            },
+            id,
             &format!("cyclic ({size}), {label}: completed, balance error, friction work booked"),
             format!(
                 "{}, max balance error {bal:.2e}, W_friction {w_f:.3e} J",
                 r.outcome()
             ),
-            if *label == "no friction" {
-                "completes, balance < 1 %, W_friction = 0".into()
-            } else {
-                "completes, balance < 1 %, W_friction > 0".into()
-            },
-            Verdict::of(
-                bal < 0.01
-                    && if *label == "no friction" {
-                        w_f == 0.0
-                    } else {
-                        w_f > 0.0
-                    },
+            format!(
+                "completes, balance < {} %, W_friction {}",
+                percent(BALANCE_TOL),
+                if plain { "= 0" } else { "> 0" }
             ),
+            Verdict::of(bal < BALANCE_TOL && if plain { w_f == 0.0 } else { w_f > 0.0 }),
         );
     }
     let _ = writeln!(
@@ -272,7 +259,7 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
          between unbonded cells (`model.contact`, spheres, same mu). Per cycle: the macroscopic damage \
          D = 1 - k_unload/k0, the strain at zero stress on unloading (eps0, the inelastic strain) and the \
          energy dissipated in the cycle (damage + friction). The paper (Figure 5) finds the inelastic strain \
-         too small at D > 0.6 without friction.\n\n{}",
+         too small at D > {HIGH_DAMAGE} without friction.\n\n{}",
         table(
             &[
                 "variant",
@@ -280,7 +267,7 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 "W_damage (J)",
                 "W_friction (J)",
                 "max balance error",
-                "largest eps0 at D > 0.6",
+                &format!("largest eps0 at D > {HIGH_DAMAGE}"),
                 "per cycle",
             ],
             &rows
@@ -306,86 +293,131 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
     ) {
         report.check(
             "7e",
-            "inelastic strain at D > 0.6: with friction / without",
+            &format!("inelastic strain at D > {HIGH_DAMAGE}: with friction / without"),
             format!("{:.2e} / {:.2e}", best, plain),
-            "report-only: does friction close the paper's gap at D > 0.6?".into(),
+            format!("report-only: does friction close the paper's gap at D > {HIGH_DAMAGE}?"),
             Verdict::Info,
         );
     }
+    Ok(())
+}
 
-    // Compression with contacts.
-    match (
-        runner.case("cases/small/compression_contact.json"),
-        runner.case("cases/small/compression_monotonic.json"),
+/// The table row of a completed friction variant, its cycles for Figure 5
+/// and its largest inelastic strain at high damage.
+fn friction_row(label: &str, r: &Run) -> (Vec<String>, Vec<CyclePoint>, f64) {
+    let (_, cs) = cycles(r);
+    let (w_f, bal) = friction_and_balance(r);
+    let s = r.samples();
+    // Energy dissipated per cycle (damage + friction), from the series.
+    let seg_end = |seg: usize| {
+        s.iter()
+            .rev()
+            .find(|x| x.segment == seg)
+            .map_or(f64::NAN, |x| x.w_damage_j + x.w_friction_j)
+    };
+    let mut prev = 0.0;
+    let mut points = Vec::new();
+    let per_cycle: Vec<String> = cs
+        .iter()
+        .map(|c| {
+            let e = seg_end(2 * c.index - 1);
+            let d = e - prev;
+            prev = e;
+            points.push((1.0 - c.unload_ratio, c.eps0, d));
+            format!(
+                "{}: D {:.2}, eps0 {:.2e}, {:.1} mJ",
+                c.index,
+                1.0 - c.unload_ratio,
+                c.eps0,
+                d * 1e3
+            )
+        })
+        .collect();
+    let worst_high = cs
+        .iter()
+        .filter(|c| 1.0 - c.unload_ratio > HIGH_DAMAGE)
+        .map(|c| c.eps0)
+        .fold(0.0, f64::max);
+    let row = vec![
+        label.to_string(),
+        format!("{:.1}", r.runtime()),
+        format!("{:.3e}", s.last().map_or(f64::NAN, |x| x.w_damage_j)),
+        format!("{w_f:.3e}"),
+        format!("{bal:.2e}"),
+        format!("{worst_high:.2e}"),
+        per_cycle.join("; "),
+    ];
+    (row, points, worst_high)
+}
+
+/// Check 7f: the small compression case with contacts, against the plain
+/// one, and their failure patterns.
+fn compression_contacts(batch: &mut Batch, report: &mut Report, body: &mut String) {
+    let (mut with, mut without) = match (
+        shipped("cases/small/compression_contact.json"),
+        shipped("cases/small/compression_monotonic.json"),
     ) {
-        (Ok(mut with), Ok(mut without)) => {
-            // The last state as VTK, for the failure pattern.
-            for c in [&mut with, &mut without] {
-                set(c, "output.vtk", json!({"every_rows": 100_000_000}));
-            }
-            runner.run_side_by_side(&[
-                ("contact/compression_contacts".into(), with.clone()),
-                ("contact/compression_plain".into(), without.clone()),
-            ]);
-            let rw = runner.run_or_cap("contact/compression_contacts", &with);
-            let ro = runner.run_or_cap("contact/compression_plain", &without);
-            let fc = |r: &Run| -r.s("min_stress_pa");
-            let (_, bal) = friction_and_balance(&rw);
-            let _ = writeln!(
-                body,
-                "**Compression with contacts** (`cases/small/compression_contact.json` against \
-                 `cases/small/compression_monotonic.json`, glued platens, to strain -4e-3): min stress {:.1} MPa \
-                 with contacts ({} contacts at the end, {} broken bonds, {:.1} s), {:.1} MPa without ({:.1} s); \
-                 max balance error with contacts {bal:.2e}.\n",
-                fc(&rw) * 1e-6,
-                rw.s("contacts_at_end"),
-                rw.series.last().map_or(0, |x| x.broken_bonds),
-                rw.runtime(),
-                fc(&ro) * 1e-6,
-                ro.runtime(),
-            );
-            let (png, link) = report.figure("compression_failure_pattern.png");
-            match failure_pattern(&png, &[("without contacts", &ro), ("with contacts", &rw)]) {
-                Ok(shares) => {
-                    let _ = writeln!(
-                        body,
-                        "![Failure pattern in compression]({link})\n\nFailure pattern at the end of both \
-                         compression runs: every element at its final position seen along z (the whole \
-                         thickness), marked by its mean bond damage. Elements with mean damage >= 0.5: {}.\n",
-                        shares.join(", ")
-                    );
-                }
-                Err(e) => {
-                    let _ = writeln!(body, "(failure-pattern figure not written: {e})\n");
-                }
-            }
-            report.check(
-                "7f",
-                "compression (small) with contacts: completed, balance error",
-                format!(
-                    "{}, max balance error {bal:.2e}, fc {:.1} MPa (without contacts {:.1})",
-                    rw.outcome(),
-                    fc(&rw) * 1e-6,
-                    fc(&ro) * 1e-6
-                ),
-                "completes, balance < 1 %".into(),
-                Verdict::of(rw.ok() && bal < 0.01),
-            );
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => {
+            let what = "compression with contacts";
+            report.check("7f", what, e, String::new(), Verdict::Fail);
+            return;
         }
-        (Err(e), _) | (_, Err(e)) => report.check(
-            "7f",
-            "compression with contacts",
-            e,
-            String::new(),
-            Verdict::Fail,
-        ),
+    };
+    // The last state as VTK, for the failure pattern.
+    for c in [&mut with, &mut without] {
+        c.output.vtk = Some(VtkSpec {
+            every_rows: 100_000_000,
+        });
     }
+    batch.run_side_by_side(&[
+        ("contact/compression_contacts".into(), with.clone()),
+        ("contact/compression_plain".into(), without.clone()),
+    ]);
+    let rw = batch.run_or_cap("contact/compression_contacts", &with);
+    let ro = batch.run_or_cap("contact/compression_plain", &without);
+    let fc = |r: &Run| -r.stat(|s| s.min_stress_pa);
+    let (_, bal) = friction_and_balance(&rw);
     let _ = writeln!(
         body,
-        "`{}` reproduces this section.\n",
-        report.command_for("contact")
+        "**Compression with contacts** (`cases/small/compression_contact.json` against \
+         `cases/small/compression_monotonic.json`, glued platens, to strain -4e-3): min stress {:.1} MPa \
+         with contacts ({} contacts at the end, {} broken bonds, {:.1} s), {:.1} MPa without ({:.1} s); \
+         max balance error with contacts {bal:.2e}.\n",
+        fc(&rw) * 1e-6,
+        rw.stat(|s| s.contacts_at_end as f64),
+        rw.samples().last().map_or(0, |x| x.broken_bonds),
+        rw.runtime(),
+        fc(&ro) * 1e-6,
+        ro.runtime(),
     );
-    report.section("7. Contacts and friction", body);
+    let (png, link) = report.figure("compression_failure_pattern.png");
+    match failure_pattern(&png, &[("without contacts", &ro), ("with contacts", &rw)]) {
+        Ok(shares) => {
+            let _ = writeln!(
+                body,
+                "![Failure pattern in compression]({link})\n\nFailure pattern at the end of both \
+                 compression runs: every element at its final position seen along z (the whole \
+                 thickness), marked by its mean bond damage. Elements with mean damage >= {BROKEN}: {}.\n",
+                shares.join(", ")
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(body, "(failure-pattern figure not written: {e})\n");
+        }
+    }
+    report.check(
+        "7f",
+        "compression (small) with contacts: completed, balance error",
+        format!(
+            "{}, max balance error {bal:.2e}, fc {:.1} MPa (without contacts {:.1})",
+            rw.outcome(),
+            fc(&rw) * 1e-6,
+            fc(&ro) * 1e-6
+        ),
+        format!("completes, balance < {} %", percent(BALANCE_TOL)),
+        Verdict::of(rw.ok() && bal < BALANCE_TOL),
+    );
 }
 
 /// Positions and mean damage of the elements in the last VTK frame of a run
@@ -430,14 +462,14 @@ fn last_frame(out: &std::path::Path) -> Result<(Vec<[f64; 3]>, Vec<f64>), String
 
 /// One panel per run: the elements at their final positions, seen along z,
 /// in three classes of mean damage. Returns, per run, the share of elements
-/// with mean damage >= 0.5.
+/// with mean damage >= [`BROKEN`].
 fn failure_pattern(path: &std::path::Path, runs: &[(&str, &Run)]) -> Result<Vec<String>, String> {
     use crate::figures::{Panel, Series, Style};
     use plotters::prelude::SeriesLabelPosition;
     let classes = [
-        (0.0, 0.05, "D < 0.05"),
-        (0.05, 0.5, "0.05 <= D < 0.5"),
-        (0.5, f64::INFINITY, "D >= 0.5"),
+        (0.0, LOW, format!("D < {LOW}")),
+        (LOW, BROKEN, format!("{LOW} <= D < {BROKEN}")),
+        (BROKEN, f64::INFINITY, format!("D >= {BROKEN}")),
     ];
     let mut panels = Vec::new();
     let mut shares = Vec::new();
@@ -448,18 +480,18 @@ fn failure_pattern(path: &std::path::Path, runs: &[(&str, &Run)]) -> Result<Vec<
         let (points, damage) = last_frame(&run.out)?;
         let series = classes
             .iter()
-            .map(|&(lo, hi, name)| Series {
-                label: name.into(),
+            .map(|(lo, hi, name)| Series {
+                label: name.clone(),
                 points: points
                     .iter()
                     .zip(&damage)
-                    .filter(|(_, d)| (lo..hi).contains(*d))
+                    .filter(|(_, d)| (*lo..*hi).contains(*d))
                     .map(|(p, _)| (p[0] * 1e3, p[1] * 1e3))
                     .collect(),
                 style: Style::Points,
             })
             .collect();
-        let broken = damage.iter().filter(|&&d| d >= 0.5).count();
+        let broken = damage.iter().filter(|&&d| d >= BROKEN).count();
         shares.push(format!(
             "{} of {} ({:.1} %) {label}",
             broken,

@@ -3,19 +3,34 @@
 
 use std::fmt::Write as _;
 
+use dem_run::batch::{Batch, Run};
+use dem_run::case::Case;
 use dem_solver::Sample;
-use serde_json::{Value, json};
+use dem_solver::config::{ClosureAreaSpec, ModelSpec, SegmentSpec};
+use plotters::prelude::SeriesLabelPosition;
 
 use crate::Plan;
 use crate::analysis::linfit;
 use crate::figures::{self, Panel, Series, Style};
 use crate::fracture::EPS_EI;
-use crate::report::{Report, Verdict, table};
-use crate::runner::{Run, Runner, get, num, read_bonds, set};
-use plotters::prelude::SeriesLabelPosition;
+use crate::report::{BALANCE_TOL, Report, Verdict, percent, table};
+use crate::runner::shipped;
 
 /// The paper's mean internal stress (section 4).
 const PRESTRESS_PA: f64 = 64e3;
+
+/// Check 4a: the intact lattice's compressive / tensile slope is 1 within
+/// this (the fitting noise).
+const LINEAR_TOL: f64 = 0.02;
+/// Checks 4c, 4i: the compressive slope after damage recovers at least this
+/// share of the initial one (the fit).
+const RECOVERED_MIN: f64 = 0.95;
+/// Check 4i: with `closure.area: beam` the compressive slope is at most
+/// this share of the initial one.
+const BEAM_AREA_MAX: f64 = 1.05;
+/// Check 4d: without prestress, the strain at zero stress stays below this
+/// share of the strain at the reversal.
+const INELASTIC_MAX: f64 = 0.05;
 
 /// One tension-compression cycle of a run.
 pub struct Cycle {
@@ -42,18 +57,13 @@ pub struct Cycle {
 }
 
 /// Tensile segments followed by a `stress_over_peak` segment are the cycles.
-fn cycle_segments(case: &Value) -> Vec<usize> {
-    let path = get(case, "loading.path")
-        .and_then(Value::as_array)
-        .cloned()
-        .unwrap_or_default();
-    let kind = |k: usize| {
-        path.get(k)
-            .and_then(|p| p.get("kind"))
-            .and_then(Value::as_str)
-    };
+fn cycle_segments(case: &Case) -> Vec<usize> {
+    let path = &case.loading.path;
     (0..path.len())
-        .filter(|&k| kind(k) == Some("strain") && kind(k + 1) == Some("stress_over_peak"))
+        .filter(|&k| {
+            matches!(path[k], SegmentSpec::Strain { .. })
+                && matches!(path.get(k + 1), Some(SegmentSpec::StressOverPeak { .. }))
+        })
         .collect()
 }
 
@@ -72,7 +82,7 @@ pub fn initial_slope(s: &[Sample]) -> f64 {
 
 /// Per-cycle measures of a cyclic run.
 pub fn cycles(run: &Run) -> (f64, Vec<Cycle>) {
-    let s = &run.series;
+    let s = run.samples();
     let k0 = initial_slope(s);
     let w_end = s.last().map_or(f64::NAN, |x| x.w_damage_j);
     let mut out = Vec::new();
@@ -158,10 +168,8 @@ fn cycle_table(cs: &[Cycle]) -> String {
 }
 
 /// The first `n` cycles of a cyclic path (no final softening).
-pub fn truncate_cycles(case: &mut Value, n: usize) {
-    if let Some(Value::Array(p)) = case.get_mut("loading").and_then(|l| l.get_mut("path")) {
-        p.truncate(2 * n);
-    }
+pub fn truncate_cycles(case: &mut Case, n: usize) {
+    case.loading.path.truncate(2 * n);
 }
 
 fn write_curve_csv(path: &std::path::Path, s: &[Sample]) -> std::io::Result<()> {
@@ -179,23 +187,24 @@ fn write_curve_csv(path: &std::path::Path, s: &[Sample]) -> std::io::Result<()> 
     std::fs::write(path, t)
 }
 
-/// Check 4.
-pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
-    let mut body = String::new();
-    let (plain, pre) = match (
-        runner.case(&plan.case("cyclic_tc")),
-        runner.case(&plan.case("cyclic_tc_prestress")),
-    ) {
-        (Ok(a), Ok(b)) => (a, b),
-        (Err(e), _) | (_, Err(e)) => {
-            report.check("4", "cyclic", e, String::new(), Verdict::Fail);
-            return;
-        }
-    };
-    let mut pre = pre;
+/// The cases of check 4: as shipped, prestressed (capped with `--quick`,
+/// with notes saying how), and the elastic control.
+struct Cases {
+    plain: Case,
+    pre: Case,
+    pre_notes: Vec<String>,
+    control: Case,
+}
+
+fn cases(plan: &Plan) -> Result<Cases, String> {
+    let plain = shipped(&plan.case("cyclic_tc"))?;
+    let mut pre = shipped(&plan.case("cyclic_tc_prestress"))?;
     let mut pre_notes = Vec::new();
     if let Some(n) = plan.prestress_equilibration {
-        set(&mut pre, "model.prestress.equilibration_steps", json!(n));
+        pre.model
+            .prestress
+            .get_or_insert_with(Default::default)
+            .equilibration_steps = n;
         pre_notes.push(format!("equilibration capped at {n} steps"));
     }
     if let Some(n) = plan.prestress_cycles {
@@ -204,36 +213,71 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
     }
     // Control: the intact lattice is as stiff in compression as in tension.
     let mut control = plain.clone();
-    set(&mut control, "model", json!({}));
-    set(
-        &mut control,
-        "loading.path",
-        json!([{"kind": "strain", "target": 6e-5}, {"kind": "strain", "target": -6e-5}]),
-    );
-    set(&mut control, "output.plot", json!(false));
-    runner.run_side_by_side(&[
-        ("cyclic/no_prestress".into(), plain.clone()),
-        ("cyclic/prestress".into(), pre.clone()),
-        ("cyclic/elastic_control".into(), control.clone()),
+    control.model = ModelSpec::default();
+    control.loading.path = vec![
+        SegmentSpec::Strain { target: 6e-5 },
+        SegmentSpec::Strain { target: -6e-5 },
+    ];
+    control.output.plot = false;
+    Ok(Cases {
+        plain,
+        pre,
+        pre_notes,
+        control,
+    })
+}
+
+/// The unilateral effect's bound: a fully closed crack carries D E0
+/// A_vorono/L0 on top of (1 - D) E0 A_beam/L0 (eq. 10), so the compressive
+/// slope can exceed k0, at most by the mean A_vorono/A_beam of the specimen.
+fn area_ratio(batch: &mut Batch, case: &Case) -> f64 {
+    batch
+        .prepare("cyclic/specimen", case)
+        .map_or(f64::NAN, |s| {
+            let b = &s.bonds;
+            (0..b.len())
+                .map(|k| b.a_vorono[k] / b.a_beam(k, case.material.r_mu))
+                .sum::<f64>()
+                / b.len() as f64
+        })
+}
+
+/// The lowest and highest of some ratios.
+fn range(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
+            (a.min(r), b.max(r))
+        })
+}
+
+/// One completed cyclic run of check 4: its label, initial slope, cycles.
+type CycleSet = (&'static str, f64, Vec<Cycle>);
+
+/// Check 4.
+pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
+    let mut body = String::new();
+    let c = match cases(plan) {
+        Ok(c) => c,
+        Err(e) => {
+            report.check("4", "cyclic", e, String::new(), Verdict::Fail);
+            return;
+        }
+    };
+    batch.run_side_by_side(&[
+        ("cyclic/no_prestress".into(), c.plain.clone()),
+        ("cyclic/prestress".into(), c.pre.clone()),
+        ("cyclic/elastic_control".into(), c.control.clone()),
     ]);
-    let rc = runner.run("cyclic/elastic_control", &control);
-    let r0 = runner.run_or_cap("cyclic/no_prestress", &plain);
-    let r1 = runner.run_or_cap("cyclic/prestress", &pre);
-    // The unilateral effect's bound: a fully closed crack carries
-    // D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0 (eq. 10), so the
-    // compressive slope can exceed k0, at most by the mean A_vorono/A_beam.
-    let area_ratio = runner
-        .prepare("cyclic/specimen", &plain)
-        .and_then(|d| read_bonds(&d))
-        .map_or(f64::NAN, |b| {
-            b.iter().map(|b| b.a_vorono / b.a_beam).sum::<f64>() / b.len() as f64
-        });
+    let rc = batch.run("cyclic/elastic_control", &c.control);
+    let r0 = batch.run_or_cap("cyclic/no_prestress", &c.plain);
+    let r1 = batch.run_or_cap("cyclic/prestress", &c.pre);
+    let area_ratio = area_ratio(batch, &c.plain);
     // The alternative of eq. 9 read alone (`model.closure.area: beam`): the
     // closed bond is the intact beam, on the small specimen, first cycles.
-    let beam_area = runner.case("cases/small/cyclic_tc.json").map(|mut c| {
-        set(&mut c, "model.closure.area", json!("beam"));
+    let beam_area = shipped("cases/small/cyclic_tc.json").map(|mut c| {
+        c.model.closure.get_or_insert_with(Default::default).area = ClosureAreaSpec::Beam;
         truncate_cycles(&mut c, 4);
-        runner.run_or_cap("cyclic/closure_area_beam", &c)
+        batch.run_or_cap("cyclic/closure_area_beam", &c)
     });
     let _ = writeln!(
         body,
@@ -249,39 +293,82 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
          tensile peak).\n",
         plan.case("cyclic_tc"),
         plan.case("cyclic_tc_prestress"),
-        r0.s("n_elements"),
-        num(&plain, "loading.strain_rate"),
-        if pre_notes.is_empty() {
+        r0.stat(|s| s.n_elements as f64),
+        c.plain.loading.strain_rate,
+        if c.pre_notes.is_empty() {
             "as shipped".to_string()
         } else {
-            format!("{} (`--quick`)", pre_notes.join(", "))
+            format!("{} (`--quick`)", c.pre_notes.join(", "))
         }
     );
-
-    // Control run.
     if rc.ok() {
-        let kt = initial_slope(&rc.series);
-        let kc = slope(
-            rc.series
-                .iter()
-                .filter(|x| {
-                    x.segment == 1 && x.strain <= -0.1 * EPS_EI && x.strain >= -0.6 * EPS_EI
-                })
-                .map(|x| (x.strain, x.stress_pa)),
-        );
-        report.check(
-            "4a",
-            "intact lattice (no damage model): compressive / tensile slope",
-            format!("{:.3}", kc / kt),
-            "1 (linear elasticity), PASS within 2 %".into(),
-            Verdict::of((kc / kt - 1.0).abs() <= 0.02),
-        );
+        control_check(report, &rc);
     }
+    let (curves, cyc_sets) = run_tables(
+        report,
+        &mut body,
+        [("no prestress", &r0), ("prestress", &r1)],
+    );
+    report.check(
+        "4b",
+        "cyclic run without prestress",
+        format!(
+            "{}, max balance error {:.2e}",
+            r0.outcome(),
+            r0.stat(|s| s.max_balance_error)
+        ),
+        format!("completed, balance error < {} %", percent(BALANCE_TOL)),
+        Verdict::of(r0.ok() && r0.stat(|s| s.max_balance_error) < BALANCE_TOL),
+    );
+    if let Some((_, _, cs)) = cyc_sets.iter().find(|c| c.0 == "no prestress")
+        && !cs.is_empty()
+    {
+        unilateral_checks(report, cs, area_ratio, &beam_area);
+        no_prestress_checks(report, cs);
+    }
+    prestress_checks(report, &r1, &cyc_sets);
+    tolerance_text(&mut body);
+    fig4(report, &mut body, &curves);
+    if !cyc_sets.is_empty() {
+        fig5(report, &mut body, &cyc_sets);
+    }
+    report.section("4. Cyclic tension-compression (Figures 4 and 5)", body);
+}
 
+/// Check 4a: the control run's compressive against its tensile slope.
+fn control_check(report: &mut Report, rc: &Run) {
+    let kt = initial_slope(rc.samples());
+    let kc = slope(
+        rc.samples()
+            .iter()
+            .filter(|x| x.segment == 1 && x.strain <= -0.1 * EPS_EI && x.strain >= -0.6 * EPS_EI)
+            .map(|x| (x.strain, x.stress_pa)),
+    );
+    report.check(
+        "4a",
+        "intact lattice (no damage model): compressive / tensile slope",
+        format!("{:.3}", kc / kt),
+        format!(
+            "1 (linear elasticity), PASS within {} %",
+            percent(LINEAR_TOL)
+        ),
+        Verdict::of((kc / kt - 1.0).abs() <= LINEAR_TOL),
+    );
+}
+
+/// The per-cycle tables of the two cyclic runs into `body` (and their
+/// curves as CSV next to the figures); the curves and the cycles of the
+/// completed ones.
+#[allow(clippy::type_complexity)]
+fn run_tables(
+    report: &Report,
+    body: &mut String,
+    runs: [(&'static str, &Run); 2],
+) -> (Vec<(String, Vec<(f64, f64)>)>, Vec<CycleSet>) {
     let mut curves = Vec::new();
     let mut cyc_sets = Vec::new();
-    for (label, r) in [("no prestress", &r0), ("prestress", &r1)] {
-        if !r.ok() {
+    for (label, r) in runs {
+        let Some(sum) = r.summary().filter(|_| r.ok()) else {
             let _ = writeln!(
                 body,
                 "**{label}**: {} after {:.0} s.\n",
@@ -289,24 +376,24 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 r.runtime()
             );
             continue;
-        }
+        };
         let (k0, cs) = cycles(r);
         let _ = writeln!(
             body,
             "**{label}** ({:.0} s; {} steps{}; mean internal stress at the start of loading {:.1} kPa; initial \
              slope k0 {:.2} GPa; final mean damage {:.3}, W_damage {:.4} J; max balance error {:.2e}{}):\n\n{}",
             r.runtime(),
-            r.s("steps"),
-            if r.s("equilibration_steps") > 0.0 {
-                format!(" + {} of equilibration", r.s("equilibration_steps"))
+            sum.steps,
+            if sum.equilibration_steps > 0 {
+                format!(" + {} of equilibration", sum.equilibration_steps)
             } else {
                 String::new()
             },
-            r.s("mean_prestress_pa") * 1e-3,
+            sum.mean_prestress_pa * 1e-3,
             k0 * 1e-9,
-            r.series.last().map_or(f64::NAN, |x| x.damage_mean),
-            r.s("w_damage_j"),
-            r.s("max_balance_error"),
+            r.samples().last().map_or(f64::NAN, |x| x.damage_mean),
+            sum.w_damage_j,
+            sum.max_balance_error,
             if r.notes.is_empty() {
                 String::new()
             } else {
@@ -316,271 +403,265 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
         );
         curves.push((
             label.to_string(),
-            r.series
+            r.samples()
                 .iter()
                 .map(|x| (x.strain, x.stress_pa))
                 .collect::<Vec<_>>(),
         ));
         let (csv, _) = report.figure(&format!("fig4_{}.csv", label.replace(' ', "_")));
-        let _ = write_curve_csv(&csv, &r.series);
+        let _ = write_curve_csv(&csv, r.samples());
         cyc_sets.push((label, k0, cs));
     }
+    (curves, cyc_sets)
+}
 
-    // Checks.
+/// Checks 4c and 4i: the compressive slope after damage, with the
+/// closure area of eq. 10 and with `closure.area: beam`.
+fn unilateral_checks(
+    report: &mut Report,
+    cs: &[Cycle],
+    area_ratio: f64,
+    beam_area: &Result<Run, String>,
+) {
+    let ratios: Vec<f64> = cs.iter().map(|c| c.comp_ratio).collect();
+    let (lo, hi) = range(&ratios);
     report.check(
-        "4b",
-        "cyclic run without prestress",
+        "4c",
+        "unilateral effect: slope in compression after damage / initial slope, every cycle",
         format!(
-            "{}, max balance error {:.2e}",
-            r0.outcome(),
-            r0.s("max_balance_error")
+            "{lo:.3} to {hi:.3} (last cycle {:.3})",
+            ratios[ratios.len() - 1]
         ),
-        "completed, balance error < 1 %".into(),
-        Verdict::of(r0.ok() && r0.s("max_balance_error") < 0.01),
+        format!(
+            "initial stiffness recovered, at most the eq. 10 bound mean A_vorono/A_beam = {area_ratio:.2}: \
+             PASS in [{RECOVERED_MIN}, {area_ratio:.2}]"
+        ),
+        Verdict::of(lo >= RECOVERED_MIN && hi <= area_ratio),
     );
-    if let Some((_, _, cs)) = cyc_sets.iter().find(|c| c.0 == "no prestress")
-        && !cs.is_empty()
-    {
-        let ratios: Vec<f64> = cs.iter().map(|c| c.comp_ratio).collect();
-        let (lo, hi) = ratios
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
-                (a.min(r), b.max(r))
-            });
-        report.check(
-            "4c",
-            "unilateral effect: slope in compression after damage / initial slope, every cycle",
-            format!(
-                "{lo:.3} to {hi:.3} (last cycle {:.3})",
-                ratios[ratios.len() - 1]
-            ),
-            format!(
-                "initial stiffness recovered, at most the eq. 10 bound mean A_vorono/A_beam = {area_ratio:.2}: \
-                 PASS in [0.95, {area_ratio:.2}]"
-            ),
-            Verdict::of(lo >= 0.95 && hi <= area_ratio),
-        );
-        match &beam_area {
-            Ok(rb) if rb.ok() => {
-                let (_, cb) = cycles(rb);
-                let rs: Vec<f64> = cb.iter().map(|c| c.comp_ratio).collect();
-                let (lo, hi) = rs
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
-                        (a.min(r), b.max(r))
-                    });
-                report.check(
-                    "4i",
-                    "unilateral effect with `model.closure.area: beam` (eq. 9 alone), small specimen, 4 cycles",
-                    format!(
-                        "{lo:.3} to {hi:.3} over {} cycles",
-                        rs.len()
-                    ),
-                    "1 (the closed bond is the intact beam), PASS in [0.95, 1.05]".into(),
-                    Verdict::of(!rs.is_empty() && lo >= 0.95 && hi <= 1.05),
-                );
-            }
-            Ok(rb) => report.check(
-                "4i",
-                "cyclic run with `model.closure.area: beam`",
-                rb.outcome(),
-                "completed".into(),
-                Verdict::Fail,
-            ),
-            Err(e) => report.check(
-                "4i",
-                "cyclic run with `model.closure.area: beam`",
-                e.clone(),
-                String::new(),
-                Verdict::Fail,
-            ),
-        }
-        let worst = cs
-            .iter()
-            .map(|c| (c.eps0 / c.eps_max).abs())
-            .fold(0.0, f64::max);
-        let missing = cs.iter().filter(|c| !c.eps0.is_finite()).count();
-        report.check(
-            "4d",
-            "no prestress: inelastic strain at zero stress / strain at reversal, worst cycle",
-            if missing > 0 {
-                format!("{missing} cycle(s) without a zero crossing")
-            } else {
-                format!("{worst:.3}")
-            },
-            "0 (paper: none without internal stress), PASS below 0.05".into(),
-            Verdict::of(missing == 0 && worst < 0.05),
-        );
-        let unload: Vec<String> = cs
-            .iter()
-            .map(|c| format!("{:.2}", 1.0 - c.unload_ratio))
-            .collect();
-        report.check(
-            "4e",
-            "no prestress: macroscopic damage 1 - k_unload/k0 per cycle",
-            unload.join(", "),
-            "grows with the cycles (Figure 5)".into(),
-            Verdict::Info,
-        );
-    }
-    if r1.ok() {
-        let mp = r1.s("mean_prestress_pa");
-        report.check(
-            "4f",
-            "prestress: mean internal stress at the start of loading",
-            format!("{:.1} kPa", mp * 1e-3),
-            format!(
-                "paper ~{:.0} kPa (report-only: the prestress construction is being reworked)",
-                PRESTRESS_PA * 1e-3
-            ),
-            Verdict::Info,
-        );
-        if let (Some((_, k1, cs1)), Some((_, k0, _))) = (
-            cyc_sets.iter().find(|c| c.0 == "prestress"),
-            cyc_sets.iter().find(|c| c.0 == "no prestress"),
-        ) {
-            let e0: Vec<String> = cs1.iter().map(|c| format!("{:.2e}", c.eps0)).collect();
+    let what = "cyclic run with `model.closure.area: beam`";
+    match beam_area {
+        Ok(rb) if rb.ok() => {
+            let (_, cb) = cycles(rb);
+            let rs: Vec<f64> = cb.iter().map(|c| c.comp_ratio).collect();
+            let (lo, hi) = range(&rs);
             report.check(
-                "4g",
-                "prestress: inelastic strain at zero stress per cycle",
-                e0.join(", "),
-                "paper: > 0, growing with damage (report-only)".into(),
-                Verdict::Info,
-            );
-            report.check(
-                "4h",
-                "prestress: initial slope / initial slope without prestress",
+                "4i",
+                "unilateral effect with `model.closure.area: beam` (eq. 9 alone), small specimen, 4 cycles",
+                format!("{lo:.3} to {hi:.3} over {} cycles", rs.len()),
                 format!(
-                    "{:.3} (mean damage {:.3} at the start of loading)",
-                    k1 / k0,
-                    r1.series.first().map_or(f64::NAN, |x| x.damage_mean)
+                    "1 (the closed bond is the intact beam), PASS in [{RECOVERED_MIN}, {BEAM_AREA_MAX}]"
                 ),
-                "~1: equilibration should not damage the lattice (report-only)".into(),
-                Verdict::Info,
+                Verdict::of(!rs.is_empty() && lo >= RECOVERED_MIN && hi <= BEAM_AREA_MAX),
             );
         }
-    } else {
+        Ok(rb) => report.check("4i", what, rb.outcome(), "completed".into(), Verdict::Fail),
+        Err(e) => report.check("4i", what, e.clone(), String::new(), Verdict::Fail),
+    }
+}
+
+/// Checks 4d and 4e: no inelastic strain without prestress, and the
+/// macroscopic damage per cycle.
+fn no_prestress_checks(report: &mut Report, cs: &[Cycle]) {
+    let worst = cs
+        .iter()
+        .map(|c| (c.eps0 / c.eps_max).abs())
+        .fold(0.0, f64::max);
+    let missing = cs.iter().filter(|c| !c.eps0.is_finite()).count();
+    report.check(
+        "4d",
+        "no prestress: inelastic strain at zero stress / strain at reversal, worst cycle",
+        if missing > 0 {
+            format!("{missing} cycle(s) without a zero crossing")
+        } else {
+            format!("{worst:.3}")
+        },
+        format!("0 (paper: none without internal stress), PASS below {INELASTIC_MAX}"),
+        Verdict::of(missing == 0 && worst < INELASTIC_MAX),
+    );
+    let unload: Vec<String> = cs
+        .iter()
+        .map(|c| format!("{:.2}", 1.0 - c.unload_ratio))
+        .collect();
+    report.check(
+        "4e",
+        "no prestress: macroscopic damage 1 - k_unload/k0 per cycle",
+        unload.join(", "),
+        "grows with the cycles (Figure 5)".into(),
+        Verdict::Info,
+    );
+}
+
+/// Checks 4f-4h (report-only): the prestressed run.
+fn prestress_checks(report: &mut Report, r1: &Run, cyc_sets: &[CycleSet]) {
+    let paper = format!("paper ~{:.0} kPa", PRESTRESS_PA * 1e-3);
+    if !r1.ok() {
         report.check(
             "4f",
             "prestressed cyclic run",
             r1.outcome(),
-            "paper ~64 kPa (report-only)".into(),
+            format!("{paper} (report-only)"),
+            Verdict::Info,
+        );
+        return;
+    }
+    report.check(
+        "4f",
+        "prestress: mean internal stress at the start of loading",
+        format!("{:.1} kPa", r1.stat(|s| s.mean_prestress_pa) * 1e-3),
+        format!("{paper} (report-only: the prestress construction is being reworked)"),
+        Verdict::Info,
+    );
+    if let (Some((_, k1, cs1)), Some((_, k0, _))) = (
+        cyc_sets.iter().find(|c| c.0 == "prestress"),
+        cyc_sets.iter().find(|c| c.0 == "no prestress"),
+    ) {
+        let e0: Vec<String> = cs1.iter().map(|c| format!("{:.2e}", c.eps0)).collect();
+        report.check(
+            "4g",
+            "prestress: inelastic strain at zero stress per cycle",
+            e0.join(", "),
+            "paper: > 0, growing with damage (report-only)".into(),
+            Verdict::Info,
+        );
+        report.check(
+            "4h",
+            "prestress: initial slope / initial slope without prestress",
+            format!(
+                "{:.3} (mean damage {:.3} at the start of loading)",
+                k1 / k0,
+                r1.samples().first().map_or(f64::NAN, |x| x.damage_mean)
+            ),
+            "~1: equilibration should not damage the lattice (report-only)".into(),
             Verdict::Info,
         );
     }
+}
+
+fn tolerance_text(body: &mut String) {
     let _ = writeln!(
         body,
         "Tolerances: the intact lattice is linear, so its compressive and tensile slopes agree to the \
-         fitting noise (2 %). The paper reports that the compressive slope after tensile damage is the \
+         fitting noise ({} %). The paper reports that the compressive slope after tensile damage is the \
          initial one, but eq. 10 makes a closed bond stiffer than the intact beam along its axis (it carries \
          D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0, and A_vorono/A_beam is about 1.57 on average): the \
-         compressive slope must recover at least the initial one (0.95, the fit) and can exceed it, at most \
+         compressive slope must recover at least the initial one ({RECOVERED_MIN}, the fit) and can exceed it, at most \
          by the specimen's mean A_vorono/A_beam (a gauge section made only of closed, fully damaged bonds); \
          a coarse specimen, whose damage band is a larger share of the gauge, reads higher. Check 4i runs the \
          alternative `model.closure.area: beam` (eq. 9 alone: the closed bond is the intact beam), which \
          must give the initial slope. Without prestress the model has no source \
-         of permanent strain: the zero-stress strain must be below 5 % of the strain at the reversal \
+         of permanent strain: the zero-stress strain must be below {} % of the strain at the reversal \
          (dynamic lag of the gauge behind the platens). The prestress lines are report-only (see the note \
-         on the prestress construction).\n"
+         on the prestress construction).\n",
+        percent(LINEAR_TOL),
+        percent(INELASTIC_MAX)
     );
+}
 
-    // Figure 4.
-    if !curves.is_empty() {
-        let (stem, link) = report.figure("fig4_cyclic.png");
-        match figures::stress_strain(
-            &stem.with_extension(""),
-            "Cyclic tension-compression (paper Figure 4)",
-            &curves,
-        ) {
-            Ok(()) => {
-                let _ = writeln!(
-                    body,
-                    "![Figure 4]({link})\n\nThe curves as tables: `{}/fig4_no_prestress.csv`, `{}/fig4_prestress.csv` \
-                     (every row or a decimation to ~3,000). `{}` reproduces it.\n",
-                    report.figures_link,
-                    report.figures_link,
-                    report.command_for("cyclic")
-                );
-            }
-            Err(e) => {
-                let _ = writeln!(body, "(figure failed: {e})\n");
-            }
+/// Figure 4: the stress-strain curves.
+fn fig4(report: &Report, body: &mut String, curves: &[(String, Vec<(f64, f64)>)]) {
+    if curves.is_empty() {
+        return;
+    }
+    let (stem, link) = report.figure("fig4_cyclic.png");
+    match figures::stress_strain(
+        &stem.with_extension(""),
+        "Cyclic tension-compression (paper Figure 4)",
+        curves,
+    ) {
+        Ok(()) => {
+            let _ = writeln!(
+                body,
+                "![Figure 4]({link})\n\nThe curves as tables: `{}/fig4_no_prestress.csv`, `{}/fig4_prestress.csv` \
+                 (every row or a decimation to ~3,000). `{}` reproduces it.\n",
+                report.figures_link,
+                report.figures_link,
+                report.command_for("cyclic")
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(body, "(figure failed: {e})\n");
         }
     }
-    // Figure 5.
-    if !cyc_sets.is_empty() {
-        let mut left = Vec::new();
-        let mut right = Vec::new();
-        for (label, _, cs) in &cyc_sets {
-            left.push(Series {
-                label: format!("{label}: macro damage vs share in cycle"),
-                points: cs
-                    .iter()
-                    .map(|c| (c.share_cycle, 1.0 - c.unload_ratio))
-                    .collect(),
-                style: Style::LinePoints,
-            });
-            left.push(Series {
-                label: format!("{label}: mean bond damage vs cumulative share"),
-                points: cs.iter().map(|c| (c.share_cum, c.damage)).collect(),
-                style: Style::LinePoints,
-            });
-            right.push(Series {
-                label: format!("{label}: vs macro damage"),
-                points: cs
-                    .iter()
-                    .map(|c| (1.0 - c.unload_ratio, c.eps0 * 1e3))
-                    .collect(),
-                style: Style::LinePoints,
-            });
-            right.push(Series {
-                label: format!("{label}: vs mean bond damage"),
-                points: cs.iter().map(|c| (c.damage, c.eps0 * 1e3)).collect(),
-                style: Style::Points,
-            });
+}
+
+/// Figure 5: damage against the share of dissipated energy, inelastic
+/// strain against damage.
+fn fig5(report: &Report, body: &mut String, cyc_sets: &[CycleSet]) {
+    let mut left = Vec::new();
+    let mut right = Vec::new();
+    let series = |label: String, points: Vec<(f64, f64)>, style| Series {
+        label,
+        points,
+        style,
+    };
+    for (label, _, cs) in cyc_sets {
+        let pts = |f: fn(&Cycle) -> (f64, f64)| cs.iter().map(f).collect::<Vec<_>>();
+        left.push(series(
+            format!("{label}: macro damage vs share in cycle"),
+            pts(|c| (c.share_cycle, 1.0 - c.unload_ratio)),
+            Style::LinePoints,
+        ));
+        left.push(series(
+            format!("{label}: mean bond damage vs cumulative share"),
+            pts(|c| (c.share_cum, c.damage)),
+            Style::LinePoints,
+        ));
+        right.push(series(
+            format!("{label}: vs macro damage"),
+            pts(|c| (1.0 - c.unload_ratio, c.eps0 * 1e3)),
+            Style::LinePoints,
+        ));
+        right.push(series(
+            format!("{label}: vs mean bond damage"),
+            pts(|c| (c.damage, c.eps0 * 1e3)),
+            Style::Points,
+        ));
+    }
+    let (path, link) = report.figure("fig5_damage_energy_inelastic.png");
+    let panel = |title: &str, x_desc: &str, y_desc: &str, series, legend| Panel {
+        title: title.into(),
+        x_desc: x_desc.into(),
+        y_desc: y_desc.into(),
+        log_x: false,
+        log_y: false,
+        series,
+        legend,
+    };
+    let res = figures::plot(
+        &path,
+        &[
+            panel(
+                "Damage against the share of dissipated energy",
+                "W_damage share (cycle i, or up to cycle i) of the final",
+                "damage",
+                left,
+                SeriesLabelPosition::LowerRight,
+            ),
+            panel(
+                "Inelastic strain against damage",
+                "damage",
+                "strain at zero stress (x 1e-3)",
+                right,
+                SeriesLabelPosition::UpperLeft,
+            ),
+        ],
+        700,
+        500,
+    );
+    match res {
+        Ok(()) => {
+            let _ = writeln!(
+                body,
+                "![Figure 5]({link})\n\nPaper Figure 5: left, damage against the ratio of the energy \
+                 dissipated in cycle i to the total (both the per-cycle share against the macroscopic \
+                 damage, and the cumulative share against the mean bond damage are drawn); right, \
+                 inelastic strain against damage. The tables above hold the same numbers. `{}` \
+                 reproduces it.\n",
+                report.command_for("cyclic")
+            );
         }
-        let (path, link) = report.figure("fig5_damage_energy_inelastic.png");
-        let res = figures::plot(
-            &path,
-            &[
-                Panel {
-                    title: "Damage against the share of dissipated energy".into(),
-                    x_desc: "W_damage share (cycle i, or up to cycle i) of the final".into(),
-                    y_desc: "damage".into(),
-                    log_x: false,
-                    log_y: false,
-                    series: left,
-                    legend: SeriesLabelPosition::LowerRight,
-                },
-                Panel {
-                    title: "Inelastic strain against damage".into(),
-                    x_desc: "damage".into(),
-                    y_desc: "strain at zero stress (x 1e-3)".into(),
-                    log_x: false,
-                    log_y: false,
-                    series: right,
-                    legend: SeriesLabelPosition::UpperLeft,
-                },
-            ],
-            700,
-            500,
-        );
-        match res {
-            Ok(()) => {
-                let _ = writeln!(
-                    body,
-                    "![Figure 5]({link})\n\nPaper Figure 5: left, damage against the ratio of the energy \
-                     dissipated in cycle i to the total (both the per-cycle share against the macroscopic \
-                     damage, and the cumulative share against the mean bond damage are drawn); right, \
-                     inelastic strain against damage. The tables above hold the same numbers. `{}` \
-                     reproduces it.\n",
-                    report.command_for("cyclic")
-                );
-            }
-            Err(e) => {
-                let _ = writeln!(body, "(figure failed: {e})\n");
-            }
+        Err(e) => {
+            let _ = writeln!(body, "(figure failed: {e})\n");
         }
     }
-    report.section("4. Cyclic tension-compression (Figures 4 and 5)", body);
 }

@@ -5,14 +5,17 @@
 
 use std::fmt::Write as _;
 
-use serde_json::{Value, json};
+use dem_geometry::DomainSpec;
+use dem_run::batch::{Batch, Run};
+use dem_run::case::Case;
+use dem_solver::config::{ModelSpec, PlatenSpec, SegmentSpec};
+use plotters::prelude::SeriesLabelPosition;
 
 use crate::Plan;
 use crate::analysis::{linfit, sig};
 use crate::figures::{self, Panel, Series, Style};
-use crate::report::{Report, Verdict, table};
-use crate::runner::{Run, Runner, set};
-use plotters::prelude::SeriesLabelPosition;
+use crate::report::{Report, Verdict, percent, table};
+use crate::runner::shipped;
 
 /// Paper Table 2.
 pub const E_M: f64 = 37.9e9;
@@ -22,6 +25,16 @@ const E_MU: f64 = 182.29e9;
 const R_MU: f64 = 0.6;
 /// Strain target of the elastic tests (below any damage; no damage model anyway).
 const STRAIN: f64 = 5e-5;
+
+/// Check 1a: E_M is accepted within these factors of the paper's (open
+/// interval).
+const E_M_BAND: [f64; 2] = [0.90, 1.05];
+/// Check 1b: nu_M is accepted within this relative distance of the paper's
+/// (open interval).
+const NU_M_TOL: f64 = 0.15;
+/// Check 1d: the calibration stops when E_M and nu_M are both within this
+/// relative distance of the targets.
+const CALIBRATION_TOL: f64 = 0.01;
 
 /// Macroscopic elastic constants of one run.
 #[derive(Clone, Copy)]
@@ -41,26 +54,20 @@ pub struct Elastic {
 }
 
 /// The elastic box case: a 50 mm cube, sliding platens, no damage.
-pub fn case(runner: &Runner, plan: &Plan, n: usize, e_mu: f64, r_mu: f64) -> Result<Value, String> {
-    let mut c = runner.case(&plan.case("elastic_tension"))?;
-    set(&mut c, "title", json!(format!("Elastic box, {n} elements")));
-    set(
-        &mut c,
-        "specimen.domain",
-        json!({"kind": "box", "size": [0.05, 0.05, 0.05]}),
-    );
-    set(&mut c, "specimen.packing.elements", json!(n));
-    set(&mut c, "material.e_mu", json!(e_mu));
-    set(&mut c, "material.r_mu", json!(r_mu));
-    set(&mut c, "model", json!({}));
-    set(&mut c, "loading.platens", json!("sliding"));
-    set(&mut c, "loading.strain_rate", json!(plan.elastic_rate));
-    set(
-        &mut c,
-        "loading.path",
-        json!([{"kind": "strain", "target": STRAIN}]),
-    );
-    set(&mut c, "output.plot", json!(false));
+pub fn case(plan: &Plan, n: usize, e_mu: f64, r_mu: f64) -> Result<Case, String> {
+    let mut c = shipped(&plan.case("elastic_tension"))?;
+    c.title = format!("Elastic box, {n} elements");
+    c.specimen.domain = DomainSpec::Box {
+        size: [0.05, 0.05, 0.05],
+    };
+    c.specimen.packing.elements = n;
+    c.material.e_mu = e_mu;
+    c.material.r_mu = r_mu;
+    c.model = ModelSpec::default();
+    c.loading.platens = PlatenSpec::Sliding;
+    c.loading.strain_rate = plan.elastic_rate;
+    c.loading.path = vec![SegmentSpec::Strain { target: STRAIN }];
+    c.output.plot = false;
     Ok(c)
 }
 
@@ -71,7 +78,7 @@ pub fn measure(run: &Run) -> Option<Elastic> {
         return None;
     }
     let pts: Vec<_> = run
-        .series
+        .samples()
         .iter()
         .filter(|s| s.segment == 0 && s.strain >= 0.3 * STRAIN)
         .collect();
@@ -98,26 +105,26 @@ pub fn measure(run: &Run) -> Option<Elastic> {
         nu_x: nx,
         nu_z: nz,
         nu: 0.5 * (nx + nz),
-        elements: run.s("n_elements"),
+        elements: run.stat(|s| s.n_elements as f64),
         runtime: run.runtime(),
     })
 }
 
 fn elastic_run(
-    runner: &mut Runner,
+    batch: &mut Batch,
     plan: &Plan,
     name: &str,
     n: usize,
     e_mu: f64,
     r_mu: f64,
 ) -> Option<Elastic> {
-    let c = case(runner, plan, n, e_mu, r_mu).ok()?;
-    let r = runner.run(name, &c);
+    let c = case(plan, n, e_mu, r_mu).ok()?;
+    let r = batch.run(name, &c);
     measure(&r)
 }
 
 /// Runs check 1.
-pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
+pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
     let mut body = String::new();
     let _ = writeln!(
         body,
@@ -130,12 +137,44 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
          E_M by < 0.1 % at 500 and 5,000 elements (measured while writing this check).\n",
         plan.elastic_rate
     );
+    let conv = convergence(batch, plan, &mut body);
+    paper_checks(report, plan, &conv);
+    let _ = writeln!(
+        body,
+        "Tolerances: MODEL.md section 2 gives E_M 37.1-37.9 GPa and nu_M 0.204-0.207 for these formulas on a \
+         periodic packing (no free faces), i.e. the paper's Table 2 to ~2 %. A finite specimen with free faces \
+         reads a little softer, and a coarse packing scatters by a few %: E_M is accepted in [{}, {}] of \
+         37.9 GPa and nu_M in 0.2 +- {} % (r_mu +- 0.05 moves nu_M by about +- 0.017, MODEL.md); a larger miss \
+         points to a bug. The change between the two finest counts is report-only: each count is another \
+         packing, so part of it is scatter, not discretisation error.\n",
+        signed_percent(E_M_BAND[0]),
+        signed_percent(E_M_BAND[1]),
+        percent(NU_M_TOL)
+    );
+    if !conv.is_empty() {
+        convergence_figure(report, &conv, &mut body);
+    }
+    calibration(batch, report, plan, &mut body);
+    report.section("1. Elastic calibration", body);
+}
 
-    // Convergence with the element count, paper lattice values.
+/// `factor - 1` as a signed percentage: 0.9 -> "-10 %".
+fn signed_percent(factor: f64) -> String {
+    let p = percent(factor - 1.0);
+    if p.starts_with('-') {
+        format!("{p} %")
+    } else {
+        format!("+{p} %")
+    }
+}
+
+/// The convergence table with the element count, paper lattice values:
+/// its rows into `body`, the measured counts returned.
+fn convergence(batch: &mut Batch, plan: &Plan, body: &mut String) -> Vec<(usize, Elastic)> {
     let mut rows = Vec::new();
     let mut conv: Vec<(usize, Elastic)> = Vec::new();
     for &n in &plan.elastic_counts {
-        match elastic_run(runner, plan, &format!("elastic/n{n}"), n, E_MU, R_MU) {
+        match elastic_run(batch, plan, &format!("elastic/n{n}"), n, E_MU, R_MU) {
             Some(m) => {
                 rows.push(vec![
                     n.to_string(),
@@ -148,15 +187,11 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                 ]);
                 conv.push((n, m));
             }
-            None => rows.push(vec![
-                n.to_string(),
-                "run failed".into(),
-                String::new(),
-                String::new(),
-                String::new(),
-                String::new(),
-                String::new(),
-            ]),
+            None => {
+                let mut row = vec![n.to_string(), "run failed".into()];
+                row.resize(7, String::new());
+                rows.push(row);
+            }
         }
     }
     let _ = writeln!(
@@ -175,15 +210,30 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             &rows
         )
     );
+    conv
+}
+
+/// Checks 1a-1c: the paper-values run against the paper's Table 2, and the
+/// change between the two finest counts.
+fn paper_checks(report: &mut Report, plan: &Plan, conv: &[(usize, Elastic)]) {
     let paper = conv.iter().find(|(n, _)| *n == plan.elastic_n).map(|x| x.1);
+    let [e_lo, e_hi] = E_M_BAND;
+    let (nu_lo, nu_hi) = (NU_M * (1.0 - NU_M_TOL), NU_M * (1.0 + NU_M_TOL));
     match paper {
         Some(m) => {
             report.check(
                 "1a",
                 &format!("E_M, paper lattice values, {} elements", sig(m.elements, 5)),
                 format!("{:.2} GPa", m.e * 1e-9),
-                "37.9 GPa (paper), PASS in [34.1, 39.8] (-10 %/+5 %)".into(),
-                Verdict::of(m.e > 0.90 * E_M && m.e < 1.05 * E_M),
+                format!(
+                    "{} GPa (paper), PASS in [{:.1}, {:.1}] ({}/{})",
+                    E_M / 1e9,
+                    e_lo * E_M / 1e9,
+                    e_hi * E_M / 1e9,
+                    signed_percent(e_lo),
+                    signed_percent(e_hi)
+                ),
+                Verdict::of(m.e > e_lo * E_M && m.e < e_hi * E_M),
             );
             report.check(
                 "1b",
@@ -192,15 +242,18 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
                     sig(m.elements, 5)
                 ),
                 format!("{:.3}", m.nu),
-                "0.2 (paper), PASS in [0.17, 0.23] (+-15 %)".into(),
-                Verdict::of(m.nu > 0.17 && m.nu < 0.23),
+                format!(
+                    "{NU_M} (paper), PASS in [{nu_lo:.2}, {nu_hi:.2}] (+-{} %)",
+                    percent(NU_M_TOL)
+                ),
+                Verdict::of(m.nu > nu_lo && m.nu < nu_hi),
             );
         }
         None => report.check(
             "1a",
             "E_M and nu_M, paper lattice values",
             "run failed".into(),
-            "37.9 GPa, 0.2".into(),
+            format!("{} GPa, {NU_M}", E_M / 1e9),
             Verdict::Fail,
         ),
     }
@@ -219,95 +272,80 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             Verdict::Info,
         );
     }
-    let _ = writeln!(
-        body,
-        "Tolerances: MODEL.md section 2 gives E_M 37.1-37.9 GPa and nu_M 0.204-0.207 for these formulas on a \
-         periodic packing (no free faces), i.e. the paper's Table 2 to ~2 %. A finite specimen with free faces \
-         reads a little softer, and a coarse packing scatters by a few %: E_M is accepted in [-10 %, +5 %] of \
-         37.9 GPa and nu_M in 0.2 +- 15 % (r_mu +- 0.05 moves nu_M by about +- 0.017, MODEL.md); a larger miss \
-         points to a bug. The change between the two finest counts is report-only: each count is another \
-         packing, so part of it is scatter, not discretisation error.\n"
+}
+
+/// The figure of E_M and nu_M against the element count.
+fn convergence_figure(report: &Report, conv: &[(usize, Elastic)], body: &mut String) {
+    let (path, link) = report.figure("elastic_convergence.png");
+    let pts = |f: fn(&Elastic) -> f64| -> Vec<(f64, f64)> {
+        conv.iter().map(|(_, m)| (m.elements, f(m))).collect()
+    };
+    let n_range = (conv[0].1.elements, conv[conv.len() - 1].1.elements);
+    let line = |label: String, v: f64| Series {
+        label,
+        points: vec![(n_range.0, v), (n_range.1, v)],
+        style: Style::Line,
+    };
+    let panel = |title: &str, y_desc: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_desc: "elements".into(),
+        y_desc: y_desc.into(),
+        log_x: true,
+        log_y: false,
+        series,
+        legend: SeriesLabelPosition::UpperRight,
+    };
+    let series = |label: &str, points, style| Series {
+        label: label.into(),
+        points,
+        style,
+    };
+    let res = figures::plot(
+        &path,
+        &[
+            panel(
+                "E_M, paper lattice values",
+                "E_M (GPa)",
+                vec![
+                    series(
+                        "DBM box, sliding platens",
+                        pts(|m| m.e * 1e-9),
+                        Style::LinePoints,
+                    ),
+                    line(format!("paper {} GPa", E_M / 1e9), E_M / 1e9),
+                ],
+            ),
+            panel(
+                "nu_M, paper lattice values",
+                "nu_M",
+                vec![
+                    series("mean", pts(|m| m.nu), Style::LinePoints),
+                    series("x faces", pts(|m| m.nu_x), Style::Points),
+                    series("z faces", pts(|m| m.nu_z), Style::Points),
+                    line(format!("paper {NU_M}"), NU_M),
+                ],
+            ),
+        ],
+        600,
+        450,
     );
-    if !conv.is_empty() {
-        let (path, link) = report.figure("elastic_convergence.png");
-        let e_pts: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.e * 1e-9)).collect();
-        let nu_pts: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu)).collect();
-        let nux: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu_x)).collect();
-        let nuz: Vec<(f64, f64)> = conv.iter().map(|(_, m)| (m.elements, m.nu_z)).collect();
-        let n_range = (conv[0].1.elements, conv[conv.len() - 1].1.elements);
-        let res = figures::plot(
-            &path,
-            &[
-                Panel {
-                    title: "E_M, paper lattice values".into(),
-                    x_desc: "elements".into(),
-                    y_desc: "E_M (GPa)".into(),
-                    log_x: true,
-                    log_y: false,
-                    series: vec![
-                        Series {
-                            label: "DBM box, sliding platens".into(),
-                            points: e_pts,
-                            style: Style::LinePoints,
-                        },
-                        Series {
-                            label: "paper 37.9 GPa".into(),
-                            points: vec![(n_range.0, 37.9), (n_range.1, 37.9)],
-                            style: Style::Line,
-                        },
-                    ],
-                    legend: SeriesLabelPosition::UpperRight,
-                },
-                Panel {
-                    title: "nu_M, paper lattice values".into(),
-                    x_desc: "elements".into(),
-                    y_desc: "nu_M".into(),
-                    log_x: true,
-                    log_y: false,
-                    series: vec![
-                        Series {
-                            label: "mean".into(),
-                            points: nu_pts,
-                            style: Style::LinePoints,
-                        },
-                        Series {
-                            label: "x faces".into(),
-                            points: nux,
-                            style: Style::Points,
-                        },
-                        Series {
-                            label: "z faces".into(),
-                            points: nuz,
-                            style: Style::Points,
-                        },
-                        Series {
-                            label: "paper 0.2".into(),
-                            points: vec![(n_range.0, 0.2), (n_range.1, 0.2)],
-                            style: Style::Line,
-                        },
-                    ],
-                    legend: SeriesLabelPosition::UpperRight,
-                },
-            ],
-            600,
-            450,
-        );
-        match res {
-            Ok(()) => {
-                let _ = writeln!(
-                    body,
-                    "![E_M and nu_M against element count]({link})\n\n`{}` reproduces it.\n",
-                    report.command_for("elastic")
-                );
-            }
-            Err(e) => {
-                let _ = writeln!(body, "(figure failed: {e})\n");
-            }
+    match res {
+        Ok(()) => {
+            let _ = writeln!(
+                body,
+                "![E_M and nu_M against element count]({link})\n\n`{}` reproduces it.\n",
+                report.command_for("elastic")
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(body, "(figure failed: {e})\n");
         }
     }
+}
 
-    // Calibration.
-    let (hist, found) = calibrate(runner, plan);
+/// Check 1d: the calibration's iterations and its verdict.
+fn calibration(batch: &mut Batch, report: &mut Report, plan: &Plan, body: &mut String) {
+    let (hist, found) = calibrate(batch, plan);
     let mut rows = Vec::new();
     for (k, (r, e_mu, m)) in hist.iter().enumerate() {
         rows.push(vec![
@@ -318,49 +356,51 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &Plan) {
             m.map_or(String::new(), |m| format!("{:.4}", m.nu)),
         ]);
     }
+    let tol = percent(CALIBRATION_TOL);
+    let target = format!("({} GPa, {NU_M})", E_M / 1e9);
     let _ = writeln!(
         body,
-        "### Automatic calibration for (E_M, nu_M) = (37.9 GPa, 0.2), {} spheres\n\n\
+        "### Automatic calibration for (E_M, nu_M) = {target}, {} spheres\n\n\
          nu_M depends on r_mu alone (monotone, decreasing) and E_M is proportional to E_mu (linear elasticity): \
          each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: slope -0.33 from MODEL.md) and \
-         sets E_mu = 37.9 GPa / k(r_mu), with k = E_M/E_mu interpolated from the last two iterations (first: \
-         k ~ r_mu^2.77 from MODEL.md), until both are within 1 %. nu_mu stays 0.3 (it barely matters, MODEL.md).\n\n{}",
+         sets E_mu = {} GPa / k(r_mu), with k = E_M/E_mu interpolated from the last two iterations (first: \
+         k ~ r_mu^2.77 from MODEL.md), until both are within {tol} %. nu_mu stays 0.3 (it barely matters, MODEL.md).\n\n{}",
         plan.elastic_n,
+        E_M / 1e9,
         table(
             &["iteration", "r_mu", "E_mu (GPa)", "E_M (GPa)", "nu_M"],
             &rows
         )
     );
+    let what = format!("calibration to {target}, {} spheres", plan.elastic_n);
+    let goal = format!("both within {tol} %");
     match found {
-        Some((r, e_mu, m)) => {
-            report.check(
-                "1d",
-                &format!("calibration to (37.9 GPa, 0.2), {} spheres", plan.elastic_n),
-                format!(
-                    "E_mu {:.2} GPa, r_mu {r:.4}: E_M {:.2} GPa, nu_M {:.4} ({} runs)",
-                    e_mu * 1e-9,
-                    m.e * 1e-9,
-                    m.nu,
-                    hist.len()
-                ),
-                "both within 1 %".into(),
-                Verdict::Pass,
-            );
-        }
+        Some((r, e_mu, m)) => report.check(
+            "1d",
+            &what,
+            format!(
+                "E_mu {:.2} GPa, r_mu {r:.4}: E_M {:.2} GPa, nu_M {:.4} ({} runs)",
+                e_mu * 1e-9,
+                m.e * 1e-9,
+                m.nu,
+                hist.len()
+            ),
+            goal,
+            Verdict::Pass,
+        ),
         None => report.check(
             "1d",
-            &format!("calibration to (37.9 GPa, 0.2), {} spheres", plan.elastic_n),
-            "not within 1 % after the iteration limit".into(),
-            "both within 1 %".into(),
+            &what,
+            format!("not within {tol} % after the iteration limit"),
+            goal,
             Verdict::Fail,
         ),
     }
-    report.section("1. Elastic calibration", body);
 }
 
 type Iter = (f64, f64, Option<Elastic>);
 
-fn calibrate(runner: &mut Runner, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, Elastic)>) {
+fn calibrate(batch: &mut Batch, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, Elastic)>) {
     let n = plan.elastic_n;
     let (mut r, mut e_mu) = (R_MU, E_MU);
     let mut hist: Vec<Iter> = Vec::new();
@@ -371,11 +411,11 @@ fn calibrate(runner: &mut Runner, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, 
         } else {
             format!("elastic/calib{k}")
         };
-        let m = elastic_run(runner, plan, &name, n, e_mu, r);
+        let m = elastic_run(batch, plan, &name, n, e_mu, r);
         hist.push((r, e_mu, m));
         let Some(m) = m else { return (hist, None) };
         let (de, dnu) = ((m.e / E_M - 1.0).abs(), (m.nu / NU_M - 1.0).abs());
-        if de <= 0.01 && dnu <= 0.01 {
+        if de <= CALIBRATION_TOL && dnu <= CALIBRATION_TOL {
             return (hist, Some((r, e_mu, m)));
         }
         // Secant on nu(r) over the last two distinct r (or the MODEL.md slope).

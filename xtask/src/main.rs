@@ -1,8 +1,9 @@
 //! Developer commands (`cargo xtask ...`).
 //!
 //! `cargo xtask validate [--quick | --full]`: the validation runs of the
-//! Damaging Beam Model (issue 5). It builds `dem-run`, runs case variants of
-//! `cases/` one at a time under `<target>/validate/<mode>/`, prints every
+//! Damaging Beam Model (issue 5). It runs case variants of `cases/`
+//! in-process (`dem_run::batch`) under `<target>/validate/<mode>-runs/`, one
+//! at a time or independent ones side by side, prints every
 //! check as `measured | target | PASS/FAIL`, writes a Markdown report with
 //! its figures and exits 1 when a check fails (2 when it cannot run).
 
@@ -18,6 +19,10 @@ mod report;
 mod runner;
 mod soak;
 mod stability;
+// The example writes every field of its lines; the xtask reads those its
+// tables need.
+#[allow(dead_code)]
+mod step_bench_lines;
 mod sweep;
 
 use std::path::{Path, PathBuf};
@@ -26,8 +31,9 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 
+use dem_run::batch::{Batch, RunRecord};
 use report::{Header, Report};
-use runner::{Env, Runner};
+use runner::Env;
 
 #[derive(Parser)]
 #[command(about = "Developer commands of the dbm workspace")]
@@ -78,9 +84,6 @@ struct ValidateArgs {
     /// the directory of the same name without `.md`.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Do not build dem-run first (use the binary in the target directory).
-    #[arg(long)]
-    no_build: bool,
 }
 
 /// What a mode runs: sizes, rates and sweeps.
@@ -195,11 +198,9 @@ fn relative_link(report: &Path, figures: &Path) -> String {
         .unwrap_or_else(|_| figures.display().to_string())
 }
 
-fn validate(args: ValidateArgs) -> Result<usize, String> {
-    let t0 = Instant::now();
-    let quick = !args.full;
-    let plan = Plan::new(quick, args.sweep_small);
-    for o in &args.only {
+/// The checks `--only` selects (all without it), in [`CHECKS`] order.
+fn selected_checks(only: &[String]) -> Result<Vec<&'static str>, String> {
+    for o in only {
         if !CHECKS.contains(&o.as_str()) {
             return Err(format!(
                 "--only {o}: unknown check (one of {})",
@@ -207,28 +208,16 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             ));
         }
     }
-    let selected: Vec<&str> = CHECKS
+    Ok(CHECKS
         .iter()
         .copied()
-        .filter(|c| args.only.is_empty() || args.only.iter().any(|o| o == c))
-        .collect();
-    let env = Env::locate();
-    // The commit and the state of the tree the binary is built from.
-    let commit = git(&env.root, &["rev-parse", "HEAD"]);
-    let dirty = git(
-        &env.root,
-        &["status", "--porcelain", "--untracked-files=no"],
-    );
-    if !args.no_build {
-        env.build()?;
-    } else if !env.bin.exists() {
-        return Err(format!(
-            "{} does not exist (drop --no-build)",
-            env.bin.display()
-        ));
-    }
-    let mode = if quick { "quick" } else { "full" };
-    let report_path = args.report.clone().unwrap_or_else(|| {
+        .filter(|c| only.is_empty() || only.iter().any(|o| o == c))
+        .collect())
+}
+
+/// The report's path, absolute: `--report`, or the mode's default.
+fn report_path(args: &ValidateArgs, env: &Env, quick: bool) -> Result<PathBuf, String> {
+    let path = args.report.clone().unwrap_or_else(|| {
         if quick {
             env.target
                 .join("validate")
@@ -238,64 +227,61 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             env.root.join("docs").join("validation.md")
         }
     });
-    let report_path = if report_path.is_absolute() {
-        report_path
+    Ok(if path.is_absolute() {
+        path
     } else {
         std::env::current_dir()
             .map_err(|e| e.to_string())?
-            .join(report_path)
-    };
-    let figures = report_path.with_extension("");
-    std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
-    let work = env.target.join("validate").join(format!("{mode}-runs"));
-    let root = env.root.clone();
-    let bin = env.bin.clone();
-    let mut runner = Runner::new(env, work.clone())?;
-    let mut command = format!("cargo xtask validate --{mode}");
-    if args.sweep_small && !quick {
-        command.push_str(" --sweep-small");
-    }
-    let mut report = Report {
-        checks: Vec::new(),
-        sections: Vec::new(),
-        figures_link: relative_link(&report_path, &figures),
-        figures,
-        command: command.clone(),
-    };
+            .join(path)
+    })
+}
+
+/// Runs the selected checks in order; the wall time of each.
+fn run_checks(
+    batch: &mut Batch,
+    report: &mut Report,
+    plan: &Plan,
+    selected: &[&str],
+) -> Vec<(String, f64)> {
     let mut shared = Shared::default();
     let mut timings = Vec::new();
-    for c in &selected {
+    for c in selected {
         let t = Instant::now();
         eprintln!("== {c}");
         match *c {
-            "elastic" => elastic::run(&mut runner, &mut report, &plan),
-            "tension" => fracture::tension(&mut runner, &mut report, &plan, &mut shared),
-            "compression" => fracture::compression(&mut runner, &mut report, &plan, &shared),
-            "cyclic" => cyclic::run(&mut runner, &mut report, &plan),
-            "sweep" => sweep::run(&mut runner, &mut report, &plan.sweep),
-            "stability" => stability::run(&mut runner, &mut report),
-            "contact" => contact::run(&mut runner, &mut report, &plan),
+            "elastic" => elastic::run(batch, report, plan),
+            "tension" => fracture::tension(batch, report, plan, &mut shared),
+            "compression" => fracture::compression(batch, report, plan, &shared),
+            "cyclic" => cyclic::run(batch, report, plan),
+            "sweep" => sweep::run(batch, report, &plan.sweep),
+            "stability" => stability::run(batch, report),
+            "contact" => contact::run(batch, report, plan),
             _ => unreachable!(),
         }
         timings.push((c.to_string(), t.elapsed().as_secs_f64()));
     }
-    let wall = t0.elapsed().as_secs_f64();
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let cpu = report::cpu_model();
-    // Run-time appendix.
-    let mut rows = Vec::new();
-    for r in &runner.records {
-        rows.push(vec![
-            format!("`{}`", r.name),
-            r.code.to_string(),
-            analysis::sig(r.elements, 5),
-            analysis::sig(r.steps, 6),
-            format!("{:.1}", r.runtime_s),
-            format!("{:.1}", r.step_loop_s),
-            analysis::sig(r.threads, 3),
-        ]);
-    }
-    let total_runs: f64 = runner.records.iter().map(|r| r.runtime_s).sum();
+    timings
+}
+
+/// The run-time appendix: every run of the batch.
+fn appendix(report: &mut Report, records: &[RunRecord], work: &Path, root: &Path) {
+    // A figure a refused run does not have.
+    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    let rows: Vec<Vec<String>> = records
+        .iter()
+        .map(|r| {
+            vec![
+                format!("`{}`", r.name),
+                r.code.to_string(),
+                analysis::sig(nan(r.elements.map(|n| n as f64)), 5),
+                analysis::sig(nan(r.steps.map(|n| n as f64)), 6),
+                format!("{:.1}", r.runtime_s),
+                format!("{:.1}", nan(r.step_loop_s)),
+                analysis::sig(nan(r.threads.map(|n| n as f64)), 3),
+            ]
+        })
+        .collect();
+    let total_runs: f64 = records.iter().map(|r| r.runtime_s).sum();
     report.section(
         "Appendix: every run",
         format!(
@@ -303,7 +289,7 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
              the others ran one at a time on every core (the sweep's among them: its tables are \
              about run time). The case files and outputs are under \
              `{}` after a validation (not kept in the repository).\n\n{}\nSum of the run times: {:.0} s.\n",
-            work.strip_prefix(&root).unwrap_or(&work).display(),
+            work.strip_prefix(root).unwrap_or(work).display(),
             report::table(
                 &["run", "exit", "elements", "steps", "run time (s)", "step loop (s)", "threads"],
                 &rows
@@ -311,7 +297,40 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
             total_runs
         ),
     );
-    let header = Header {
+}
+
+/// The commit line: the commit and the tracked files changed since.
+fn commit_line(commit: &str, dirty: &str) -> String {
+    format!(
+        "Commit: `{commit}` at the start of the validation{}",
+        if dirty.is_empty() || dirty == "unknown" {
+            String::new()
+        } else {
+            format!(
+                ", with uncommitted changes in {} tracked file(s): {}",
+                dirty.lines().count(),
+                dirty
+                    .lines()
+                    .map(|l| format!("`{}`", l.split_whitespace().last().unwrap_or(l)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    )
+}
+
+/// The report's header: the command, the machine, the commit, the times.
+fn header(
+    mode: &str,
+    command: &str,
+    args: &ValidateArgs,
+    tree: [&str; 2],
+    wall: f64,
+    timings: &[(String, f64)],
+) -> Header {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let cpu = report::cpu_model();
+    Header {
         title: format!("Validation of the Damaging Beam Model ({mode})"),
         lines: vec![
             format!(
@@ -323,28 +342,10 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
                 }
             ),
             format!("Machine: {cores} cores ({cpu}), {}", std::env::consts::OS),
+            commit_line(tree[0], tree[1]),
+            "Runs: in-process (`dem_run::batch`, the libraries of this xtask's build)".into(),
             format!(
-                "Commit: `{commit}` at the start of the validation{}",
-                if dirty.is_empty() || dirty == "unknown" {
-                    String::new()
-                } else {
-                    format!(
-                        ", with uncommitted changes in {} tracked file(s): {}",
-                        dirty.lines().count(),
-                        dirty
-                            .lines()
-                            .map(|l| format!("`{}`", l.split_whitespace().last().unwrap_or(l)))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
-                }
-            ),
-            format!(
-                "dem-run: `{}`",
-                bin.strip_prefix(&root).unwrap_or(&bin).display()
-            ),
-            format!(
-                "Wall time: {wall:.0} s, the build of dem-run included ({})",
+                "Wall time: {wall:.0} s ({})",
                 timings
                     .iter()
                     .map(|(c, t)| format!("{c} {t:.0} s"))
@@ -363,7 +364,42 @@ fn validate(args: ValidateArgs) -> Result<usize, String> {
              r_mu 0.6), Table 3 (G_fI 101 J/m^2, eps_eI 7.18e-5, alpha 8). Expected numbers: `../shared/MODEL.md` \
              sections 2, 3 and 6."
         .into(),
+    }
+}
+
+fn validate(args: ValidateArgs) -> Result<usize, String> {
+    let t0 = Instant::now();
+    let quick = !args.full;
+    let plan = Plan::new(quick, args.sweep_small);
+    let selected = selected_checks(&args.only)?;
+    let env = Env::locate();
+    // The commit and the state of the tree the xtask is built from.
+    let commit = git(&env.root, &["rev-parse", "HEAD"]);
+    let dirty = git(
+        &env.root,
+        &["status", "--porcelain", "--untracked-files=no"],
+    );
+    let mode = if quick { "quick" } else { "full" };
+    let report_path = report_path(&args, &env, quick)?;
+    let figures = report_path.with_extension("");
+    std::fs::create_dir_all(&figures).map_err(|e| format!("{}: {e}", figures.display()))?;
+    let work = env.target.join("validate").join(format!("{mode}-runs"));
+    let mut batch = Batch::new(work.clone())?;
+    let mut command = format!("cargo xtask validate --{mode}");
+    if args.sweep_small && !quick {
+        command.push_str(" --sweep-small");
+    }
+    let mut report = Report {
+        checks: Vec::new(),
+        sections: Vec::new(),
+        figures_link: relative_link(&report_path, &figures),
+        figures,
+        command: command.clone(),
     };
+    let timings = run_checks(&mut batch, &mut report, &plan, &selected);
+    let wall = t0.elapsed().as_secs_f64();
+    appendix(&mut report, &batch.records, &work, &env.root);
+    let header = header(mode, &command, &args, [&commit, &dirty], wall, &timings);
     report::write(&report_path, &header, &report)
         .map_err(|e| format!("{}: {e}", report_path.display()))?;
     let fails = report.failures();

@@ -209,3 +209,14 @@ pub fn cpu_model() -> String {
         })
         .unwrap_or_else(|| "unknown CPU".into())
 }
+
+/// A fraction as the number of a percentage in the report's text, without
+/// round-off digits: 0.01 -> "1", 0.15 -> "15", -0.1 -> "-10".
+pub fn percent(fraction: f64) -> String {
+    let p = (fraction * 100.0 * 1e6).round() / 1e6;
+    format!("{}", p + 0.0)
+}
+
+/// The largest energy balance error (`max_balance_error`, over every row)
+/// of a run that the checks accept (4b, 6, 7b-7d, 7f).
+pub const BALANCE_TOL: f64 = 0.01;

@@ -1,8 +1,9 @@
 //! `cargo xtask soak`: memory of a long run (issue 7).
 //!
 //! Builds a variant of the cyclic case at 50,000 elements (quasi-static
-//! solver mode by default), prepares its specimen (`dem-run prepare`, its
-//! own process), then runs `dem-run run` as a child and samples the child's
+//! solver mode by default) as a typed case, prepares its specimen
+//! in-process (`dem_run::batch`, which writes the case file), then runs
+//! `dem-run run` on it as a child and samples the child's
 //! `VmRSS`/`VmHWM` from `/proc/<pid>/status` every second until the run ends,
 //! reaches `--steps` (`solver.max_steps`) or has stepped for `--max-seconds`
 //! (then it is killed; `series.csv` is flushed row by row). The stepping
@@ -14,16 +15,19 @@
 
 use std::fmt::Write as _;
 use std::io::{Read, Seek, SeekFrom};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use serde_json::json;
+use dem_run::batch::Batch;
+use dem_run::case::Case;
+use dem_run::output::Summary;
+use dem_solver::config::SolverModeSpec;
 
 use crate::analysis::linfit;
 use crate::bench::{provenance, update_section};
 use crate::report::{Verdict, table};
-use crate::runner::{Env, Runner, set};
+use crate::runner::Env;
 
 /// `cargo xtask soak`.
 #[derive(clap::Args)]
@@ -35,8 +39,8 @@ pub struct SoakArgs {
     #[arg(long, default_value = "cases/cyclic_tc.json")]
     case: String,
     /// Solver mode: quasi_static (default: reaches far along the path) or explicit.
-    #[arg(long, default_value = "quasi_static")]
-    mode: String,
+    #[arg(long, value_enum, default_value = "quasi_static")]
+    mode: Mode,
     /// Stop after this many steps (`solver.max_steps`; the run ends with exit 4).
     #[arg(long)]
     steps: Option<u64>,
@@ -119,42 +123,49 @@ fn mib(kib: f64) -> f64 {
     kib / 1024.0
 }
 
-/// `cargo xtask soak`.
-pub fn run(args: SoakArgs) -> Result<(), String> {
-    let env = Env::locate();
-    if !args.no_build {
-        env.build()?;
+/// The solver mode of the soak.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum Mode {
+    /// `solver.mode: quasi_static`.
+    #[value(name = "quasi_static")]
+    QuasiStatic,
+    /// `solver.mode: explicit`.
+    Explicit,
+}
+
+impl Mode {
+    fn spec(self) -> SolverModeSpec {
+        match self {
+            Mode::QuasiStatic => SolverModeSpec::QuasiStatic,
+            Mode::Explicit => SolverModeSpec::Explicit,
+        }
     }
-    let root = env.root.clone();
-    let bin = env.bin.clone();
-    let work = env
-        .target
-        .join("soak")
-        .join(format!("{}_{}", args.elements, args.mode));
-    let mut runner = Runner::new(env, work.clone())?;
-    let mut case = runner.case(&args.case)?;
-    set(&mut case, "specimen.packing.elements", json!(args.elements));
-    set(&mut case, "solver.mode", json!(args.mode));
-    set(&mut case, "output.plot", json!(false));
-    if let Some(n) = args.steps {
-        set(&mut case, "solver.max_steps", json!(n));
+
+    /// As the option spells it.
+    fn name(self) -> &'static str {
+        match self {
+            Mode::QuasiStatic => "quasi_static",
+            Mode::Explicit => "explicit",
+        }
     }
-    eprintln!(
-        "== soak: preparing {} elements (dem-run prepare)",
-        args.elements
-    );
-    let t = Instant::now();
-    runner.prepare("run", &case)?;
-    let prep_s = t.elapsed().as_secs_f64();
-    let dir = work.join("run");
+}
+
+/// How the sampled child ended.
+struct Sampled {
+    samples: Vec<Sample>,
+    csv: String,
+    status_code: Option<i32>,
+    killed: bool,
+    wall: f64,
+}
+
+/// Runs `dem-run run` on the case file as a child and samples its memory
+/// until it ends or has stepped `--max-seconds`.
+fn sample_child(args: &SoakArgs, bin: &Path, dir: &Path) -> Result<Sampled, String> {
     let out = dir.join("out");
     let stderr = std::fs::File::create(dir.join("stderr.txt")).map_err(|e| e.to_string())?;
-    eprintln!(
-        "== soak: dem-run run ({} mode), sampling every {} s, at most {} s of stepping",
-        args.mode, args.interval, args.max_seconds
-    );
     let t0 = Instant::now();
-    let mut child = Command::new(&bin)
+    let mut child = Command::new(bin)
         .arg("run")
         .arg(dir.join("case.json"))
         .arg("--out")
@@ -215,49 +226,64 @@ pub fn run(args: SoakArgs) -> Result<(), String> {
         }
         std::thread::sleep(Duration::from_secs_f64(args.interval));
     };
+    Ok(Sampled {
+        samples,
+        csv,
+        status_code,
+        killed,
+        wall: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The soak's case: `--case` at `--elements`, `--mode`, no plot, `--steps`.
+fn soak_case(env: &Env, args: &SoakArgs) -> Result<Case, String> {
+    let mut case = env.case(&args.case)?;
+    case.specimen.packing.elements = args.elements;
+    case.solver.mode = args.mode.spec();
+    case.output.plot = false;
+    if let Some(n) = args.steps {
+        case.solver.max_steps = n;
+    }
+    Ok(case)
+}
+
+/// `cargo xtask soak`.
+pub fn run(args: SoakArgs) -> Result<(), String> {
+    let env = Env::locate();
+    if !args.no_build {
+        env.build()?;
+    }
+    let mode = args.mode.name();
+    let work = env
+        .target
+        .join("soak")
+        .join(format!("{}_{mode}", args.elements));
+    let mut batch = Batch::new(work.clone())?;
+    let case = soak_case(&env, &args)?;
+    eprintln!("== soak: preparing {} elements (in-process)", args.elements);
+    let t = Instant::now();
+    batch.prepare("run", &case).map_err(|e| {
+        let e: Vec<String> = e.iter().map(ToString::to_string).collect();
+        format!("the soak's case is refused: {}", e.join("; "))
+    })?;
+    let prep_s = t.elapsed().as_secs_f64();
+    let dir = work.join("run");
+    eprintln!(
+        "== soak: dem-run run ({mode} mode), sampling every {} s, at most {} s of stepping",
+        args.interval, args.max_seconds
+    );
+    let sampled = sample_child(&args, &env.bin, &dir)?;
     let csv_path = work.join("rss.csv");
-    std::fs::write(&csv_path, csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
-    let wall = t0.elapsed().as_secs_f64();
-    let step: Vec<&Sample> = samples.iter().filter(|s| s.stepping).collect();
-    let (Some(first), Some(last)) = (step.first(), step.last()) else {
+    std::fs::write(&csv_path, &sampled.csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let step: Vec<&Sample> = sampled.samples.iter().filter(|s| s.stepping).collect();
+    let Some(last) = step.last() else {
         return Err(format!(
-            "no stepping phase sampled (dem-run exit {status_code:?}; see {})",
+            "no stepping phase sampled (dem-run exit {:?}; see {})",
+            sampled.status_code,
             dir.join("stderr.txt").display()
         ));
     };
-    let start = first.rss_kib;
-    let max = step.iter().map(|s| s.rss_kib).fold(0.0, f64::max);
-    let setup_max = samples
-        .iter()
-        .filter(|s| !s.stepping)
-        .map(|s| s.rss_kib)
-        .fold(0.0, f64::max);
-    let pts: Vec<(f64, f64)> = step
-        .iter()
-        .map(|s| (s.t_s / 3600.0, mib(s.rss_kib)))
-        .collect();
-    let slope = linfit(&pts).map_or(f64::NAN, |f| f.0);
-    // The second half alone: the steady state, past any start-up allocation.
-    let half = first.t_s + 0.5 * (last.t_s - first.t_s);
-    let late: Vec<(f64, f64)> = pts
-        .iter()
-        .copied()
-        .filter(|p| p.0 * 3600.0 >= half)
-        .collect();
-    let slope_late = linfit(&late).map_or(f64::NAN, |f| f.0);
-    let growth = max - start;
-    let tol_kib = (args.tolerance_mib * 1024.0).max(0.01 * start);
-    let pass = growth <= tol_kib;
-    let stepped = last.t_s - first.t_s;
-    let outcome = if killed {
-        format!("killed after {stepped:.0} s of stepping")
-    } else {
-        match status_code {
-            Some(0) => "completed the path".into(),
-            Some(4) => "reached --steps (exit 4)".into(),
-            c => format!("exit {c:?}"),
-        }
-    };
+    let out = dir.join("out");
     // Where along the path the run got: the last row of series.csv.
     let reached = dem_run::output::read_series(&out.join("series.csv"))
         .ok()
@@ -268,94 +294,44 @@ pub fn run(args: SoakArgs) -> Result<(), String> {
                 format!(
                     "segment {} of {} (0-based), gauge strain {:.3e}, stress {:.2} MPa, mean bond damage {:.3}",
                     r.segment,
-                    crate::runner::get(&case, "loading.path")
-                        .and_then(|p| p.as_array())
-                        .map_or(0, Vec::len),
+                    case.loading.path.len(),
                     r.strain,
                     r.stress_pa * 1e-6,
                     r.damage_mean
                 )
             },
         );
-    let rows = vec![
-        vec!["elements (packing)".into(), args.elements.to_string()],
-        vec!["solver mode".into(), args.mode.clone()],
-        vec![
-            "preparation (dem-run prepare)".into(),
-            format!("{prep_s:.1} s"),
-        ],
-        vec![
-            "run".into(),
-            format!(
-                "{outcome}; {wall:.0} s in all, {stepped:.0} s stepping, {} steps, {} series rows",
-                last.step, last.rows
-            ),
-        ],
-        vec!["last row of series.csv".into(), reached],
-        vec![
-            "RSS peak before stepping (loading, scene)".into(),
-            format!("{:.1} MiB", mib(setup_max)),
-        ],
-        vec![
-            "RSS at the start of stepping".into(),
-            format!("{:.1} MiB", mib(start)),
-        ],
-        vec![
-            "RSS max over stepping".into(),
-            format!("{:.1} MiB", mib(max)),
-        ],
-        vec![
-            "RSS at the last sample".into(),
-            format!("{:.1} MiB", mib(last.rss_kib)),
-        ],
-        vec![
-            "VmHWM at the last sample".into(),
-            format!("{:.1} MiB", mib(last.hwm_kib)),
-        ],
-        vec![
-            "growth over stepping (max - start)".into(),
-            format!("{:.2} MiB ({:.2} %)", mib(growth), 100.0 * growth / start),
-        ],
-        vec![
-            "slope over stepping (least squares)".into(),
-            format!("{slope:.2} MiB / h"),
-        ],
-        vec![
-            "slope over the second half".into(),
-            format!("{slope_late:.2} MiB / h"),
-        ],
-        vec![
-            "samples".into(),
-            format!("{} ({} stepping)", samples.len(), step.len()),
-        ],
-    ];
-    let verdict = Verdict::of(pass);
+    // A run that ended by itself wrote its summary: its step count.
+    let steps = Summary::read(&out.join("summary.json")).map_or(last.step, |s| s.steps);
+    let memory = Memory::of(&sampled.samples, &step, args.tolerance_mib);
+    let rows = memory.rows(&args, &sampled, prep_s, (steps, last.rows), reached);
     let check = format!(
         "memory flat over stepping: growth {:.2} MiB | <= {:.1} MiB (max of {} MiB and 1 % of the start) | {}",
-        mib(growth),
-        mib(tol_kib),
+        mib(memory.growth),
+        mib(memory.tol_kib),
         args.tolerance_mib,
-        verdict.label()
+        Verdict::of(memory.pass).label()
     );
     let mut command = format!(
-        "cargo xtask soak --elements {} --mode {}",
-        args.elements, args.mode
+        "cargo xtask soak --elements {} --mode {mode}",
+        args.elements
     );
     if let Some(n) = args.steps {
         let _ = write!(command, " --steps {n}");
     }
     let _ = write!(command, " --max-seconds {}", args.max_seconds);
+    let root = &env.root;
     let body = format!(
-        "## Soak\n\n{}\n`{}` scaled to {} elements. The specimen is prepared first (`dem-run prepare`, \
-         its own process); then `dem-run run` runs as a child and `cargo xtask soak` samples its \
+        "## Soak\n\n{}\n`{}` scaled to {} elements. The specimen is prepared first (in the xtask's \
+         process, `dem_run::batch`); then `dem-run run` runs as a child and `cargo xtask soak` samples its \
          `VmRSS` from `/proc/<pid>/status` every {} s. The stepping phase starts with the first row of \
          `series.csv`; the run is killed after `--max-seconds` of stepping (`series.csv` is flushed row \
          by row), or stops at `--steps` (`solver.max_steps`). Samples: `{}`.\n\n{}\n{check}\n",
-        provenance(&root, &command),
+        provenance(root, &command),
         args.case,
         args.elements,
         args.interval,
-        csv_path.strip_prefix(&root).unwrap_or(&csv_path).display(),
+        csv_path.strip_prefix(root).unwrap_or(&csv_path).display(),
         table(&["", "measured"], &rows)
     );
     println!("\n{body}");
@@ -364,4 +340,127 @@ pub fn run(args: SoakArgs) -> Result<(), String> {
         eprintln!("== report: {}", p.display());
     }
     Ok(())
+}
+
+/// The resident memory over the run.
+struct Memory {
+    setup_max: f64,
+    start: f64,
+    max: f64,
+    last: f64,
+    hwm: f64,
+    growth: f64,
+    tol_kib: f64,
+    pass: bool,
+    slope: f64,
+    slope_late: f64,
+    stepped: f64,
+    samples: usize,
+    stepping_samples: usize,
+}
+
+impl Memory {
+    fn of(samples: &[Sample], step: &[&Sample], tolerance_mib: f64) -> Memory {
+        let (first, last) = (step[0], step[step.len() - 1]);
+        let start = first.rss_kib;
+        let max = step.iter().map(|s| s.rss_kib).fold(0.0, f64::max);
+        let setup_max = samples
+            .iter()
+            .filter(|s| !s.stepping)
+            .map(|s| s.rss_kib)
+            .fold(0.0, f64::max);
+        let pts: Vec<(f64, f64)> = step
+            .iter()
+            .map(|s| (s.t_s / 3600.0, mib(s.rss_kib)))
+            .collect();
+        let slope = linfit(&pts).map_or(f64::NAN, |f| f.0);
+        // The second half alone: the steady state, past any start-up allocation.
+        let half = first.t_s + 0.5 * (last.t_s - first.t_s);
+        let late: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|p| p.0 * 3600.0 >= half)
+            .collect();
+        let growth = max - start;
+        let tol_kib = (tolerance_mib * 1024.0).max(0.01 * start);
+        Memory {
+            setup_max,
+            start,
+            max,
+            last: last.rss_kib,
+            hwm: last.hwm_kib,
+            growth,
+            tol_kib,
+            pass: growth <= tol_kib,
+            slope,
+            slope_late: linfit(&late).map_or(f64::NAN, |f| f.0),
+            stepped: last.t_s - first.t_s,
+            samples: samples.len(),
+            stepping_samples: step.len(),
+        }
+    }
+
+    /// The rows of the report's table.
+    fn rows(
+        &self,
+        args: &SoakArgs,
+        sampled: &Sampled,
+        prep_s: f64,
+        (steps, series_rows): (u64, usize),
+        reached: String,
+    ) -> Vec<Vec<String>> {
+        let stepped = self.stepped;
+        let outcome = if sampled.killed {
+            format!("killed after {stepped:.0} s of stepping")
+        } else {
+            match sampled.status_code {
+                Some(0) => "completed the path".into(),
+                Some(4) => "reached --steps (exit 4)".into(),
+                c => format!("exit {c:?}"),
+            }
+        };
+        let row = |a: &str, b: String| vec![a.to_string(), b];
+        let mb = |kib: f64| format!("{:.1} MiB", mib(kib));
+        vec![
+            row("elements (packing)", args.elements.to_string()),
+            row("solver mode", args.mode.name().into()),
+            row("preparation (in the xtask)", format!("{prep_s:.1} s")),
+            row(
+                "run",
+                format!(
+                    "{outcome}; {:.0} s in all, {stepped:.0} s stepping, {steps} steps, {series_rows} series rows",
+                    sampled.wall
+                ),
+            ),
+            row("last row of series.csv", reached),
+            row(
+                "RSS peak before stepping (loading, scene)",
+                mb(self.setup_max),
+            ),
+            row("RSS at the start of stepping", mb(self.start)),
+            row("RSS max over stepping", mb(self.max)),
+            row("RSS at the last sample", mb(self.last)),
+            row("VmHWM at the last sample", mb(self.hwm)),
+            row(
+                "growth over stepping (max - start)",
+                format!(
+                    "{:.2} MiB ({:.2} %)",
+                    mib(self.growth),
+                    100.0 * self.growth / self.start
+                ),
+            ),
+            row(
+                "slope over stepping (least squares)",
+                format!("{:.2} MiB / h", self.slope),
+            ),
+            row(
+                "slope over the second half",
+                format!("{:.2} MiB / h", self.slope_late),
+            ),
+            row(
+                "samples",
+                format!("{} ({} stepping)", self.samples, self.stepping_samples),
+            ),
+        ]
+    }
 }

@@ -6,14 +6,16 @@
 
 use std::fmt::Write as _;
 
-use serde_json::{Value, json};
+use dem_run::batch::{Batch, Run};
+use dem_run::case::Case;
+use dem_solver::config::SolverModeSpec;
+use plotters::prelude::SeriesLabelPosition;
 
 use crate::analysis::{monotone_l2, path_l2, rel, sig};
 use crate::cyclic::truncate_cycles;
 use crate::figures::{self, Panel, Series, Style};
 use crate::report::{Report, Verdict, table};
-use crate::runner::{Run, Runner, num, set};
-use plotters::prelude::SeriesLabelPosition;
+use crate::runner::shipped;
 
 /// What the sweep runs.
 pub struct SweepPlan {
@@ -37,13 +39,17 @@ pub struct SweepPlan {
     pub note: &'static str,
 }
 
-/// A solver mode of the sweep: a label and the case edits that select it.
-/// Adding a mode is one entry here; a mode dem-run does not know yet (the
-/// case is refused with exit 2 for an unknown field) is reported as skipped.
-pub fn modes() -> Vec<(&'static str, Vec<(&'static str, Value)>)> {
+/// A typed edit of a case.
+pub type Edit = fn(&mut Case);
+
+/// A solver mode of the sweep: a label and the case edit that selects it.
+/// Adding a mode is one entry here.
+pub fn modes() -> Vec<(&'static str, Edit)> {
     vec![
-        ("explicit dynamic (default)", vec![]),
-        ("quasi-static", vec![("solver.mode", json!("quasi_static"))]),
+        ("explicit dynamic (default)", |_| {}),
+        ("quasi-static", |c| {
+            c.solver.mode = SolverModeSpec::QuasiStatic
+        }),
     ]
 }
 
@@ -54,15 +60,13 @@ struct Settings {
     rate: f64,
 }
 
-fn variant(base: &Value, s: Settings, edits: &[(&str, Value)]) -> Value {
+fn variant(base: &Case, s: Settings, edit: Edit) -> Case {
     let mut c = base.clone();
-    set(&mut c, "specimen.packing.elements", json!(s.elements));
-    set(&mut c, "solver.time_step_safety", json!(s.safety));
-    set(&mut c, "loading.strain_rate", json!(s.rate));
-    set(&mut c, "output.plot", json!(false));
-    for (p, v) in edits {
-        set(&mut c, p, v.clone());
-    }
+    c.specimen.packing.elements = s.elements;
+    c.solver.time_step_safety = s.safety;
+    c.loading.strain_rate = s.rate;
+    c.output.plot = false;
+    edit(&mut c);
     c
 }
 
@@ -83,19 +87,16 @@ pub fn errors(kind: &str, run: &Run, reference: &Run) -> (f64, f64, f64) {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
     let l2 = if kind == "tension" {
-        monotone_l2(&run.series, &reference.series)
+        monotone_l2(run.samples(), reference.samples())
     } else {
-        path_l2(&run.series, &reference.series)
+        path_l2(run.samples(), reference.samples())
     };
-    (
-        l2,
-        rel(run.s("peak_stress_pa"), reference.s("peak_stress_pa")),
-        rel(run.s("w_damage_j"), reference.s("w_damage_j")),
-    )
+    let rel_of = |f: fn(&dem_run::output::Summary) -> f64| rel(run.stat(f), reference.stat(f));
+    (l2, rel_of(|s| s.peak_stress_pa), rel_of(|s| s.w_damage_j))
 }
 
 /// Check 5.
-pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
+pub fn run(batch: &mut Batch, report: &mut Report, plan: &SweepPlan) {
     let mut body = String::new();
     let _ = writeln!(
         body,
@@ -130,7 +131,7 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
             plan.cyclic_nominal,
         ),
     ] {
-        let mut base = match runner.case(&format!("{}/{file}.json", plan.cases)) {
+        let mut base = match shipped(&format!("{}/{file}.json", plan.cases)) {
             Ok(c) => c,
             Err(e) => {
                 report.check("5", kind, e, String::new(), Verdict::Fail);
@@ -142,162 +143,184 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
         {
             truncate_cycles(&mut base, n);
         }
+        let sweep = Sweep {
+            kind,
+            file,
+            elements,
+            nominal,
+            plan,
+            base,
+        };
+        sweep.run(batch, report, &mut body, &mut fails_to_note);
+    }
+    for e in fails_to_note {
+        let _ = writeln!(body, "Preparation failed: {e}\n");
+    }
+    report.section("5. Error against run time", body);
+}
+
+/// The sweep of one case.
+struct Sweep<'a> {
+    kind: &'static str,
+    file: &'static str,
+    elements: &'a [usize],
+    nominal: usize,
+    plan: &'a SweepPlan,
+    base: Case,
+}
+
+/// A relative error in per cent ("–" when there is none).
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.2} %", 100.0 * v)
+    } else {
+        "–".into()
+    }
+}
+
+impl Sweep<'_> {
+    fn name(&self, s: Settings, extra: &str) -> String {
+        format!(
+            "sweep/{}/n{}_s{}_r{}{extra}",
+            self.kind, s.elements, s.safety, s.rate
+        )
+    }
+
+    fn run(
+        &self,
+        batch: &mut Batch,
+        report: &mut Report,
+        body: &mut String,
+        fails_to_note: &mut Vec<String>,
+    ) {
+        let kind = self.kind;
         let nom = Settings {
-            elements: nominal,
-            safety: num(&base, "solver.time_step_safety"),
-            rate: num(&base, "loading.strain_rate"),
+            elements: self.nominal,
+            safety: self.base.solver.time_step_safety,
+            rate: self.base.loading.strain_rate,
         };
         let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
         let refs = Settings {
-            elements: elements
-                .iter()
-                .copied()
+            elements: (self.elements.iter().copied())
                 .max()
-                .unwrap_or(nominal)
-                .max(nominal),
-            safety: min(&plan.safety).min(nom.safety),
-            rate: min(&plan.rates).min(nom.rate),
+                .unwrap_or(self.nominal)
+                .max(self.nominal),
+            safety: min(&self.plan.safety).min(nom.safety),
+            rate: min(&self.plan.rates).min(nom.rate),
         };
         // Prepare every specimen first: run times then exclude the preparation.
-        for &n in elements.iter().chain([&nominal]) {
-            let c = variant(&base, Settings { elements: n, ..nom }, &[]);
-            if let Err(e) = runner.prepare(&format!("sweep/{kind}/prepare_n{n}"), &c) {
-                fails_to_note.push(e);
+        for &n in self.elements.iter().chain([&self.nominal]) {
+            let c = variant(&self.base, Settings { elements: n, ..nom }, |_| {});
+            if let Err(e) = batch.prepare(&format!("sweep/{kind}/prepare_n{n}"), &c) {
+                let e: Vec<String> = e.iter().map(ToString::to_string).collect();
+                fails_to_note.push(format!("sweep/{kind}/prepare_n{n}: {}", e.join("; ")));
             }
         }
-        let name = |s: Settings, extra: &str| {
-            format!(
-                "sweep/{kind}/n{}_s{}_r{}{extra}",
-                s.elements, s.safety, s.rate
-            )
-        };
-        let reference = runner.run_or_cap(&name(refs, ""), &variant(&base, refs, &[]));
+        let reference = batch.run_or_cap(&self.name(refs, ""), &variant(&self.base, refs, |_| {}));
+        let points = self.points(batch, nom, &reference);
+        self.table(body, refs, &reference, &points);
+        self.checks(report, &reference, &points);
+        self.figure(report, body, &points);
+    }
+
+    /// The nominal case and one setting at a time away from it.
+    fn points(&self, batch: &mut Batch, nom: Settings, reference: &Run) -> Vec<Point> {
         let mut points: Vec<Point> = Vec::new();
-        let mut push = |runner: &mut Runner,
-                        axis: &'static str,
-                        setting: String,
-                        s: Settings,
-                        edits: &[(&str, Value)],
-                        extra: &str| {
-            let r = runner.run_or_cap(&name(s, extra), &variant(&base, s, edits));
-            let (l2, peak, energy) = errors(kind, &r, &reference);
-            let mut note = r.notes.join("; ");
-            if !r.ok() {
-                note = r.outcome();
-            }
-            points.push(Point {
-                axis,
-                setting,
-                run: r,
-                l2,
-                peak,
-                energy,
-                note,
-            });
-        };
+        let mut push =
+            |axis: &'static str, setting: String, s: Settings, edit: Edit, extra: &str| {
+                let r = batch.run_or_cap(&self.name(s, extra), &variant(&self.base, s, edit));
+                let (l2, peak, energy) = errors(self.kind, &r, reference);
+                let note = if r.ok() {
+                    r.notes.join("; ")
+                } else {
+                    r.outcome()
+                };
+                points.push(Point {
+                    axis,
+                    setting,
+                    run: r,
+                    l2,
+                    peak,
+                    energy,
+                    note,
+                });
+            };
+        let same: Edit = |_| {};
         push(
-            runner,
             "nominal",
             format!(
                 "{} el., safety {}, rate {}",
                 nom.elements, nom.safety, nom.rate
             ),
             nom,
-            &[],
+            same,
             "",
         );
-        for &n in elements.iter().filter(|&&n| n != nom.elements) {
-            push(
-                runner,
-                "elements",
-                format!("{n} elements"),
-                Settings { elements: n, ..nom },
-                &[],
-                "",
-            );
+        for &n in self.elements.iter().filter(|&&n| n != nom.elements) {
+            let s = Settings { elements: n, ..nom };
+            push("elements", format!("{n} elements"), s, same, "");
         }
-        for &s in plan.safety.iter().filter(|&&s| s != nom.safety) {
-            push(
-                runner,
-                "time-step safety",
-                format!("safety {s}"),
-                Settings { safety: s, ..nom },
-                &[],
-                "",
-            );
+        for &x in self.plan.safety.iter().filter(|&&x| x != nom.safety) {
+            let s = Settings { safety: x, ..nom };
+            push("time-step safety", format!("safety {x}"), s, same, "");
         }
-        for &r in plan.rates.iter().filter(|&&r| r != nom.rate) {
-            push(
-                runner,
-                "loading rate",
-                format!("rate {r} /s"),
-                Settings { rate: r, ..nom },
-                &[],
-                "",
-            );
+        for &r in self.plan.rates.iter().filter(|&&r| r != nom.rate) {
+            let s = Settings { rate: r, ..nom };
+            push("loading rate", format!("rate {r} /s"), s, same, "");
         }
-        let mut skipped = Vec::new();
-        for (label, edits) in modes().into_iter().skip(1) {
+        for (label, edit) in modes().into_iter().skip(1) {
             let tag = format!("_{}", label.replace([' ', '(', ')'], ""));
-            let c = variant(&base, nom, &edits);
-            let r = runner.run(&name(nom, &tag), &c);
-            if r.code == 2 && r.stderr.contains("unknown field") {
-                skipped.push(format!(
-                    "solver mode **{label}** skipped: not implemented yet (dem-run refuses the case: {})",
-                    r.first_error()
-                ));
-                continue;
-            }
-            push(runner, "solver mode", label.to_string(), nom, &edits, &tag);
+            push("solver mode", label.to_string(), nom, edit, &tag);
         }
+        points
+    }
 
-        // Table.
-        let mut rows = vec![vec![
+    /// The table of the sweep into `body`.
+    fn table(&self, body: &mut String, refs: Settings, reference: &Run, points: &[Point]) {
+        let row = |axis: String, setting: String, r: &Run, errors: [String; 3], note: String| {
+            let mut row = vec![
+                axis,
+                setting,
+                sig(r.stat(|s| s.n_elements as f64), 5),
+                format!("{:.2e}", r.stat(|s| s.dt_s)),
+                sig(r.stat(|s| s.steps as f64), 6),
+                format!("{:.1}", r.runtime()),
+            ];
+            row.extend(errors);
+            row.push(note);
+            row
+        };
+        let mut rows = vec![row(
             "**reference**".into(),
             format!(
                 "{} el., safety {}, rate {}",
                 refs.elements, refs.safety, refs.rate
             ),
-            sig(reference.s("n_elements"), 5),
-            format!("{:.2e}", reference.s("dt_s")),
-            sig(reference.s("steps"), 6),
-            format!("{:.1}", reference.runtime()),
-            "0".into(),
-            "0".into(),
-            "0".into(),
+            reference,
+            ["0".into(), "0".into(), "0".into()],
             if reference.ok() {
                 reference.notes.join("; ")
             } else {
                 reference.outcome()
             },
-        ]];
-        let pct = |v: f64| {
-            if v.is_finite() {
-                format!("{:.2} %", 100.0 * v)
-            } else {
-                "–".into()
-            }
-        };
-        for p in &points {
-            rows.push(vec![
+        )];
+        for p in points {
+            rows.push(row(
                 p.axis.into(),
                 p.setting.clone(),
-                sig(p.run.s("n_elements"), 5),
-                format!("{:.2e}", p.run.s("dt_s")),
-                sig(p.run.s("steps"), 6),
-                format!("{:.1}", p.run.runtime()),
-                pct(p.l2),
-                pct(p.peak),
-                pct(p.energy),
+                &p.run,
+                [pct(p.l2), pct(p.peak), pct(p.energy)],
                 p.note.clone(),
-            ]);
+            ));
         }
         let _ = writeln!(
             body,
-            "### {kind} (`{}/{file}.json`{})\n\n{}",
-            plan.cases,
-            if kind == "cyclic" {
-                plan.cyclic_cycles
+            "### {} (`{}/{}.json`{})\n\n{}",
+            self.kind,
+            self.plan.cases,
+            self.file,
+            if self.kind == "cyclic" {
+                (self.plan.cyclic_cycles)
                     .map(|n| format!(", first {n} cycles"))
                     .unwrap_or_default()
             } else {
@@ -319,12 +342,16 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
                 &rows
             )
         );
-        for s in &skipped {
-            let _ = writeln!(body, "{s}.\n");
-        }
+    }
+
+    /// Checks 5a/5b: the nominal case against the reference (report-only),
+    /// and a failed reference.
+    fn checks(&self, report: &mut Report, reference: &Run, points: &[Point]) {
+        let kind = self.kind;
+        let id = format!("5{}", if kind == "tension" { "a" } else { "b" });
         if let Some(p) = points.iter().find(|p| p.axis == "nominal") {
             report.check(
-                &format!("5{}", if kind == "tension" { "a" } else { "b" }),
+                &id,
                 &format!(
                     "{kind}: error of the nominal case against the reference (L2, peak, energy)"
                 ),
@@ -342,15 +369,18 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
         }
         if !reference.ok() {
             report.check(
-                &format!("5{}", if kind == "tension" { "a" } else { "b" }),
+                &id,
                 &format!("{kind}: reference run"),
                 reference.outcome(),
                 "completed".into(),
                 Verdict::Fail,
             );
         }
+    }
 
-        // Figure: error against run time, log-log, one series per axis.
+    /// Figure: error against run time, log-log, one series per axis.
+    fn figure(&self, report: &Report, body: &mut String, points: &[Point]) {
+        let kind = self.kind;
         let axes = [
             "nominal",
             "elements",
@@ -406,8 +436,4 @@ pub fn run(runner: &mut Runner, report: &mut Report, plan: &SweepPlan) {
             }
         }
     }
-    for e in fails_to_note {
-        let _ = writeln!(body, "Preparation failed: {e}\n");
-    }
-    report.section("5. Error against run time", body);
 }
