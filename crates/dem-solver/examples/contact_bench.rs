@@ -19,7 +19,7 @@
 //! `STEP_BENCH_CONTACT` the scenes are those of `step_bench`: the cost with
 //! contacts off.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use dem_geometry::{Specimen, SpecimenSpec};
@@ -28,12 +28,8 @@ use dem_solver::config::{
     ClosureSpec, DamageSpec, LoadingSpec, MaterialSpec, ModelSpec, SegmentSpec, SolverSpec,
 };
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let n: usize = args.get(1).map_or(5000, |a| a.parse().expect("N"));
-    let steps: u64 = args.get(2).map_or(200, |a| a.parse().expect("steps"));
-    let cache = PathBuf::from(args.get(3).map_or("target/bench-specimens", |s| s.as_str()));
-    std::fs::create_dir_all(&cache).unwrap();
+/// The prepared prism of `n` elements, from the cache or prepared (and cached).
+fn specimen(n: usize, cache: &Path) -> Specimen {
     let file = cache.join(format!("prism_{n}.dem"));
     let spec = SpecimenSpec::model_prism(n);
     let t = Instant::now();
@@ -51,19 +47,11 @@ fn main() {
         specimen.bonds.len(),
         t.elapsed().as_secs_f64()
     );
-    let material = MaterialSpec {
-        density: 2400.0,
-        e_mu: 182.29e9,
-        nu_mu: 0.3,
-        r_mu: 0.6,
-        stiff_bonds: None,
-    };
-    let loading = LoadingSpec {
-        strain_rate: 0.5,
-        ramp_steps: 0,
-        platens: Default::default(),
-        path: vec![SegmentSpec::Strain { target: 0.05 }],
-    };
+    specimen
+}
+
+/// The scenes: elastic and DBM, with `model.contact` when `STEP_BENCH_CONTACT=1`.
+fn scenes() -> Vec<(String, ModelSpec)> {
     let dbm = ModelSpec {
         damage: Some(DamageSpec {
             snap_back: dem_solver::config::SnapBackSpec::CapStrength,
@@ -75,11 +63,7 @@ fn main() {
         prestress: None,
         contact: None,
     };
-    let reps: usize = std::env::var("STEP_BENCH_REPS").map_or(5, |v| v.parse().expect("reps"));
-    let only = std::env::var("STEP_BENCH_ONLY").ok();
     let contact = std::env::var("STEP_BENCH_CONTACT").is_ok_and(|v| v == "1");
-    let strain: f64 =
-        std::env::var("STEP_BENCH_STRAIN").map_or(0.0, |v| v.parse().expect("strain"));
     let mut scenes = vec![
         ("elastic".to_string(), ModelSpec::default()),
         ("dbm".into(), dbm),
@@ -99,6 +83,118 @@ fn main() {
             });
         }
     }
+    scenes
+}
+
+/// What the configurations share.
+struct Bench {
+    specimen: Specimen,
+    material: MaterialSpec,
+    loading: LoadingSpec,
+    steps: u64,
+    reps: usize,
+    /// The uniform compression applied before the steps (`STEP_BENCH_STRAIN`).
+    strain: f64,
+    centre: glam::DVec3,
+}
+
+impl Bench {
+    /// A fresh simulation of a scene, compressed by `strain`.
+    fn simulation(&self, model: &ModelSpec) -> Simulation {
+        let mut sim = Simulation::new(
+            &self.specimen,
+            &self.material,
+            model,
+            &SolverSpec::default(),
+            &self.loading,
+        )
+        .unwrap();
+        if self.strain != 0.0 {
+            for x in &mut sim.scene.elements.position {
+                *x = self.centre + (*x - self.centre) * (1.0 - self.strain);
+            }
+        }
+        sim
+    }
+
+    /// One (scene, threads) configuration: its line printed, its final
+    /// positions returned.
+    fn measure(&self, name: &str, model: &ModelSpec, threads: usize) -> Vec<glam::DVec3> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let steps = self.steps;
+        let mut times = Vec::new();
+        let mut last = None;
+        let (mut contacts, mut dt) = (0, 0.0);
+        for _ in 0..self.reps {
+            let mut sim = self.simulation(model);
+            // Strain the specimen first so the damage law works past onset.
+            let t = pool.install(|| {
+                let t = Instant::now();
+                for _ in 0..steps {
+                    sim.step(false).unwrap();
+                }
+                t.elapsed().as_secs_f64()
+            });
+            times.push(t);
+            contacts = sim.active_contacts();
+            dt = sim.dt();
+            last = Some(sim.scene.elements.position.clone());
+        }
+        times.sort_by(f64::total_cmp);
+        let median = times[self.reps / 2];
+        // The passes alone, on the last state.
+        let mut sim = self.simulation(model);
+        let (t_bond, t_contact, t_elem) = pool.install(|| passes(&mut sim, steps));
+        let (bonds, elements) = (self.specimen.bonds.len(), self.specimen.elements.len());
+        let ns = median / steps as f64 / bonds as f64 * 1e9;
+        println!(
+            "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {elements}, \"bonds\": {bonds}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"contact_pass_ns_per_element\": {:.2}, \"dt_s\": {dt:.4e}, \"contacts_per_element\": {:.3}}}",
+            steps as f64 / median,
+            t_bond / steps as f64 / bonds as f64 * 1e9,
+            t_elem / steps as f64 / elements as f64 * 1e9,
+            t_contact / steps as f64 / elements as f64 * 1e9,
+            2.0 * contacts as f64 / elements as f64,
+        );
+        last.unwrap()
+    }
+}
+
+/// The bond, contact and element passes alone, `steps` times each: their
+/// wall times (s).
+fn passes(sim: &mut Simulation, steps: u64) -> (f64, f64, f64) {
+    let (mut bs, mut es) = (Vec::new(), Vec::new());
+    let drive = dem_solver::pass::Drive {
+        platens_active: true,
+        top_velocity: 0.0,
+        complete_kick: true,
+    };
+    let t = Instant::now();
+    for _ in 0..steps {
+        dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
+    }
+    let tb = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    for _ in 0..steps {
+        dem_solver::contact::contact_pass(&mut sim.scene, false);
+    }
+    let tc = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    for _ in 0..steps {
+        dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
+    }
+    (tb, tc, t.elapsed().as_secs_f64())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let n: usize = args.get(1).map_or(5000, |a| a.parse().expect("N"));
+    let steps: u64 = args.get(2).map_or(200, |a| a.parse().expect("steps"));
+    let cache = PathBuf::from(args.get(3).map_or("target/bench-specimens", |s| s.as_str()));
+    std::fs::create_dir_all(&cache).unwrap();
+    let specimen = specimen(n, &cache);
     let centre = specimen
         .elements
         .centroid
@@ -106,16 +202,29 @@ fn main() {
         .copied()
         .sum::<glam::DVec3>()
         / specimen.elements.len() as f64;
-    let compress = |sim: &mut Simulation| {
-        if strain != 0.0 {
-            for x in &mut sim.scene.elements.position {
-                *x = centre + (*x - centre) * (1.0 - strain);
-            }
-        }
+    let bench = Bench {
+        specimen,
+        material: MaterialSpec {
+            density: 2400.0,
+            e_mu: 182.29e9,
+            nu_mu: 0.3,
+            r_mu: 0.6,
+            stiff_bonds: None,
+        },
+        loading: LoadingSpec {
+            strain_rate: 0.5,
+            ramp_steps: 0,
+            platens: Default::default(),
+            path: vec![SegmentSpec::Strain { target: 0.05 }],
+        },
+        steps,
+        reps: std::env::var("STEP_BENCH_REPS").map_or(5, |v| v.parse().expect("reps")),
+        strain: std::env::var("STEP_BENCH_STRAIN").map_or(0.0, |v| v.parse().expect("strain")),
+        centre,
     };
+    let only = std::env::var("STEP_BENCH_ONLY").ok();
     let mut states = Vec::new();
-    for (name, model) in scenes {
-        let name = name.as_str();
+    for (name, model) in scenes() {
         for threads in [1usize, 2] {
             if only
                 .as_ref()
@@ -123,83 +232,8 @@ fn main() {
             {
                 continue;
             }
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            let mut times = Vec::new();
-            let mut last = None;
-            let (mut contacts, mut dt) = (0, 0.0);
-            for _ in 0..reps {
-                let mut sim = Simulation::new(
-                    &specimen,
-                    &material,
-                    &model,
-                    &SolverSpec::default(),
-                    &loading,
-                )
-                .unwrap();
-                compress(&mut sim);
-                // Strain the specimen first so the damage law works past onset.
-                let t = pool.install(|| {
-                    let t = Instant::now();
-                    for _ in 0..steps {
-                        sim.step(false).unwrap();
-                    }
-                    t.elapsed().as_secs_f64()
-                });
-                times.push(t);
-                contacts = sim.active_contacts();
-                dt = sim.dt();
-                last = Some(sim.scene.elements.position.clone());
-            }
-            times.sort_by(f64::total_cmp);
-            let median = times[reps / 2];
-            // The two passes alone, on the last state.
-            let mut sim = Simulation::new(
-                &specimen,
-                &material,
-                &model,
-                &SolverSpec::default(),
-                &loading,
-            )
-            .unwrap();
-            compress(&mut sim);
-            let (mut bs, mut es) = (Vec::new(), Vec::new());
-            let (t_bond, t_contact, t_elem) = pool.install(|| {
-                let drive = dem_solver::pass::Drive {
-                    platens_active: true,
-                    top_velocity: 0.0,
-                    complete_kick: true,
-                };
-                let t = Instant::now();
-                for _ in 0..steps {
-                    dem_solver::pass::bond_pass(&mut sim.scene, &mut bs);
-                }
-                let tb = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                for _ in 0..steps {
-                    dem_solver::contact::contact_pass(&mut sim.scene, false);
-                }
-                let tc = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                for _ in 0..steps {
-                    dem_solver::pass::element_pass(&mut sim.scene, drive, &mut es);
-                }
-                (tb, tc, t.elapsed().as_secs_f64())
-            });
-            let ns = median / steps as f64 / specimen.bonds.len() as f64 * 1e9;
-            println!(
-                "{{\"scene\": \"{name}\", \"threads\": {threads}, \"elements\": {}, \"bonds\": {}, \"ns_per_bond_step\": {ns:.2}, \"steps_per_s\": {:.1}, \"bond_pass_ns_per_bond\": {:.2}, \"element_pass_ns_per_element\": {:.2}, \"contact_pass_ns_per_element\": {:.2}, \"dt_s\": {dt:.4e}, \"contacts_per_element\": {:.3}}}",
-                specimen.elements.len(),
-                specimen.bonds.len(),
-                steps as f64 / median,
-                t_bond / steps as f64 / specimen.bonds.len() as f64 * 1e9,
-                t_elem / steps as f64 / specimen.elements.len() as f64 * 1e9,
-                t_contact / steps as f64 / specimen.elements.len() as f64 * 1e9,
-                2.0 * contacts as f64 / specimen.elements.len() as f64,
-            );
-            states.push((name.to_string(), threads, last.unwrap()));
+            let last = bench.measure(&name, &model, threads);
+            states.push((name.clone(), threads, last));
         }
     }
     if only.is_none() {
