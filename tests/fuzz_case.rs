@@ -34,11 +34,22 @@
 #[path = "it/common.rs"]
 mod common;
 
+use std::collections::BTreeSet;
 use std::fmt;
+use std::sync::LazyLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use dem_run::case::{Case, CaseError};
+use dem_geometry::{
+    DomainSpec, EditsSpec, PackingSpec, Relaxation, SetsSpec, ShortBondsSpec, SpecimenSpec,
+};
+use dem_run::case::{Case, CaseError, OutputSpec, VtkSpec};
+use dem_solver::config::{
+    AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, ClosureSpec, ContactGeometrySpec,
+    ContactSpec, DamageSpec, DampingSpec, Eq6MagnitudesSpec, LoadingSpec, MassFactorExcessSpec,
+    MaterialSpec, ModeIIStiffnessSpec, ModelSpec, PlatenSpec, PrestressSpec, QuasiStaticSpec,
+    SegmentSpec, SnapBackSpec, SolverModeSpec, SolverSpec, StiffBondsSpec,
+};
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
 use proptest::test_runner::{Config, TestCaseError, TestError, TestRunner};
@@ -49,125 +60,63 @@ const DEFAULT_CASES: u32 = 50_000;
 /// Number of fuzzing properties sharing the `DEM_FUZZ_SECONDS` budget.
 const PROPERTIES: u32 = 3;
 
-/// The top-level sections a validation error's path must start with.
-const SECTIONS: &[&str] = &[
-    "specimen", "material", "model", "solver", "loading", "output",
-];
+/// What the schema of the case format (`Case::schema()`) names: every field
+/// name (the `properties` of every object, the definitions' included), every
+/// enum variant name (`const` and `enum` strings), and the top-level
+/// sections (the case's fields that are objects of their own type), which a
+/// validation error's path must start with.
+struct Format {
+    keys: Vec<String>,
+    variants: Vec<String>,
+    sections: Vec<String>,
+}
 
-/// Every field name of the case format.
-const KEYS: &[&str] = &[
-    "title",
-    "specimen",
-    "specimen_file",
-    "material",
-    "model",
-    "solver",
-    "loading",
-    "output",
-    "domain",
-    "kind",
-    "size",
-    "width",
-    "height",
-    "thickness",
-    "notch_depth",
-    "notch_width",
-    "packing",
-    "elements",
-    "radius_spread",
-    "coordination",
-    "interpenetration",
-    "seed",
-    "relaxation",
-    "sets",
-    "platen_layer",
-    "gauge_length",
-    "gauge_layer",
-    "edits",
-    "short_bonds",
-    "count",
-    "length_factor",
-    "density",
-    "e_mu",
-    "nu_mu",
-    "r_mu",
-    "stiff_bonds",
-    "fraction",
-    "factor",
-    "damage",
-    "g_fi",
-    "eps_ei",
-    "alpha",
-    "area_ratio",
-    "mode_ii_stiffness",
-    "shear",
-    "bending",
-    "torsion",
-    "eq6_magnitudes",
-    "snap_back",
-    "closure",
-    "moments",
-    "friction_coefficient",
-    "prestress",
-    "ramp_transits",
-    "equilibration_steps",
-    "kinetic_tolerance",
-    "time_step_safety",
-    "damping",
-    "coefficient",
-    "ratio",
-    "max_steps",
-    "energy_growth_tolerance",
-    "mode",
-    "quasi_static",
-    "mass_scaling",
-    "max_mass_factor",
-    "mass_factor_excess",
-    "time_step_fraction",
-    "elastic_speedup",
-    "critical",
-    "critical_fraction",
-    "speed_change_transits",
-    "strain_rate",
-    "ramp_steps",
-    "platens",
-    "path",
-    "target",
-    "peak_fraction",
-    "strain_increment",
-    "max_steps_between_rows",
-    "vtk",
-    "every_rows",
-    "plot",
-];
+fn walk_schema(v: &Value, keys: &mut BTreeSet<String>, variants: &mut BTreeSet<String>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                match (k.as_str(), x) {
+                    // Example values, not the format.
+                    ("default" | "examples", _) => {}
+                    ("properties", Value::Object(p)) => {
+                        keys.extend(p.keys().cloned());
+                        p.values().for_each(|x| walk_schema(x, keys, variants));
+                    }
+                    ("const", Value::String(s)) => {
+                        variants.insert(s.clone());
+                    }
+                    ("enum", Value::Array(a)) => {
+                        variants.extend(a.iter().filter_map(Value::as_str).map(str::to_string));
+                    }
+                    _ => walk_schema(x, keys, variants),
+                }
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| walk_schema(x, keys, variants)),
+        _ => {}
+    }
+}
 
-/// Every enum variant name of the case format.
-const VARIANTS: &[&str] = &[
-    "box",
-    "double_notched_prism",
-    "none",
-    "local",
-    "viscous",
-    "glued",
-    "sliding",
-    "strain",
-    "stress",
-    "stress_over_peak",
-    "softening",
-    "voronoi_over_beam",
-    "beam_over_voronoi",
-    "norm",
-    "component_sum",
-    "refuse",
-    "cap_strength",
-    "cap",
-    "locked_at_closure",
-    "intact",
-    "explicit",
-    "quasi_static",
-    "dynamic",
-    "uniform_shrink",
-];
+fn format() -> &'static Format {
+    static FORMAT: LazyLock<Format> = LazyLock::new(|| {
+        let schema = Case::schema();
+        let (mut keys, mut variants) = (BTreeSet::new(), BTreeSet::new());
+        walk_schema(&schema, &mut keys, &mut variants);
+        let sections = schema["properties"]
+            .as_object()
+            .expect("the case schema has properties")
+            .iter()
+            .filter(|(_, p)| p.get("$ref").is_some())
+            .map(|(k, _)| k.clone())
+            .collect();
+        Format {
+            keys: keys.into_iter().collect(),
+            variants: variants.into_iter().collect(),
+            sections,
+        }
+    });
+    &FORMAT
+}
 
 /// Numbers a case can write but `f64`/`u64`/`i64` cannot hold (or only
 /// rounded), spliced into the text in place of a marker string.
@@ -247,7 +196,7 @@ impl fmt::Debug for Text {
 
 fn key() -> impl Strategy<Value = String> {
     prop_oneof![
-        6 => select(KEYS).prop_map(str::to_string),
+        6 => select(format().keys.clone()),
         1 => "[a-z_]{0,8}",
         1 => ".{0,6}",
     ]
@@ -270,8 +219,8 @@ fn leaf() -> impl Strategy<Value = Value> {
         1 => Just(Value::Null),
         1 => any::<bool>().prop_map(Value::Bool),
         4 => number(),
-        2 => select(VARIANTS).prop_map(|s| Value::String(s.into())),
-        1 => select(KEYS).prop_map(|s| Value::String(s.into())),
+        2 => select(format().variants.clone()).prop_map(Value::String),
+        1 => select(format().keys.clone()).prop_map(Value::String),
         1 => ".{0,12}".prop_map(Value::String),
     ]
 }
@@ -431,8 +380,117 @@ fn apply(v: &mut Value, op: &Op) {
     }
 }
 
-/// The valid cases mutations start from: the shipped ones, one with every
-/// optional field set, and a box.
+/// A case with every field written out and every optional section present
+/// but contacts (which exclude the shortened bonds): a typed value, so that
+/// a field added to the format breaks this at compile time.
+fn full_case() -> Case {
+    Case {
+        title: "Every field of the format".into(),
+        specimen: SpecimenSpec {
+            domain: DomainSpec::model_prism(),
+            packing: PackingSpec {
+                elements: 500,
+                radius_spread: 0.25,
+                coordination: 6.2,
+                interpenetration: 1.5e-4,
+                relaxation: Relaxation::Dynamic,
+                seed: 3,
+            },
+            sets: SetsSpec {
+                platen_layer: 1.0,
+                gauge_length: Some(0.035),
+                gauge_layer: 1.0,
+            },
+            edits: EditsSpec {
+                short_bonds: Some(ShortBondsSpec {
+                    count: 5,
+                    length_factor: 1e-3,
+                    seed: 1,
+                }),
+            },
+        },
+        specimen_file: Some("specimen.dem".into()),
+        material: MaterialSpec {
+            density: 2400.0,
+            e_mu: 182.29e9,
+            nu_mu: 0.3,
+            r_mu: 0.6,
+            stiff_bonds: Some(StiffBondsSpec {
+                fraction: 0.01,
+                factor: 1000.0,
+                seed: 1,
+            }),
+        },
+        model: ModelSpec {
+            damage: Some(DamageSpec {
+                g_fi: 101.0,
+                eps_ei: 7.18e-5,
+                alpha: 8.0,
+                area_ratio: AreaRatioSpec::BeamOverVoronoi,
+                mode_ii_stiffness: ModeIIStiffnessSpec {
+                    shear: 1.0,
+                    bending: 0.5,
+                    torsion: 2.0,
+                },
+                eq6_magnitudes: Eq6MagnitudesSpec::ComponentSum,
+                snap_back: SnapBackSpec::CapStrength,
+                max_capped_fraction: 0.05,
+            }),
+            closure: Some(ClosureSpec {
+                moments: ClosureMomentsSpec::Intact,
+                area: ClosureAreaSpec::Beam,
+                friction_coefficient: None,
+            }),
+            prestress: Some(PrestressSpec {
+                ramp_transits: 20.0,
+                equilibration_steps: 1000,
+                kinetic_tolerance: 1e-6,
+            }),
+            contact: None,
+        },
+        solver: SolverSpec {
+            mode: SolverModeSpec::QuasiStatic,
+            quasi_static: QuasiStaticSpec {
+                mass_scaling: true,
+                max_mass_factor: 100.0,
+                mass_factor_excess: MassFactorExcessSpec::Cap,
+                time_step_fraction: 0.8,
+                elastic_speedup: 2.0,
+                critical: 0.8,
+                critical_fraction: 1e-3,
+                speed_change_transits: 3.0,
+            },
+            time_step_safety: 0.3,
+            damping: DampingSpec::Viscous { ratio: 0.1 },
+            max_steps: 1_000_000,
+            energy_growth_tolerance: 0.05,
+            balance_tolerance: 0.01,
+        },
+        loading: LoadingSpec {
+            strain_rate: 0.5,
+            ramp_steps: 100,
+            platens: PlatenSpec::Sliding,
+            path: vec![
+                SegmentSpec::Strain { target: 1e-4 },
+                SegmentSpec::Stress { target: -1e6 },
+                SegmentSpec::StressOverPeak { target: -1.0 },
+                SegmentSpec::Softening {
+                    peak_fraction: 0.15,
+                },
+            ],
+        },
+        output: OutputSpec {
+            strain_increment: 2e-6,
+            max_steps_between_rows: 100,
+            vtk: Some(VtkSpec { every_rows: 5 }),
+            plot: false,
+        },
+    }
+}
+
+/// The valid cases mutations start from: the shipped ones (their text, with
+/// the defaults they leave out), one with every optional field set, and a
+/// box with contacts.
 fn bases() -> Vec<Value> {
     let mut v = Vec::new();
     for dir in ["cases", "cases/small"] {
@@ -446,48 +504,29 @@ fn bases() -> Vec<Value> {
             v.push(serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap());
         }
     }
-    let mut full = common::case("small/elastic_tension.json");
-    full["specimen_file"] = "specimen.dem".into();
-    full["specimen"]["packing"] = serde_json::json!({
-        "elements": 500, "radius_spread": 0.25, "coordination": 6.2,
-        "interpenetration": 1.5e-4, "seed": 3
-    });
-    full["specimen"]["sets"] =
-        serde_json::json!({"platen_layer": 1.0, "gauge_length": 0.035, "gauge_layer": 1.0});
-    full["specimen"]["edits"] =
-        serde_json::json!({"short_bonds": {"count": 5, "length_factor": 1e-3, "seed": 1}});
-    full["material"]["stiff_bonds"] =
-        serde_json::json!({"fraction": 0.01, "factor": 1000.0, "seed": 1});
-    full["model"] = serde_json::json!({
-        "damage": {
-            "g_fi": 101.0, "eps_ei": 7.18e-5, "alpha": 8.0,
-            "area_ratio": "beam_over_voronoi",
-            "mode_ii_stiffness": {"shear": 1.0, "bending": 0.5, "torsion": 2.0},
-            "eq6_magnitudes": "component_sum", "snap_back": "cap_strength"
-        },
-        "closure": {"moments": "intact"},
-        "prestress": {"ramp_transits": 20.0, "equilibration_steps": 1000, "kinetic_tolerance": 1e-6}
-    });
-    full["solver"] = serde_json::json!({
-        "time_step_safety": 0.3, "damping": {"kind": "viscous", "ratio": 0.1},
-        "max_steps": 1000000, "energy_growth_tolerance": 0.05
-    });
-    full["loading"] = serde_json::json!({
-        "strain_rate": 0.5, "ramp_steps": 100, "platens": "sliding",
-        "path": [
-            {"kind": "strain", "target": 1e-4},
-            {"kind": "stress", "target": -1e6},
-            {"kind": "stress_over_peak", "target": -1.0},
-            {"kind": "softening", "peak_fraction": 0.15}
-        ]
-    });
-    full["output"] = serde_json::json!({
-        "strain_increment": 2e-6, "max_steps_between_rows": 100,
-        "vtk": {"every_rows": 5}, "plot": false
-    });
+    let full = full_case();
+    // Contacts exclude shortened bonds (validation): the box has contacts
+    // and crack-lip friction instead.
     let mut boxed = full.clone();
-    boxed["specimen"]["domain"] = serde_json::json!({"kind": "box", "size": [0.05, 0.1, 0.05]});
-    boxed["solver"]["damping"] = serde_json::json!({"kind": "none"});
+    boxed.specimen.domain = DomainSpec::Box {
+        size: [0.05, 0.1, 0.05],
+    };
+    boxed.specimen.edits.short_bonds = None;
+    boxed.solver.damping = DampingSpec::None;
+    boxed.model.closure = Some(ClosureSpec {
+        moments: ClosureMomentsSpec::LockedAtClosure,
+        area: ClosureAreaSpec::Vorono,
+        friction_coefficient: Some(0.3),
+    });
+    boxed.model.contact = Some(ContactSpec {
+        friction_coefficient: 0.5,
+        stiffness_factor: 1.0,
+        depth_tolerance: 2e-3,
+        margin: 0.1,
+        broken_bonds: Some(true),
+        geometry: ContactGeometrySpec::Polyhedra,
+    });
+    let [full, boxed] = [full, boxed].map(|c| serde_json::to_value(c).expect("a case serialises"));
     v.push(full);
     v.push(boxed);
     v
@@ -553,7 +592,7 @@ fn check_text(text: &str, stats: &Stats) -> Result<(), TestCaseError> {
             "validation error without a reason: {e:?}"
         );
         prop_assert!(
-            SECTIONS.iter().any(|s| e.path == *s
+            format().sections.iter().any(|s| e.path == *s
                 || e.path.starts_with(&format!("{s}."))
                 || e.path.starts_with(&format!("{s}["))),
             "validation error with a path outside the sections: {e:?}"
@@ -633,6 +672,58 @@ fn the_bases_of_the_mutations_are_valid() {
     // The markers become numbers JSON can write and f64 cannot hold.
     let t = to_text(&serde_json::json!({"e_mu": raw_marker(0)}));
     assert!(t.contains("\"e_mu\": 1e309"), "{t}");
+}
+
+/// Every object key of a tree.
+fn tree_keys(v: &Value, out: &mut BTreeSet<String>) {
+    match v {
+        Value::Object(m) => {
+            out.extend(m.keys().cloned());
+            m.values().for_each(|x| tree_keys(x, out));
+        }
+        Value::Array(a) => a.iter().for_each(|x| tree_keys(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn the_format_comes_from_the_schema_and_the_bases_cover_it() {
+    let f = format();
+    for k in [
+        "specimen",
+        "e_mu",
+        "kind",
+        "every_rows",
+        "max_capped_fraction",
+    ] {
+        assert!(f.keys.iter().any(|x| x == k), "{k} not among {:?}", f.keys);
+    }
+    for v in ["box", "cap_strength", "stress_over_peak", "quasi_static"] {
+        assert!(
+            f.variants.iter().any(|x| x == v),
+            "{v} not among {:?}",
+            f.variants
+        );
+    }
+    assert!(
+        f.sections.iter().all(|s| f.keys.contains(s)),
+        "{:?}",
+        f.sections
+    );
+    assert!(
+        !f.sections
+            .iter()
+            .any(|s| s == "title" || s == "specimen_file"),
+        "{:?}",
+        f.sections
+    );
+    // Every field of the format is in some base, so every field mutates.
+    let mut seen = BTreeSet::new();
+    for b in bases() {
+        tree_keys(&b, &mut seen);
+    }
+    let missing: Vec<&String> = f.keys.iter().filter(|k| !seen.contains(*k)).collect();
+    assert!(missing.is_empty(), "fields in no base: {missing:?}");
 }
 
 #[test]
