@@ -22,47 +22,8 @@ use dem_solver::config::SnapBackSpec;
 use dem_solver::{Outcome, Sample};
 
 use crate::case::Case;
-use crate::job::{self, EXIT_INVALID, RunError, RunOptions, RunReport};
+use crate::job::{self, RunError, RunOptions, RunReport};
 use crate::output::{Summary, read_series};
-
-/// Why a run of a batch did not start, or could not write its results: a
-/// [`RunError`] in a form a cache can keep.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Failure {
-    /// Refused before the run (the case's validation, its specimen or its
-    /// scene): every problem with its JSON path. Nothing was written.
-    Refused(Vec<InputError>),
-    /// Another failure (an output could not be written), with the exit
-    /// code `dem-run` gives it.
-    Failed {
-        /// Exit code of `dem-run` for it.
-        code: u8,
-        /// What went wrong.
-        message: String,
-    },
-}
-
-impl Failure {
-    /// The exit code of `dem-run`: 2 for a refusal.
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            Failure::Refused(_) => EXIT_INVALID,
-            Failure::Failed { code, .. } => *code,
-        }
-    }
-}
-
-impl From<RunError> for Failure {
-    fn from(e: RunError) -> Self {
-        match e {
-            RunError::Invalid(v) => Failure::Refused(v),
-            e => Failure::Failed {
-                code: e.exit_code(),
-                message: e.to_string(),
-            },
-        }
-    }
-}
 
 /// One finished (or refused) run of a batch.
 #[derive(Clone, Debug)]
@@ -72,7 +33,7 @@ pub struct Run {
     /// The case as run (`specimen_file` the shared specimen file).
     pub case: Case,
     /// What [`job::run_case`] returned.
-    pub result: Result<RunReport, Failure>,
+    pub result: Result<RunReport, RunError>,
     /// Wall time of the run seen from the batch (s).
     pub wall_s: f64,
     /// Notes on what the batch changed (e.g. a snap-back fallback).
@@ -113,7 +74,7 @@ impl Run {
     /// The problems the run was refused for (none when it ran).
     pub fn refusal(&self) -> &[InputError] {
         match &self.result {
-            Err(Failure::Refused(v)) => v,
+            Err(RunError::Invalid(v)) => v,
             _ => &[],
         }
     }
@@ -128,10 +89,10 @@ impl Run {
     /// or the failure's message.
     pub fn first_error(&self) -> String {
         match &self.result {
-            Err(Failure::Refused(v)) => v
+            Err(RunError::Invalid(v)) => v
                 .first()
                 .map_or_else(|| "(no problem listed)".into(), ToString::to_string),
-            Err(Failure::Failed { message, .. }) => message.clone(),
+            Err(e) => e.to_string(),
             Ok(r) => match &r.outcome {
                 Outcome::Unstable(d) => d.details.first().map_or_else(
                     || {
@@ -169,7 +130,7 @@ impl Run {
     pub fn refused_for_snap_back(&self) -> bool {
         self.refusal()
             .iter()
-            .any(|e| e.reason.contains("invalid law"))
+            .any(|e| e.reason.contains(dem_solver::scene::INVALID_LAW))
     }
 
     /// Refused for its `specimen_file` (prepared from another description,
@@ -455,7 +416,7 @@ impl Batch {
                 return Run {
                     name: name.into(),
                     case: case.clone(),
-                    result: Err(Failure::Failed { code: 1, message }),
+                    result: Err(RunError::Io(message)),
                     wall_s: 0.0,
                     notes: Vec::new(),
                     out: PathBuf::new(),
@@ -472,19 +433,18 @@ impl Batch {
         let run = || {
             let errors = case.validate();
             if errors.is_empty() {
-                job::run_case(&case, &dir, &opts).map_err(Failure::from)
+                job::run_case(&case, &dir, &opts)
             } else {
-                Err(Failure::Refused(errors))
+                Err(RunError::Invalid(errors))
             }
         };
         let result = match threads {
             None => self.pool.install(run),
             Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
                 Ok(pool) => pool.install(run),
-                Err(e) => Err(Failure::Failed {
-                    code: 1,
-                    message: format!("cannot start a pool of {n} threads: {e}"),
-                }),
+                Err(e) => Err(RunError::Io(format!(
+                    "cannot start a pool of {n} threads: {e}"
+                ))),
             },
         };
         Run {
@@ -534,6 +494,7 @@ impl Batch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::job::EXIT_INVALID;
     use dem_solver::config::{ModelSpec, SegmentSpec};
 
     /// The small elastic case, made tiny: 100 elements to a strain of 2e-6.

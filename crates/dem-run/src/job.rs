@@ -41,7 +41,7 @@ pub struct RunOptions {
 }
 
 /// Why a run did not start, or could not write its results.
-#[derive(Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum RunError {
     /// The case, its specimen or the output directory is invalid: every
     /// problem with its JSON path (`--out` for the directory). Nothing was

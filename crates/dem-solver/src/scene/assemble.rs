@@ -9,7 +9,10 @@ use dem_damage::{AreaRatio, BondGeometry, BondMaterial, ModeIIFactors, SnapBack}
 use dem_geometry::{InputError, Specimen};
 
 use super::time_step::{MassScaling, time_step};
-use super::{BondConst, BondLaw, Components, Damping, Elements, Platens, Scene, SceneParams, role};
+use super::{
+    BondConst, BondLaw, Components, Damping, Elements, INVALID_LAW, Platens, Scene, SceneParams,
+    role,
+};
 use crate::config::{
     AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, DamageSpec, DampingSpec, Eq6MagnitudesSpec,
     MaterialSpec, ModelSpec, PlatenSpec, SnapBackSpec, SolverSpec,
@@ -287,14 +290,14 @@ impl LawErrors {
             InputError {
                 path: "model.damage.g_fi".into(),
                 reason: format!(
-                    "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {ratio:.3}) has an invalid law: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)"
+                    "bond {k} (elements {i}-{j}, L0 = {l0:.4e} m, A_vorono/A_beam = {ratio:.3}) has {INVALID_LAW}: {e} (a finer packing shortens the bonds; `snap_back: cap_strength` lowers the strength of such bonds instead)"
                 ),
             }
         } else {
             InputError {
                 path: "material.stiff_bonds.factor".into(),
                 reason: format!(
-                    "stiff bond {k} (elements {i}-{j}, E0 = {factor} x e_mu, L0 = {l0:.4e} m, A_vorono/A_beam = {ratio:.3}) has an invalid law: {e} (its K = E0/L0 grew with the factor, its fracture energy did not; `model.damage.snap_back: cap_strength` lowers the strength of such bonds instead)"
+                    "stiff bond {k} (elements {i}-{j}, E0 = {factor} x e_mu, L0 = {l0:.4e} m, A_vorono/A_beam = {ratio:.3}) has {INVALID_LAW}: {e} (its K = E0/L0 grew with the factor, its fracture energy did not; `model.damage.snap_back: cap_strength` lowers the strength of such bonds instead)"
                 ),
             }
         });
@@ -310,11 +313,9 @@ impl LawErrors {
                     "model.damage.g_fi".into()
                 },
                 reason: if stiff > 0 {
-                    format!(
-                        "{count} bonds in all have an invalid law ({stiff} of them stiff bonds)"
-                    )
+                    format!("{count} bonds in all have {INVALID_LAW} ({stiff} of them stiff bonds)")
                 } else {
-                    format!("{count} bonds in all have an invalid law")
+                    format!("{count} bonds in all have {INVALID_LAW}")
                 },
             });
         }

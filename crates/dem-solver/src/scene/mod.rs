@@ -23,6 +23,11 @@ use glam::{DMat3, DQuat, DVec3};
 use crate::contact::ContactScene;
 use crate::pass::ELEMENT_CHUNK;
 
+/// The words of every refusal of a bond whose law would snap back
+/// (`model.damage.snap_back: refuse`), so that a caller can tell such a
+/// refusal from others at the same paths (and retry with `cap_strength`).
+pub const INVALID_LAW: &str = "an invalid law";
+
 /// The models present in a scene (MODEL.md section 0: only what the case asks).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Components {
