@@ -510,6 +510,7 @@ fn bases() -> Vec<Value> {
     let mut boxed = full.clone();
     boxed.specimen.domain = DomainSpec::Box {
         size: [0.05, 0.1, 0.05],
+        origin: [0.0; 3],
     };
     boxed.specimen.edits.short_bonds = None;
     boxed.solver.damping = DampingSpec::None;
@@ -526,9 +527,42 @@ fn bases() -> Vec<Value> {
         broken_bonds: Some(true),
         geometry: ContactGeometrySpec::Polyhedra,
     });
-    let [full, boxed] = [full, boxed].map(|c| serde_json::to_value(c).expect("a case serialises"));
+    // Every kind of solid, nested, for the domain's fields.
+    let mut shaped = full.clone();
+    shaped.specimen.domain = DomainSpec::Difference {
+        from: Box::new(DomainSpec::Union {
+            of: vec![
+                DomainSpec::Box {
+                    size: [0.05, 0.1, 0.05],
+                    origin: [0.01, 0.0, 0.0],
+                },
+                DomainSpec::Cylinder {
+                    base: [0.03, 0.0, 0.025],
+                    top: [0.03, 0.1, 0.025],
+                    radius: 0.03,
+                },
+                DomainSpec::Extrusion {
+                    outline: vec![[0.0, 0.0], [0.06, 0.0], [0.0, 0.1]],
+                    z: [0.0, 0.05],
+                },
+            ],
+        }),
+        minus: vec![
+            DomainSpec::Sphere {
+                centre: [0.03, 0.05, 0.025],
+                radius: 0.01,
+            },
+            DomainSpec::Mesh {
+                file: "part.stl".into(),
+                scale: 1e-3,
+            },
+        ],
+    };
+    let [full, boxed, shaped] =
+        [full, boxed, shaped].map(|c| serde_json::to_value(c).expect("a case serialises"));
     v.push(full);
     v.push(boxed);
+    v.push(shaped);
     v
 }
 

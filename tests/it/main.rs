@@ -12,4 +12,5 @@ mod cli;
 mod contact;
 mod fresh_state;
 mod pipeline;
+mod shapes;
 mod warnings;

@@ -59,6 +59,7 @@ pub fn case(plan: &Plan, n: usize, e_mu: f64, r_mu: f64) -> Result<Case, String>
     c.title = format!("Elastic box, {n} elements");
     c.specimen.domain = DomainSpec::Box {
         size: [0.05, 0.05, 0.05],
+        origin: [0.0; 3],
     };
     c.specimen.packing.elements = n;
     c.material.e_mu = e_mu;

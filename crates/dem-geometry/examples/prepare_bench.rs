@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut spec = SpecimenSpec::model_prism(n);
     spec.packing.interpenetration = interpenetration;
     spec.packing.seed = seed;
-    let (s, t) = prepare_timed(&spec)?;
+    let (s, t) = prepare_timed(&spec, std::path::Path::new("."))?;
     let threads = rayon::current_num_threads();
     println!(
         "spheres {n}, elements {}, bonds {}, threads {threads}",

@@ -35,7 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(s) = args.get(5) {
         spec.packing.seed = s.parse()?;
     }
-    let (s, t) = prepare_timed(&spec)?;
+    let (s, t) = prepare_timed(&spec, std::path::Path::new("."))?;
     let p = &s.packing;
     println!(
         "{} spheres, {} elements, {} bonds, relaxation {:?}, target {:e}, threads {}",

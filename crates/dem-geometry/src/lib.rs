@@ -47,6 +47,7 @@ pub mod error;
 mod grid;
 pub mod io;
 pub mod packing;
+pub mod shape;
 pub mod spec;
 pub mod specimen;
 pub mod voronoi;
@@ -60,6 +61,7 @@ pub use spec::{
 };
 pub use specimen::{
     Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, SET_BOTTOM,
-    SET_GAUGE_HIGH, SET_GAUGE_LOW, SET_TOP, Specimen, StageTimes, assemble, prepare, prepare_timed,
+    SET_GAUGE_HIGH, SET_GAUGE_LOW, SET_TOP, Specimen, StageTimes, assemble, prepare, prepare_in,
+    prepare_timed,
 };
 pub use voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};

@@ -34,20 +34,26 @@ pub struct SpecimenSpec {
     pub edits: EditsSpec,
 }
 
-/// The specimen's shape. The box is `[0, size_x] x [0, size_y] x [0, size_z]`;
-/// y is the loading axis.
+/// The specimen's shape (m): a solid, or a union or difference of solids.
+/// y is the loading axis of the platens and gauges. The preparation packs
+/// the shape's bounding box and removes the elements whose sphere centre
+/// lies outside the shape (the boundary treatment `remove`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DomainSpec {
-    /// Box `[0, size_x] x [0, size_y] x [0, size_z]`; y is the loading axis.
+    /// Box `origin + [0, size_x] x [0, size_y] x [0, size_z]`.
     Box {
         /// Edge lengths (m) along x, y, z.
         size: [f64; 3],
+        /// Lower corner (m), default the origin.
+        #[serde(default, skip_serializing_if = "is_origin")]
+        origin: [f64; 3],
     },
     /// MODEL.md section 6: width (x) 0.060, height (y) 0.050, thickness (z)
     /// 0.050, two notches of depth 0.005 (into x from each x face) and width
     /// 0.003 (along y), at mid-height, through the thickness. Every field
-    /// defaults to these values.
+    /// defaults to these values. The same solid as the box minus the two
+    /// notch boxes.
     DoubleNotchedPrism {
         /// Extent along x (m), default 0.060.
         #[serde(default = "default_prism_width")]
@@ -65,6 +71,62 @@ pub enum DomainSpec {
         #[serde(default = "default_notch_width")]
         notch_width: f64,
     },
+    /// Cylinder from the centre of its base disc to that of its top disc
+    /// (any axis).
+    Cylinder {
+        /// Centre of the base disc (m).
+        base: [f64; 3],
+        /// Centre of the top disc (m).
+        top: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+    },
+    /// Sphere.
+    Sphere {
+        /// Centre (m).
+        centre: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A simple polygon in the x-y plane (at least 3 vertices, in order,
+    /// not closed by repeating the first) extruded along z.
+    Extrusion {
+        /// Vertices `[x, y]` (m).
+        outline: Vec<[f64; 2]>,
+        /// Lower and upper z (m).
+        z: [f64; 2],
+    },
+    /// Inside any of the shapes.
+    Union {
+        /// The shapes (at least one).
+        of: Vec<DomainSpec>,
+    },
+    /// Inside `from` and outside every shape of `minus` (notches, holes,
+    /// slots).
+    Difference {
+        /// The solid cut from.
+        from: Box<DomainSpec>,
+        /// What is cut away.
+        minus: Vec<DomainSpec>,
+    },
+    /// A closed triangle mesh: STL (ASCII or binary) or OBJ, by extension;
+    /// the file relative to the case file. Refused when missing,
+    /// unreadable, not closed or self-intersecting.
+    Mesh {
+        /// The mesh file.
+        file: std::path::PathBuf,
+        /// Factor from the file's units to metres (default 1).
+        #[serde(default = "one")]
+        scale: f64,
+    },
+}
+
+fn is_origin(o: &[f64; 3]) -> bool {
+    *o == [0.0; 3]
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 fn default_prism_width() -> f64 {
@@ -95,22 +157,172 @@ impl DomainSpec {
         }
     }
 
-    /// Edge lengths (x, y, z) of the bounding box.
+    /// Edge lengths (x, y, z) of the bounding box, for the shapes that
+    /// need no file (NaN for a mesh, whose box is known once it is read).
     pub fn size(&self) -> [f64; 3] {
-        match *self {
-            Self::Box { size } => size,
+        match self {
             Self::DoubleNotchedPrism {
                 width,
                 height,
                 thickness,
                 ..
-            } => [width, height, thickness],
+            } => [*width, *height, *thickness],
+            _ if self.has_mesh() => [f64::NAN; 3],
+            _ => {
+                let b = crate::shape::Shape::build(self, std::path::Path::new("."), "")
+                    .expect("a shape without a mesh builds")
+                    .bounds();
+                (b.max - b.min).to_array()
+            }
         }
     }
 
     /// Extent along the loading axis y.
     pub fn height(&self) -> f64 {
         self.size()[1]
+    }
+
+    /// The problems of the shape at `path` (pushed to `errors`); true
+    /// when it has none. A difference that leaves nothing is refused here
+    /// when no mesh is involved (else when the mesh is read).
+    pub fn errors(&self, path: &str, errors: &mut Vec<InputError>) -> bool {
+        let before = errors.len();
+        let mut push = |field: &str, reason: String| {
+            errors.push(InputError::new(join_path(path, field), reason));
+        };
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match self {
+            Self::Box { size, origin } => {
+                for (k, s) in size.iter().enumerate() {
+                    if !positive(*s) {
+                        push(
+                            &format!("size[{k}]"),
+                            format!("must be finite and > 0 (got {s})"),
+                        );
+                    }
+                }
+                if !finite(origin) {
+                    push("origin", format!("must be finite (got {origin:?})"));
+                }
+            }
+            Self::DoubleNotchedPrism {
+                width,
+                height,
+                thickness,
+                notch_depth,
+                notch_width,
+            } => {
+                for (name, v) in [
+                    ("width", width),
+                    ("height", height),
+                    ("thickness", thickness),
+                ] {
+                    if !positive(*v) {
+                        push(name, format!("must be finite and > 0 (got {v})"));
+                    }
+                }
+                if !positive(*notch_depth) || (width.is_finite() && *notch_depth >= 0.5 * width) {
+                    push(
+                        "notch_depth",
+                        format!(
+                            "must be > 0 and < width/2 = {} (got {notch_depth})",
+                            0.5 * width
+                        ),
+                    );
+                }
+                if !positive(*notch_width) || (height.is_finite() && notch_width >= height) {
+                    push(
+                        "notch_width",
+                        format!("must be > 0 and < height = {height} (got {notch_width})"),
+                    );
+                }
+            }
+            Self::Cylinder { base, top, radius } => {
+                if !finite(base) || !finite(top) {
+                    push("top", "the base and top centres must be finite".into());
+                } else if base == top {
+                    push("top", format!("must differ from the base {base:?}"));
+                }
+                if !positive(*radius) {
+                    push("radius", format!("must be finite and > 0 (got {radius})"));
+                }
+            }
+            Self::Sphere { centre, radius } => {
+                if !finite(centre) {
+                    push("centre", format!("must be finite (got {centre:?})"));
+                }
+                if !positive(*radius) {
+                    push("radius", format!("must be finite and > 0 (got {radius})"));
+                }
+            }
+            Self::Extrusion { outline, z } => {
+                let flat: Vec<f64> = outline.iter().flatten().copied().collect();
+                let area = 0.5
+                    * (0..outline.len())
+                        .map(|k| {
+                            let ([xa, ya], [xb, yb]) =
+                                (outline[k], outline[(k + 1) % outline.len()]);
+                            xa * yb - xb * ya
+                        })
+                        .sum::<f64>();
+                if outline.len() < 3 || !finite(&flat) || area == 0.0 || area.is_nan() {
+                    push(
+                        "outline",
+                        format!(
+                            "must be at least 3 finite vertices enclosing an area (got {} vertices, area {area:e})",
+                            outline.len()
+                        ),
+                    );
+                }
+                if !(finite(z) && z[0] < z[1]) {
+                    push("z", format!("must be finite with z[0] < z[1] (got {z:?})"));
+                }
+            }
+            Self::Union { of } => {
+                if of.is_empty() {
+                    push("of", "must name at least one shape".into());
+                }
+                for (k, s) in of.iter().enumerate() {
+                    s.errors(&format!("{}[{k}]", join_path(path, "of")), errors);
+                }
+            }
+            Self::Difference { from, minus } => {
+                from.errors(&join_path(path, "from"), errors);
+                for (k, s) in minus.iter().enumerate() {
+                    s.errors(&format!("{}[{k}]", join_path(path, "minus")), errors);
+                }
+                if errors.len() == before && !self.has_mesh() {
+                    let shape = crate::shape::Shape::build(self, std::path::Path::new("."), path)
+                        .expect("a shape without a mesh builds");
+                    if shape.is_empty() {
+                        errors.push(InputError::new(
+                            join_path(path, "minus"),
+                            "the difference leaves nothing of `from`".to_string(),
+                        ));
+                    }
+                }
+            }
+            Self::Mesh { file, scale } => {
+                if file.as_os_str().is_empty() {
+                    push("file", "must name a .stl or .obj file".into());
+                }
+                if !positive(*scale) {
+                    push("scale", format!("must be finite and > 0 (got {scale})"));
+                }
+            }
+        }
+        errors.len() == before
+    }
+
+    /// Whether a mesh file is part of the shape.
+    pub fn has_mesh(&self) -> bool {
+        match self {
+            Self::Mesh { .. } => true,
+            Self::Union { of } => of.iter().any(Self::has_mesh),
+            Self::Difference { from, minus } => from.has_mesh() || minus.iter().any(Self::has_mesh),
+            _ => false,
+        }
     }
 }
 
@@ -262,72 +474,7 @@ impl SpecimenSpec {
     /// The problems of `domain`; true when it has none (the sets' checks
     /// need its size).
     fn domain_errors(&self, path: &str, errors: &mut Vec<InputError>) -> bool {
-        let dpath = join_path(path, "domain");
-        let mut push = |field: &str, reason: String| {
-            errors.push(InputError::new(field.to_string(), reason));
-        };
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        let mut domain_ok = true;
-        match *self {
-            SpecimenSpec {
-                domain: DomainSpec::Box { size },
-                ..
-            } => {
-                for (k, s) in size.iter().enumerate() {
-                    if !positive(*s) {
-                        domain_ok = false;
-                        push(
-                            &format!("{}[{k}]", join_path(&dpath, "size")),
-                            format!("must be finite and > 0 (got {s})"),
-                        );
-                    }
-                }
-            }
-            SpecimenSpec {
-                domain:
-                    DomainSpec::DoubleNotchedPrism {
-                        width,
-                        height,
-                        thickness,
-                        notch_depth,
-                        notch_width,
-                    },
-                ..
-            } => {
-                for (name, v) in [
-                    ("width", width),
-                    ("height", height),
-                    ("thickness", thickness),
-                ] {
-                    if !positive(v) {
-                        domain_ok = false;
-                        push(
-                            &join_path(&dpath, name),
-                            format!("must be finite and > 0 (got {v})"),
-                        );
-                    }
-                }
-                if !positive(notch_depth) || (width.is_finite() && notch_depth >= 0.5 * width) {
-                    domain_ok = false;
-                    push(
-                        &join_path(&dpath, "notch_depth"),
-                        format!(
-                            "must be > 0 and < width/2 = {} (got {notch_depth})",
-                            0.5 * width
-                        ),
-                    );
-                }
-                if !positive(notch_width) || (height.is_finite() && notch_width >= height) {
-                    domain_ok = false;
-                    push(
-                        &join_path(&dpath, "notch_width"),
-                        format!("must be > 0 and < height = {height} (got {notch_width})"),
-                    );
-                }
-            }
-        }
-
-        domain_ok
+        self.domain.errors(&join_path(path, "domain"), errors)
     }
 
     /// The problems of `packing`.
@@ -400,12 +547,13 @@ impl SpecimenSpec {
                 ),
             );
         }
-        if domain_ok {
+        // A mesh's size is known once it is read.
+        if domain_ok && !self.domain.has_mesh() {
             let size = self.domain.size();
             let height = size[1];
             let min_gauge = match self.domain {
                 DomainSpec::DoubleNotchedPrism { notch_width, .. } => notch_width,
-                DomainSpec::Box { .. } => 0.0,
+                _ => 0.0,
             };
             let g = s.gauge_length_for(height);
             if !(g.is_finite() && g > min_gauge && g < height) {

@@ -6,8 +6,11 @@
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::GeometryError;
+use std::path::Path;
+
+use crate::error::{GeometryError, InputError};
 use crate::packing::{Packing, morton_order, pack};
+use crate::shape::Shape;
 use crate::spec::{DomainSpec, SpecimenSpec};
 use crate::voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};
 
@@ -42,7 +45,7 @@ impl Aabb {
 /// narrowest y-section and the gauge length.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Domain {
-    /// Lower corner of the box (always the origin for the shapes of [`DomainSpec`]).
+    /// Lower corner of the bounding box of the domain's shape.
     pub box_min: DVec3,
     /// Upper corner of the box.
     pub box_max: DVec3,
@@ -56,43 +59,73 @@ pub struct Domain {
     pub gauge_length: f64,
 }
 
+/// The two notch boxes of a [`DomainSpec::DoubleNotchedPrism`] (none for
+/// another shape): through the thickness, `notch_depth` into x from each x
+/// face, `notch_width` along y centred on mid-height.
+pub(crate) fn prism_notches(spec: &DomainSpec) -> Vec<Aabb> {
+    let DomainSpec::DoubleNotchedPrism {
+        width,
+        height,
+        thickness,
+        notch_depth,
+        notch_width,
+    } = *spec
+    else {
+        return Vec::new();
+    };
+    let y0 = 0.5 * height - 0.5 * notch_width;
+    let y1 = 0.5 * height + 0.5 * notch_width;
+    vec![
+        Aabb {
+            min: DVec3::new(0.0, y0, 0.0),
+            max: DVec3::new(notch_depth, y1, thickness),
+        },
+        Aabb {
+            min: DVec3::new(width - notch_depth, y0, 0.0),
+            max: DVec3::new(width, y1, thickness),
+        },
+    ]
+}
+
 impl Domain {
-    /// The domain a specimen description asks for (validate the spec first).
-    pub fn from_spec(spec: &SpecimenSpec) -> Self {
-        let size = DVec3::from_array(spec.domain.size());
-        let gauge_length = spec.sets.gauge_length_for(size.y);
+    /// The domain of a (validated) specimen description whose solid is
+    /// `shape`: its bounding box, the prism's notches, the net section
+    /// (exact for a box and the prism; for another shape its section at
+    /// mid-height, sampled: [`Shape::section_area`]) and the gauge length.
+    pub fn from_spec(spec: &SpecimenSpec, shape: &Shape) -> Self {
+        let gauge_length = |height: f64| spec.sets.gauge_length_for(height);
         match spec.domain {
-            DomainSpec::Box { .. } => Self {
-                box_min: DVec3::ZERO,
-                box_max: size,
-                notches: Vec::new(),
-                net_section_area: size.x * size.z,
-                gauge_length,
-            },
+            DomainSpec::Box { size, origin } => {
+                let (min, size) = (DVec3::from_array(origin), DVec3::from_array(size));
+                Self {
+                    box_min: min,
+                    box_max: min + size,
+                    notches: Vec::new(),
+                    net_section_area: size.x * size.z,
+                    gauge_length: gauge_length(size.y),
+                }
+            }
             DomainSpec::DoubleNotchedPrism {
                 width,
                 height,
                 thickness,
                 notch_depth,
-                notch_width,
-            } => {
-                let y0 = 0.5 * height - 0.5 * notch_width;
-                let y1 = 0.5 * height + 0.5 * notch_width;
+                ..
+            } => Self {
+                box_min: DVec3::ZERO,
+                box_max: DVec3::new(width, height, thickness),
+                notches: prism_notches(&spec.domain),
+                net_section_area: thickness * (width - 2.0 * notch_depth),
+                gauge_length: gauge_length(height),
+            },
+            _ => {
+                let b = shape.bounds();
                 Self {
-                    box_min: DVec3::ZERO,
-                    box_max: size,
-                    notches: vec![
-                        Aabb {
-                            min: DVec3::new(0.0, y0, 0.0),
-                            max: DVec3::new(notch_depth, y1, thickness),
-                        },
-                        Aabb {
-                            min: DVec3::new(width - notch_depth, y0, 0.0),
-                            max: DVec3::new(width, y1, thickness),
-                        },
-                    ],
-                    net_section_area: thickness * (width - 2.0 * notch_depth),
-                    gauge_length,
+                    box_min: b.min,
+                    box_max: b.max,
+                    notches: Vec::new(),
+                    net_section_area: shape.section_area(0.5 * (b.min.y + b.max.y)),
+                    gauge_length: gauge_length(b.max.y - b.min.y),
                 }
             }
         }
@@ -116,7 +149,7 @@ impl Domain {
         self.box_max.y - self.box_min.y
     }
 
-    /// Whether a sphere centred at `p` is removed in a notch.
+    /// Whether `p` is in a notch of the double-notched prism.
     pub fn in_notch(&self, p: DVec3) -> bool {
         self.notches.iter().any(|n| n.contains(p))
     }
@@ -362,22 +395,41 @@ pub struct StageTimes {
     pub total: f64,
 }
 
-/// Prepares a specimen (MODEL.md 1): packing -> tessellation -> notches ->
-/// bonds -> sets, then the edits of `spec.edits` ([`crate::edit`]). Deterministic for `spec.packing.seed`, independent of the
-/// rayon thread count.
+/// Prepares a specimen (MODEL.md 1): packing -> tessellation -> removal of
+/// the elements outside the domain -> bonds -> sets, then the edits of
+/// `spec.edits` ([`crate::edit`]). Deterministic for `spec.packing.seed`,
+/// independent of the rayon thread count. Mesh files are read relative to
+/// the current directory ([`prepare_in`] names another).
 pub fn prepare(spec: &SpecimenSpec) -> Result<Specimen, GeometryError> {
-    prepare_timed(spec).map(|(s, _)| s)
+    prepare_in(spec, Path::new("."))
 }
 
-/// [`prepare`] with the seconds spent in packing, tessellation and bonds (for
-/// the benchmark).
-pub fn prepare_timed(spec: &SpecimenSpec) -> Result<(Specimen, StageTimes), GeometryError> {
+/// [`prepare`] with the mesh files of the domain relative to `base` (the
+/// case file's directory).
+pub fn prepare_in(spec: &SpecimenSpec, base: &Path) -> Result<Specimen, GeometryError> {
+    prepare_timed(spec, base).map(|(s, _)| s)
+}
+
+/// [`prepare_in`] with the seconds spent in packing, tessellation and bonds
+/// (for the benchmark).
+pub fn prepare_timed(
+    spec: &SpecimenSpec,
+    base: &Path,
+) -> Result<(Specimen, StageTimes), GeometryError> {
     let errors = spec.validate("specimen");
     if !errors.is_empty() {
         return Err(GeometryError::Invalid(errors));
     }
     let t0 = std::time::Instant::now();
-    let domain = Domain::from_spec(spec);
+    let shape =
+        Shape::build(&spec.domain, base, "specimen.domain").map_err(GeometryError::Invalid)?;
+    if shape.is_empty() {
+        return Err(GeometryError::Invalid(vec![InputError::new(
+            "specimen.domain",
+            "the shape has no inside (a difference that leaves nothing?)",
+        )]));
+    }
+    let domain = Domain::from_spec(spec, &shape);
     let packing = pack(&spec.packing, domain.box_min, domain.box_max)?;
     let t1 = std::time::Instant::now();
     let tess = radical_voronoi(
@@ -387,7 +439,7 @@ pub fn prepare_timed(spec: &SpecimenSpec) -> Result<(Specimen, StageTimes), Geom
         domain.box_max,
     )?;
     let t2 = std::time::Instant::now();
-    let mut specimen = assemble(spec, domain, &packing, &tess)?;
+    let mut specimen = assemble(spec, domain, &shape, &packing, &tess)?;
     crate::edit::apply(&spec.edits, &mut specimen, "specimen.edits")?;
     let t3 = std::time::Instant::now();
     let times = StageTimes {
@@ -404,10 +456,17 @@ pub fn prepare_timed(spec: &SpecimenSpec) -> Result<(Specimen, StageTimes), Geom
 pub fn assemble(
     spec: &SpecimenSpec,
     domain: Domain,
+    shape: &Shape,
     packing: &Packing,
     tess: &Tessellation,
 ) -> Result<Specimen, GeometryError> {
-    let order = Renumbering::of_kept(&domain, packing, tess);
+    let order = Renumbering::of_kept(shape, &domain, packing, tess);
+    if order.old_of_new.is_empty() {
+        return Err(GeometryError::Invalid(vec![InputError::new(
+            "specimen.domain",
+            "no element of the packing has its centre inside the shape (too thin for the element size?)",
+        )]));
+    }
     let (elements, cells) = elements_and_cells(&order, packing, tess);
     let bonds = bonds_of(&order, packing, tess)?;
     let sets = element_sets(spec, &domain, packing, &elements);
@@ -432,12 +491,13 @@ struct Renumbering {
 }
 
 impl Renumbering {
-    /// Notches (MODEL.md 1.3) removed by sphere centre; the kept cells
-    /// renumbered along a Morton curve of their centroids.
-    fn of_kept(domain: &Domain, packing: &Packing, tess: &Tessellation) -> Self {
+    /// The elements whose sphere centre is outside the shape removed (the
+    /// prism's notches, MODEL.md 1.3); the kept cells renumbered along a
+    /// Morton curve of their centroids.
+    fn of_kept(shape: &Shape, domain: &Domain, packing: &Packing, tess: &Tessellation) -> Self {
         let n = packing.centre.len();
         let kept: Vec<usize> = (0..n)
-            .filter(|&k| !domain.in_notch(packing.centre[k]))
+            .filter(|&k| shape.contains(packing.centre[k]))
             .collect();
         let kept_centroids: Vec<DVec3> = kept.iter().map(|&k| tess.centroid[k]).collect();
         let order = morton_order(&kept_centroids, domain.box_min, domain.box_max);

@@ -176,7 +176,7 @@ pub fn specimen_for(case: &Case, base: &Path) -> Result<Specimen, Vec<InputError
     if let Some(s) = saved_specimen(case, base).map_err(|e| vec![e])? {
         return Ok(s);
     }
-    let s = dem_geometry::prepare(&case.specimen).map_err(|e| match e {
+    let s = dem_geometry::prepare_in(&case.specimen, base).map_err(|e| match e {
         // Problems with their own paths (e.g. an edit the specimen cannot take).
         dem_geometry::GeometryError::Invalid(v) => v,
         e => vec![InputError {

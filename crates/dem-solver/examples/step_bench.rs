@@ -142,7 +142,8 @@ fn specimen(n: usize, cache: &Path, fresh: bool) -> (Specimen, SpecimenLine) {
     let (specimen, source) = match cached {
         Some(s) => (s, "cache"),
         None => {
-            let (s, stages) = dem_geometry::prepare_timed(&spec).expect("prepare");
+            let (s, stages) =
+                dem_geometry::prepare_timed(&spec, std::path::Path::new(".")).expect("prepare");
             let prep_s = t.elapsed().as_secs_f64();
             s.save(&file).expect("save");
             let now = SystemTime::now()

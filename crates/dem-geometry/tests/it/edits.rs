@@ -13,6 +13,7 @@ fn spec(short_bonds: Option<ShortBondsSpec>) -> SpecimenSpec {
     SpecimenSpec {
         domain: DomainSpec::Box {
             size: [0.02, 0.03, 0.02],
+            origin: [0.0; 3],
         },
         packing: PackingSpec {
             seed: 3,

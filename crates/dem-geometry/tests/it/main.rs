@@ -5,5 +5,6 @@ mod common;
 
 mod edits;
 mod packing;
+mod shapes;
 mod specimen;
 mod tessellation;

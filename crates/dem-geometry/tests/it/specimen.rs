@@ -7,6 +7,7 @@ use crate::common;
 use std::path::Path;
 use std::sync::OnceLock;
 
+use dem_geometry::shape::Shape;
 use dem_geometry::specimen::Domain;
 use dem_geometry::{
     DomainSpec, GeometryError, InputError, NOTCH_FACE, PackingSpec, Relaxation, SPECIMEN_FILE,
@@ -28,10 +29,11 @@ fn prism() -> &'static Specimen {
 #[test]
 fn notched_cells_tile_the_box_minus_the_removed_cells() {
     let spec = prism_spec(N);
-    let domain = Domain::from_spec(&spec);
+    let shape = Shape::build(&spec.domain, Path::new("."), "specimen.domain").unwrap();
+    let domain = Domain::from_spec(&spec, &shape);
     let p = pack(&spec.packing, domain.box_min, domain.box_max).unwrap();
     let t = radical_voronoi(&p.centre, &p.radius, domain.box_min, domain.box_max).unwrap();
-    let s = assemble(&spec, domain.clone(), &p, &t).unwrap();
+    let s = assemble(&spec, domain.clone(), &shape, &p, &t).unwrap();
     let removed: f64 = (0..p.centre.len())
         .filter(|&k| domain.in_notch(p.centre[k]))
         .map(|k| t.volume[k])
@@ -431,6 +433,7 @@ fn box_domain_has_no_notches() {
     let spec = SpecimenSpec {
         domain: DomainSpec::Box {
             size: [0.02, 0.03, 0.02],
+            origin: [0.0; 3],
         },
         packing: PackingSpec::with_elements(600),
         sets: SetsSpec::default(),
@@ -514,6 +517,7 @@ fn invalid_specs_report_every_problem_with_its_path() {
     let spec = SpecimenSpec {
         domain: DomainSpec::Box {
             size: [0.01, 0.0, -1.0],
+            origin: [0.0; 3],
         },
         packing: PackingSpec::with_elements(100),
         sets: SetsSpec::default(),
@@ -592,7 +596,7 @@ fn paper_size_prism_5000() {
         let mut spec = prism_spec(5000);
         spec.packing.interpenetration = target;
         spec.packing.relaxation = relaxation;
-        let (s, t) = dem_geometry::prepare_timed(&spec).unwrap();
+        let (s, t) = dem_geometry::prepare_timed(&spec, std::path::Path::new(".")).unwrap();
         assert!((s.packing.coordination - 6.2).abs() <= 0.1);
         match relaxation {
             Relaxation::Dynamic => {

@@ -25,6 +25,7 @@ fn spec(edits: EditsSpec) -> SpecimenSpec {
     SpecimenSpec {
         domain: DomainSpec::Box {
             size: [0.02, 0.03, 0.02],
+            origin: [0.0; 3],
         },
         packing: PackingSpec {
             seed: 1,
