@@ -41,7 +41,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use dem_geometry::{
-    DomainSpec, EditsSpec, PackingSpec, Relaxation, SetsSpec, ShortBondsSpec, SpecimenSpec,
+    DomainSpec, EditsSpec, PackingSpec, Relaxation, SelectorSpec, SetsSpec, ShortBondsSpec,
+    SpecimenSpec,
 };
 use dem_run::case::{Case, CaseError, OutputSpec, VtkSpec};
 use dem_solver::config::{
@@ -400,6 +401,40 @@ fn full_case() -> Case {
                 platen_layer: 1.0,
                 gauge_length: Some(0.035),
                 gauge_layer: 1.0,
+                named: [
+                    (
+                        "left".to_string(),
+                        SelectorSpec::Union {
+                            of: vec![
+                                SelectorSpec::Surface {
+                                    direction: [-1.0, 0.0, 0.0],
+                                    angle: 20.0,
+                                },
+                                SelectorSpec::NearPoint {
+                                    point: [0.0, 0.025, 0.025],
+                                    distance: 0.004,
+                                },
+                            ],
+                        },
+                    ),
+                    (
+                        "pin".to_string(),
+                        SelectorSpec::Difference {
+                            from: Box::new(SelectorSpec::NearLine {
+                                point: [0.03, 0.05, 0.0],
+                                direction: [0.0, 0.0, 1.0],
+                                distance: 0.005,
+                            }),
+                            minus: vec![SelectorSpec::Inside {
+                                shape: DomainSpec::Sphere {
+                                    centre: [0.03, 0.05, 0.025],
+                                    radius: 0.002,
+                                },
+                            }],
+                        },
+                    ),
+                ]
+                .into(),
             },
             edits: EditsSpec {
                 short_bonds: Some(ShortBondsSpec {

@@ -43,13 +43,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GeometryError;
 use crate::spec::SpecimenSpec;
-use crate::specimen::{Bonds, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, Specimen};
+use crate::specimen::{
+    Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, Specimen,
+};
 use crate::voronoi::CellMeshes;
 
 /// Magic bytes of the specimen file.
 pub const SPECIMEN_MAGIC: [u8; 8] = *b"DEMSPEC\0";
 /// Format version written by [`Specimen::save`]; [`Specimen::load`] reads only this one.
-pub const SPECIMEN_FORMAT_VERSION: u32 = 2;
+pub const SPECIMEN_FORMAT_VERSION: u32 = 3;
 /// Name of the reloadable specimen file written by [`Specimen::write_files`].
 pub const SPECIMEN_FILE: &str = "specimen.dem";
 const HEADER_LEN: usize = 32;
@@ -63,6 +65,8 @@ struct Meta {
     spec: SpecimenSpec,
     domain: Domain,
     packing: PackingStats,
+    /// The names of the named sets, in the order of their sections.
+    set_names: Vec<String>,
 }
 
 const KIND_BYTES: u8 = 0;
@@ -216,6 +220,7 @@ impl Specimen {
             spec: self.spec.clone(),
             domain: self.domain.clone(),
             packing: self.packing.clone(),
+            set_names: self.sets.named.iter().map(|n| n.name.clone()).collect(),
         };
         let mut e = Enc { buf: Vec::new() };
         e.bytes(
@@ -242,6 +247,10 @@ impl Specimen {
         e.u32s("set.top", &s.top);
         e.u32s("set.gauge_low", &s.gauge_low);
         e.u32s("set.gauge_high", &s.gauge_high);
+        // Named by index (section names are short): the names are in `meta`.
+        for (k, n) in s.named.iter().enumerate() {
+            e.u32s(&format!("set.named.{k}"), &n.elements);
+        }
         let c = &self.cells;
         e.vec3s("cell.vertices", &c.vertices);
         e.u32s("cell.vert_start", &c.vertex_start);
@@ -330,6 +339,14 @@ impl Specimen {
             top: d.u32s("set.top")?,
             gauge_low: d.u32s("set.gauge_low")?,
             gauge_high: d.u32s("set.gauge_high")?,
+            named: (meta.set_names.iter().enumerate())
+                .map(|(k, name)| {
+                    Ok(NamedSet {
+                        elements: d.u32s(&format!("set.named.{k}"))?,
+                        name: name.clone(),
+                    })
+                })
+                .collect::<Result<_, String>>()?,
         };
         let cells = CellMeshes {
             vertices: d.vec3s("cell.vertices")?,
@@ -474,7 +491,7 @@ impl Specimen {
                 ));
             }
         }
-        for (name, ids) in self.sets.named() {
+        for (name, ids) in self.sets.all() {
             if ids.windows(2).any(|w| w[0] >= w[1]) || ids.iter().any(|&k| k as usize >= n) {
                 return Err(format!("set {name} not sorted ids < {n}"));
             }
@@ -634,7 +651,8 @@ impl Specimen {
 
     /// `cells.vtu`: the kept cells as VTK polyhedra (cell type 42, `faces` /
     /// `faceoffsets` arrays), base64 binary, with cell data `id`, `volume`,
-    /// `radius` and `set` (bits 1 bottom, 2 top, 4 gauge_low, 8 gauge_high).
+    /// `radius`, `set` (bits 1 bottom, 2 top, 4 gauge_low, 8 gauge_high) and
+    /// per named set `set_<name>` (1 in the set, 0 not).
     /// The cells are ordered by vertex count, then element id (meshio 5.3
     /// matches polyhedron cell data only in that order); the `id` array gives
     /// each cell's element id. Points are the cells' own vertices (not shared).
@@ -672,12 +690,24 @@ impl Specimen {
         let volume: Vec<f64> = order.iter().map(|&k| self.elements.volume[k]).collect();
         let radius: Vec<f64> = order.iter().map(|&k| self.elements.radius[k]).collect();
         use dem_io::vtu::Array;
+        // One 0/1 array per named set: `set_<name>`.
+        let named: Vec<(String, Vec<i32>)> = (self.sets.named.iter())
+            .map(|s| {
+                let mut member = vec![0i32; n];
+                for &k in &s.elements {
+                    member[k as usize] = 1;
+                }
+                let ordered = order.iter().map(|&k| member[k]).collect();
+                (format!("set_{}", s.name), ordered)
+            })
+            .collect();
         grid.cell_data = vec![
             Array::i64("id", 1, &ids),
             Array::f64("volume", 1, &volume),
             Array::f64("radius", 1, &radius),
             Array::i32("set", 1, &codes),
         ];
+        (grid.cell_data).extend(named.iter().map(|(name, v)| Array::i32(name, 1, v)));
         grid.write(w)
     }
 }

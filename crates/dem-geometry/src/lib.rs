@@ -47,6 +47,7 @@ pub mod error;
 mod grid;
 pub mod io;
 pub mod packing;
+pub mod select;
 pub mod shape;
 pub mod spec;
 pub mod specimen;
@@ -57,10 +58,11 @@ pub use error::{GeometryError, InputError};
 pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};
 pub use spec::{
-    DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation, SetsSpec, SpecimenSpec,
+    BUILTIN_SETS, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation, SelectorSpec,
+    SetsSpec, SpecimenSpec,
 };
 pub use specimen::{
-    Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, PackingStats, SET_BOTTOM,
+    Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, SET_BOTTOM,
     SET_GAUGE_HIGH, SET_GAUGE_LOW, SET_TOP, Specimen, StageTimes, assemble, prepare, prepare_in,
     prepare_timed,
 };

@@ -1,6 +1,8 @@
 //! The specimen description of a case (the `specimen` object of the case JSON)
 //! and its physical validation. All lengths in m; y is the loading axis.
 
+use std::collections::BTreeMap;
+
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -419,6 +421,149 @@ pub struct SetsSpec {
     /// `y = height/2 -+ gauge_length/2`.
     #[serde(default = "default_layer")]
     pub gauge_layer: f64,
+    /// Sets of the user's own, by name (letters, digits, `_`, `-`; not one
+    /// of the built-in `bottom`, `top`, `gauge_low`, `gauge_high`), each
+    /// from a selector ([`crate::select`]). A set that selects no element
+    /// is refused.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub named: BTreeMap<String, SelectorSpec>,
+}
+
+/// Which elements a named set holds, by their cell centroid (or, for
+/// `surface`, their faces on the specimen's surface).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SelectorSpec {
+    /// The elements whose centroid is inside a shape (any
+    /// [`DomainSpec`]: a box, a cylinder, a mesh, ...).
+    Inside {
+        /// The shape.
+        shape: DomainSpec,
+    },
+    /// The elements with a face on the specimen's surface (a face towards
+    /// a wall of the packing box or a removed element) whose outward normal
+    /// is within `angle` degrees of `direction`.
+    Surface {
+        /// The direction (need not be unit).
+        direction: [f64; 3],
+        /// Half-angle of the cone of normals, degrees in (0, 180]
+        /// (default 30).
+        #[serde(default = "default_angle")]
+        angle: f64,
+    },
+    /// The elements whose centroid is within `distance` of a point.
+    NearPoint {
+        /// The point (m).
+        point: [f64; 3],
+        /// Distance (m), > 0.
+        distance: f64,
+    },
+    /// The elements whose centroid is within `distance` of a line (e.g.
+    /// a support's or a loading pin's axis).
+    NearLine {
+        /// A point of the line (m).
+        point: [f64; 3],
+        /// Its direction (need not be unit).
+        direction: [f64; 3],
+        /// Distance (m), > 0.
+        distance: f64,
+    },
+    /// The elements of any of the selectors.
+    Union {
+        /// The selectors (at least one).
+        of: Vec<SelectorSpec>,
+    },
+    /// The elements of `from` not in any of `minus`.
+    Difference {
+        /// Selected from.
+        from: Box<SelectorSpec>,
+        /// Taken away.
+        minus: Vec<SelectorSpec>,
+    },
+}
+
+fn default_angle() -> f64 {
+    30.0
+}
+
+/// The names of the built-in sets (the shorthand fields of [`SetsSpec`]).
+pub const BUILTIN_SETS: [&str; 4] = ["bottom", "top", "gauge_low", "gauge_high"];
+
+impl SelectorSpec {
+    /// The problems of the selector at `path` (pushed to `errors`).
+    pub fn errors(&self, path: &str, errors: &mut Vec<InputError>) {
+        let mut push = |field: &str, reason: String| {
+            errors.push(InputError::new(join_path(path, field), reason));
+        };
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        let nonzero = |v: &[f64; 3]| finite(v) && v.iter().any(|x| *x != 0.0);
+        match self {
+            Self::Inside { shape } => {
+                shape.errors(&join_path(path, "shape"), errors);
+            }
+            Self::Surface { direction, angle } => {
+                if !nonzero(direction) {
+                    push(
+                        "direction",
+                        format!("must be finite and not zero (got {direction:?})"),
+                    );
+                }
+                if !(angle.is_finite() && *angle > 0.0 && *angle <= 180.0) {
+                    push(
+                        "angle",
+                        format!("must be in (0, 180] degrees (got {angle})"),
+                    );
+                }
+            }
+            Self::NearPoint { point, distance } => {
+                if !finite(point) {
+                    push("point", format!("must be finite (got {point:?})"));
+                }
+                if !positive(*distance) {
+                    push(
+                        "distance",
+                        format!("must be finite and > 0 (got {distance})"),
+                    );
+                }
+            }
+            Self::NearLine {
+                point,
+                direction,
+                distance,
+            } => {
+                if !finite(point) {
+                    push("point", format!("must be finite (got {point:?})"));
+                }
+                if !nonzero(direction) {
+                    push(
+                        "direction",
+                        format!("must be finite and not zero (got {direction:?})"),
+                    );
+                }
+                if !positive(*distance) {
+                    push(
+                        "distance",
+                        format!("must be finite and > 0 (got {distance})"),
+                    );
+                }
+            }
+            Self::Union { of } => {
+                if of.is_empty() {
+                    push("of", "must name at least one selector".into());
+                }
+                for (k, s) in of.iter().enumerate() {
+                    s.errors(&format!("{}[{k}]", join_path(path, "of")), errors);
+                }
+            }
+            Self::Difference { from, minus } => {
+                from.errors(&join_path(path, "from"), errors);
+                for (k, s) in minus.iter().enumerate() {
+                    s.errors(&format!("{}[{k}]", join_path(path, "minus")), errors);
+                }
+            }
+        }
+    }
 }
 
 fn default_layer() -> f64 {
@@ -431,6 +576,7 @@ impl Default for SetsSpec {
             platen_layer: default_layer(),
             gauge_length: None,
             gauge_layer: default_layer(),
+            named: BTreeMap::new(),
         }
     }
 }
@@ -467,6 +613,7 @@ impl SpecimenSpec {
         let domain_ok = self.domain_errors(path, &mut errors);
         self.packing_errors(path, &mut errors);
         self.sets_errors(path, domain_ok, &mut errors);
+        self.named_set_errors(path, &mut errors);
         errors.extend(self.edits.validate(&join_path(path, "edits")));
         errors
     }
@@ -521,6 +668,28 @@ impl SpecimenSpec {
 
     /// The problems of `sets`; those that need the domain's size only when
     /// it is valid.
+    /// The problems of `sets.named`: the names and the selectors.
+    fn named_set_errors(&self, path: &str, errors: &mut Vec<InputError>) {
+        let npath = join_path(&join_path(path, "sets"), "named");
+        for (name, sel) in &self.sets.named {
+            let here = join_path(&npath, name);
+            let valid = !name.is_empty()
+                && (name.chars()).all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !valid {
+                errors.push(InputError::new(
+                    here.clone(),
+                    "a set name is letters, digits, `_` and `-` only".to_string(),
+                ));
+            } else if BUILTIN_SETS.contains(&name.as_str()) {
+                errors.push(InputError::new(
+                    here.clone(),
+                    format!("`{name}` is a built-in set (from platen_layer / gauge_length)"),
+                ));
+            }
+            sel.errors(&here, errors);
+        }
+    }
+
     fn sets_errors(&self, path: &str, domain_ok: bool, errors: &mut Vec<InputError>) {
         let mut push = |field: &str, reason: String| {
             errors.push(InputError::new(field.to_string(), reason));

@@ -251,6 +251,18 @@ pub struct ElementSets {
     pub gauge_low: Vec<u32>,
     /// Upper gauge plane (`y = mid + gauge_length / 2`).
     pub gauge_high: Vec<u32>,
+    /// The sets of `specimen.sets.named`, in name order.
+    #[serde(default)]
+    pub named: Vec<NamedSet>,
+}
+
+/// A set of the user's own ([`crate::SetsSpec::named`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NamedSet {
+    /// Its name.
+    pub name: String,
+    /// Its elements, sorted.
+    pub elements: Vec<u32>,
 }
 
 /// Bit of [`ElementSets::codes`] for the bottom platen.
@@ -263,8 +275,8 @@ pub const SET_GAUGE_LOW: u8 = 4;
 pub const SET_GAUGE_HIGH: u8 = 8;
 
 impl ElementSets {
-    /// The sets by name, in the order of the bits `SET_*`.
-    pub fn named(&self) -> [(&'static str, &[u32]); 4] {
+    /// The built-in sets by name, in the order of the bits `SET_*`.
+    pub fn builtin(&self) -> [(&'static str, &[u32]); 4] {
         [
             ("bottom", &self.bottom),
             ("top", &self.top),
@@ -276,7 +288,7 @@ impl ElementSets {
     /// Per element, the bit set of its sets (`SET_*`).
     pub fn codes(&self, n: usize) -> Vec<u8> {
         let mut c = vec![0u8; n];
-        for (bit, (_, ids)) in self.named().iter().enumerate() {
+        for (bit, (_, ids)) in self.builtin().iter().enumerate() {
             for &k in *ids {
                 c[k as usize] |= 1 << bit;
             }
@@ -284,24 +296,29 @@ impl ElementSets {
         c
     }
 
-    /// Per element, its set label for `elements.csv`: `bottom`, `top`,
-    /// `gauge_low`, `gauge_high`, several joined by `+`, or `none`.
+    /// Per element, the names of its sets for `elements.csv`, built-in
+    /// ones first, separated by `;` (empty: in none).
     pub fn labels(&self, n: usize) -> Vec<String> {
-        let names = self.named();
-        self.codes(n)
-            .into_iter()
-            .map(|c| {
-                if c == 0 {
-                    "none".to_string()
-                } else {
-                    (0..4)
-                        .filter(|b| c & (1 << b) != 0)
-                        .map(|b| names[b].0)
-                        .collect::<Vec<_>>()
-                        .join("+")
+        let mut labels = vec![String::new(); n];
+        for (name, ids) in self.all() {
+            for &k in ids {
+                let l = &mut labels[k as usize];
+                if !l.is_empty() {
+                    l.push(';');
                 }
-            })
-            .collect()
+                l.push_str(name);
+            }
+        }
+        labels
+    }
+
+    /// Every set by name: the built-in ones, then the named ones.
+    pub fn all(&self) -> impl Iterator<Item = (&str, &[u32])> {
+        (self.builtin().into_iter()).chain(
+            self.named
+                .iter()
+                .map(|s| (s.name.as_str(), &s.elements[..])),
+        )
     }
 }
 
@@ -440,6 +457,12 @@ pub fn prepare_timed(
     )?;
     let t2 = std::time::Instant::now();
     let mut specimen = assemble(spec, domain, &shape, &packing, &tess)?;
+    let on = crate::select::Selectable {
+        centroid: &specimen.elements.centroid,
+        cells: &specimen.cells,
+    };
+    specimen.sets.named = crate::select::named_sets(&spec.sets, &on, base, "specimen.sets.named")
+        .map_err(GeometryError::Invalid)?;
     crate::edit::apply(&spec.edits, &mut specimen, "specimen.edits")?;
     let t3 = std::time::Instant::now();
     let times = StageTimes {

@@ -5,6 +5,7 @@ mod common;
 
 mod edits;
 mod packing;
+mod sets;
 mod shapes;
 mod specimen;
 mod tessellation;

@@ -114,7 +114,7 @@ fn sets_are_selected_by_position() {
     let d = 2.0 * s.packing.mean_radius;
     let y = |k: u32| s.elements.centroid[k as usize].y;
     let sets = &s.sets;
-    for (name, ids) in sets.named() {
+    for (name, ids) in sets.builtin() {
         assert!(!ids.is_empty(), "{name} empty");
         assert!(ids.windows(2).all(|w| w[0] < w[1]), "{name} not sorted");
     }
@@ -135,7 +135,7 @@ fn sets_are_selected_by_position() {
     assert_eq!(labels[sets.bottom[0] as usize], "bottom");
     assert_eq!(labels[sets.gauge_high[0] as usize], "gauge_high");
     assert_eq!(
-        labels.iter().filter(|l| *l == "none").count()
+        labels.iter().filter(|l| l.is_empty()).count()
             + sets.bottom.len()
             + sets.top.len()
             + sets.gauge_low.len()
@@ -206,14 +206,14 @@ fn load_refuses_corrupt_truncated_wrong_version_and_inconsistent_files() {
     assert!(load_err(&good[..10]).contains("shorter than"));
 
     // A version this build does not write (the version before it: files of
-    // format 1 predate the relaxation option and the gap rule of l0_free).
+    // format 2 have no named sets).
     let mut version = good.clone();
-    version[8..12].copy_from_slice(&1u32.to_le_bytes());
+    version[8..12].copy_from_slice(&2u32.to_le_bytes());
     let e = load_err(&version);
-    assert!(e.contains("version 1") && e.contains("version 2"), "{e}");
-    version[8..12].copy_from_slice(&3u32.to_le_bytes());
+    assert!(e.contains("version 2") && e.contains("version 3"), "{e}");
+    version[8..12].copy_from_slice(&4u32.to_le_bytes());
     let e = load_err(&version);
-    assert!(e.contains("version 3") && e.contains("version 2"), "{e}");
+    assert!(e.contains("version 4") && e.contains("version 3"), "{e}");
 
     let mut magic = good.clone();
     magic[0] = b'X';

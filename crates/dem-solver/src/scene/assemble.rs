@@ -99,7 +99,7 @@ fn specimen_errors(specimen: &Specimen) -> Vec<InputError> {
             reason: "the specimen has no bond".into(),
         });
     }
-    for (name, list) in specimen.sets.named() {
+    for (name, list) in specimen.sets.builtin() {
         if list.is_empty() {
             errors.push(InputError {
                 path: "specimen.sets".into(),
