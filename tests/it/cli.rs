@@ -160,8 +160,10 @@ e = meshio.read(d + "/elements_000001.vtu")
 b = meshio.read(d + "/bonds_000001.vtu")
 n = int(sys.argv[2]); m = int(sys.argv[3])
 assert e.points.shape == (n, 3), e.points.shape
-for k in ["displacement", "rotation", "damage", "stress"]:
+for k in ["displacement", "rotation", "damage", "stress", "set"]:
     assert k in e.point_data, k
+# The platen layers carry their bits (1 bottom, 2 top).
+assert set(np.unique(e.point_data["set"])) >= {1, 2}, np.unique(e.point_data["set"])
 assert e.point_data["stress"].shape[1] == 9
 assert sum(len(c.data) for c in b.cells) == m
 assert "damage" in b.cell_data

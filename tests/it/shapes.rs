@@ -67,3 +67,41 @@ fn a_case_whose_mesh_is_missing_is_refused_with_the_path() {
     );
     assert!(!out.exists());
 }
+
+/// Stops nowhere: the run goes to the end of its path.
+struct ToTheEnd;
+
+impl dem_solver::Observer for ToTheEnd {
+    fn sample(&mut self, _: &dem_solver::Simulation, _: &dem_solver::Sample) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// The plate with a hole cracks at the hole: the most damaged elements at
+/// the end of the softening lie in the band of the hole's mid-height.
+#[test]
+fn a_plate_with_a_hole_cracks_through_the_hole() {
+    let dir = root().join("cases/small");
+    let c = Case::load(&dir.join("plate_with_hole.json")).unwrap();
+    let specimen = dem_run::job::specimen_for(&c, &dir).unwrap();
+    let mut sim = dem_run::job::simulation(&c, &specimen).unwrap();
+    let every = dem_solver::SampleEvery {
+        strain_increment: 1e-5,
+        max_steps: 5000,
+    };
+    assert_eq!(sim.run(every, &mut ToTheEnd), Outcome::Completed);
+    let f = sim.element_fields();
+    let mut order: Vec<usize> = (0..f.damage.len()).collect();
+    order.sort_by(|&a, &b| f.damage[b].total_cmp(&f.damage[a]));
+    let top = &order[..20];
+    assert!(f.damage[top[19]] > 0.1, "{}", f.damage[top[19]]);
+    for &e in top {
+        let p = specimen.elements.centroid[e];
+        assert!(
+            (p.y - 0.05).abs() < 0.015,
+            "element {e} at {p} is off the hole's band"
+        );
+        let r = ((p.x - 0.025).powi(2) + (p.y - 0.05).powi(2)).sqrt();
+        assert!(r > 0.008, "element {e} at {p} inside the hole");
+    }
+}

@@ -685,29 +685,18 @@ impl Specimen {
         }
         grid.faces = Some((faces, faceoffsets));
         let ids: Vec<i64> = order.iter().map(|&k| k as i64).collect();
-        let all_codes = self.sets.codes(n);
-        let codes: Vec<i32> = order.iter().map(|&k| i32::from(all_codes[k])).collect();
         let volume: Vec<f64> = order.iter().map(|&k| self.elements.volume[k]).collect();
         let radius: Vec<f64> = order.iter().map(|&k| self.elements.radius[k]).collect();
-        use dem_io::vtu::Array;
-        // One 0/1 array per named set: `set_<name>`.
-        let named: Vec<(String, Vec<i32>)> = (self.sets.named.iter())
-            .map(|s| {
-                let mut member = vec![0i32; n];
-                for &k in &s.elements {
-                    member[k as usize] = 1;
-                }
-                let ordered = order.iter().map(|&k| member[k]).collect();
-                (format!("set_{}", s.name), ordered)
-            })
+        let sets: Vec<(String, Vec<i32>)> = (self.sets.vtk_arrays(n).into_iter())
+            .map(|(name, v)| (name, order.iter().map(|&k| v[k]).collect()))
             .collect();
+        use dem_io::vtu::Array;
         grid.cell_data = vec![
             Array::i64("id", 1, &ids),
             Array::f64("volume", 1, &volume),
             Array::f64("radius", 1, &radius),
-            Array::i32("set", 1, &codes),
         ];
-        (grid.cell_data).extend(named.iter().map(|(name, v)| Array::i32(name, 1, v)));
+        (grid.cell_data).extend(sets.iter().map(|(name, v)| Array::i32(name, 1, v)));
         grid.write(w)
     }
 }

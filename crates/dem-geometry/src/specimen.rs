@@ -312,6 +312,24 @@ impl ElementSets {
         labels
     }
 
+    /// Per element, the set arrays of the VTK outputs: `set` (the bits of
+    /// the built-in sets, [`ElementSets::codes`]), then per named set
+    /// `set_<name>` (1 in it, 0 not).
+    pub fn vtk_arrays(&self, n: usize) -> Vec<(String, Vec<i32>)> {
+        let mut out = vec![(
+            "set".to_string(),
+            self.codes(n).into_iter().map(i32::from).collect(),
+        )];
+        for s in &self.named {
+            let mut member = vec![0i32; n];
+            for &k in &s.elements {
+                member[k as usize] = 1;
+            }
+            out.push((format!("set_{}", s.name), member));
+        }
+        out
+    }
+
     /// Every set by name: the built-in ones, then the named ones.
     pub fn all(&self) -> impl Iterator<Item = (&str, &[u32])> {
         (self.builtin().into_iter()).chain(

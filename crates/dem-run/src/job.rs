@@ -333,7 +333,8 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
         loop_before: loop_start.elapsed().as_secs_f64(),
         runtime_before: 0.0,
         out: opts.out.clone(),
-        vtk: case.output.vtk.as_ref().map(|_| VtkSeries::new(&opts.out)),
+        vtk: (case.output.vtk.as_ref())
+            .map(|_| VtkSeries::new(&opts.out, &specimen.sets, specimen.elements.len())),
         case: case.clone(),
         specimen,
         sim,
@@ -398,7 +399,10 @@ pub fn resume_run(opts: &RunOptions) -> Result<RunReport, RunError> {
         loop_before: ck.step_loop_s,
         runtime_before: ck.specimen_s + ck.step_loop_s,
         out: dir.clone(),
-        vtk: (case.output.vtk.as_ref()).map(|_| VtkSeries::resume(dir, ck.vtk_frames.clone())),
+        vtk: (case.output.vtk.as_ref()).map(|_| {
+            let n = specimen.elements.len();
+            VtkSeries::resume(dir, ck.vtk_frames.clone(), &specimen.sets, n)
+        }),
         case,
         specimen,
         sim,

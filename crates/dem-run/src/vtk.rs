@@ -1,11 +1,13 @@
 //! VTK time series of a run: per frame, `elements_NNNNNN.vtu` (one vertex per
-//! element with displacement, rotation, mean damage and virial stress) and
+//! element with displacement, rotation, mean damage, virial stress and its
+//! sets) and
 //! `bonds_NNNNNN.vtu` (one line per bond with its damage), listed with their
 //! times in `series.pvd` for ParaView ([`dem_io::vtu`]). Every file is
 //! written atomically.
 
 use std::path::{Path, PathBuf};
 
+use dem_geometry::ElementSets;
 use dem_io::vtu::{Array, Grid, LINE};
 use dem_io::write_atomic;
 use dem_solver::Simulation;
@@ -14,22 +16,27 @@ use dem_solver::Simulation;
 pub struct VtkSeries {
     dir: PathBuf,
     frames: Vec<(f64, String, String)>,
+    /// The element set arrays of every frame ([`ElementSets::vtk_arrays`]).
+    sets: Vec<(String, Vec<i32>)>,
 }
 
 impl VtkSeries {
-    /// A series in `dir`.
-    pub fn new(dir: &Path) -> Self {
-        VtkSeries {
-            dir: dir.to_path_buf(),
-            frames: Vec::new(),
-        }
+    /// A series in `dir` of a specimen of `n` elements with these sets.
+    pub fn new(dir: &Path, sets: &ElementSets, n: usize) -> Self {
+        Self::resume(dir, Vec::new(), sets, n)
     }
 
     /// A series whose first frames were written before a checkpoint.
-    pub fn resume(dir: &Path, frames: Vec<(f64, String, String)>) -> Self {
+    pub fn resume(
+        dir: &Path,
+        frames: Vec<(f64, String, String)>,
+        sets: &ElementSets,
+        n: usize,
+    ) -> Self {
         VtkSeries {
             dir: dir.to_path_buf(),
             frames,
+            sets: sets.vtk_arrays(n),
         }
     }
 
@@ -69,6 +76,7 @@ impl VtkSeries {
             Array::f64("stress", 9, &stress),
             Array::f64("stress_yy", 1, &stress_yy),
         ];
+        (elements.point_data).extend(self.sets.iter().map(|(name, v)| Array::i32(name, 1, v)));
         write_atomic(&self.dir.join(&el_name), |w| elements.write(w))?;
         let bonds = &sim.scene.bonds;
         let ends = (bonds.constant.iter()).map(|b| [i64::from(b.i), i64::from(b.j)]);
