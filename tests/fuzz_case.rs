@@ -414,6 +414,11 @@ fn full_case() -> Case {
                                     point: [0.0, 0.025, 0.025],
                                     distance: 0.004,
                                 },
+                                SelectorSpec::NearPlane {
+                                    point: [0.0, 0.025, 0.0],
+                                    normal: [0.0, 1.0, 0.0],
+                                    distance: 0.002,
+                                },
                             ],
                         },
                     ),

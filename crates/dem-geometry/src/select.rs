@@ -61,6 +61,15 @@ pub fn named_sets(
     }
 }
 
+/// The sorted elements a selector without mesh files holds.
+pub(crate) fn ids(sel: &SelectorSpec, on: &Selectable) -> Vec<u32> {
+    let mask = select(sel, on, Path::new("."), "").expect("a selector without a mesh selects");
+    (mask.iter().enumerate())
+        .filter(|(_, m)| **m)
+        .map(|(k, _)| k as u32)
+        .collect()
+}
+
 /// Per element, whether the selector holds it.
 fn select(
     sel: &SelectorSpec,
@@ -77,6 +86,19 @@ fn select(
         SelectorSpec::NearPoint { point, distance } => {
             let p0 = DVec3::from_array(*point);
             c.iter().map(|p| (*p - p0).length() <= *distance).collect()
+        }
+        SelectorSpec::NearPlane {
+            point,
+            normal,
+            distance,
+        } => {
+            let (p0, n) = (
+                DVec3::from_array(*point),
+                DVec3::from_array(*normal).normalize(),
+            );
+            c.iter()
+                .map(|p| (*p - p0).dot(n).abs() <= *distance)
+                .collect()
         }
         SelectorSpec::NearLine {
             point,

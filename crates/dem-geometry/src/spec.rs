@@ -429,8 +429,11 @@ pub struct SetsSpec {
     pub named: BTreeMap<String, SelectorSpec>,
 }
 
-/// Which elements a named set holds, by their cell centroid (or, for
-/// `surface`, their faces on the specimen's surface).
+/// Which elements a set holds, by their cell centroid (or, for `surface`,
+/// their faces on the specimen's surface). The built-in sets are
+/// `near_plane` selectors: `bottom` and `top` within `platen_layer` mean
+/// diameters of the bounding box's y faces, `gauge_low` and `gauge_high`
+/// within half of `gauge_layer` of the gauge planes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SelectorSpec {
@@ -455,6 +458,17 @@ pub enum SelectorSpec {
     NearPoint {
         /// The point (m).
         point: [f64; 3],
+        /// Distance (m), > 0.
+        distance: f64,
+    },
+    /// The elements whose centroid is within `distance` of a plane (a
+    /// layer of thickness `2 distance`; on a face of the specimen, the
+    /// layer of thickness `distance` inside it).
+    NearPlane {
+        /// A point of the plane (m).
+        point: [f64; 3],
+        /// Its normal (need not be unit).
+        normal: [f64; 3],
         /// Distance (m), > 0.
         distance: f64,
     },
@@ -519,6 +533,27 @@ impl SelectorSpec {
             Self::NearPoint { point, distance } => {
                 if !finite(point) {
                     push("point", format!("must be finite (got {point:?})"));
+                }
+                if !positive(*distance) {
+                    push(
+                        "distance",
+                        format!("must be finite and > 0 (got {distance})"),
+                    );
+                }
+            }
+            Self::NearPlane {
+                point,
+                normal,
+                distance,
+            } => {
+                if !finite(point) {
+                    push("point", format!("must be finite (got {point:?})"));
+                }
+                if !nonzero(normal) {
+                    push(
+                        "normal",
+                        format!("must be finite and not zero (got {normal:?})"),
+                    );
                 }
                 if !positive(*distance) {
                     push(

@@ -11,7 +11,7 @@ use std::path::Path;
 use crate::error::{GeometryError, InputError};
 use crate::packing::{Packing, morton_order, pack};
 use crate::shape::Shape;
-use crate::spec::{DomainSpec, SpecimenSpec};
+use crate::spec::{DomainSpec, SelectorSpec, SpecimenSpec};
 use crate::voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};
 
 /// Face neighbour id, in [`CellMeshes::face_neighbour`], of a face shared with
@@ -510,7 +510,7 @@ pub fn assemble(
     }
     let (elements, cells) = elements_and_cells(&order, packing, tess);
     let bonds = bonds_of(&order, packing, tess)?;
-    let sets = element_sets(spec, &domain, packing, &elements);
+    let sets = element_sets(spec, &domain, packing, &elements, &cells);
     let stats = packing_stats(packing, order.old_of_new.len(), &bonds);
     Ok(Specimen {
         spec: spec.clone(),
@@ -665,6 +665,7 @@ fn element_sets(
     domain: &Domain,
     packing: &Packing,
     el: &Elements,
+    cells: &CellMeshes,
 ) -> ElementSets {
     let d_mean = 2.0 * packing.mean_radius;
     let t_platen = spec.sets.platen_layer * d_mean;
@@ -672,23 +673,27 @@ fn element_sets(
     let y_mid = 0.5 * (domain.box_min.y + domain.box_max.y);
     let y_low = y_mid - 0.5 * domain.gauge_length;
     let y_high = y_mid + 0.5 * domain.gauge_length;
-    let mut sets = ElementSets::default();
-    for (k, c) in el.centroid.iter().enumerate() {
-        let k = k as u32;
-        if c.y - domain.box_min.y <= t_platen {
-            sets.bottom.push(k);
-        }
-        if domain.box_max.y - c.y <= t_platen {
-            sets.top.push(k);
-        }
-        if (c.y - y_low).abs() <= half_gauge_layer {
-            sets.gauge_low.push(k);
-        }
-        if (c.y - y_high).abs() <= half_gauge_layer {
-            sets.gauge_high.push(k);
-        }
+    let on = crate::select::Selectable {
+        centroid: &el.centroid,
+        cells,
+    };
+    // Along y only: |(c - p) . y| is exactly |c.y - p.y|.
+    let layer = |point: DVec3, distance: f64| {
+        let sel = SelectorSpec::NearPlane {
+            point: point.to_array(),
+            normal: [0.0, 1.0, 0.0],
+            distance,
+        };
+        crate::select::ids(&sel, &on)
+    };
+    let at_y = |y: f64| DVec3::new(domain.box_min.x, y, domain.box_min.z);
+    ElementSets {
+        bottom: layer(domain.box_min, t_platen),
+        top: layer(domain.box_max, t_platen),
+        gauge_low: layer(at_y(y_low), half_gauge_layer),
+        gauge_high: layer(at_y(y_high), half_gauge_layer),
+        named: Vec::new(),
     }
-    sets
 }
 
 /// The statistics of a packing of which `m` elements and `bonds` were kept.

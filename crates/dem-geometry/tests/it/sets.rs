@@ -65,6 +65,14 @@ fn selectors_hold_the_elements_they_describe() {
             },
         ),
         (
+            "mid_layer",
+            SelectorSpec::NearPlane {
+                point: [0.0, 0.0, 0.025],
+                normal: [0.0, 0.0, 3.0],
+                distance: 0.004,
+            },
+        ),
+        (
             "corner",
             SelectorSpec::Inside {
                 shape: DomainSpec::Box {
@@ -105,6 +113,11 @@ fn selectors_hold_the_elements_they_describe() {
         .collect();
     assert_eq!(set(&s, "edge_not_top"), &edge_not_top[..]);
     holds("corner", &|p| p.cmple(DVec3::splat(0.01)).all());
+    holds("mid_layer", &|p| (p.z - 0.025).abs() <= 0.004);
+    // The built-in layers are the same near_plane selection along y.
+    let d = 2.0 * s.packing.mean_radius;
+    let bottom: Vec<u32> = (0..n).filter(|&k| c[k as usize].y <= d).collect();
+    assert_eq!(s.sets.bottom, bottom);
 
     // Names in elements.csv (`;`-separated), 0/1 arrays in cells.vtu, and
     // the sets back from the specimen file.
