@@ -361,8 +361,8 @@ fn header(
              Quantities: stress = platen reaction / net section area (50 x 50 mm for the notched prism, the \
              whole section for a box), strain = gauge strain (35 mm gauge across the notches; for the box \
              0.7 x its height). Paper values: Table 2 (E_M 37.9 GPa, nu_M 0.2; E_mu 182.29 GPa, nu_mu 0.3, \
-             r_mu 0.6), Table 3 (G_fI 101 J/m^2, eps_eI 7.18e-5, alpha 8). Expected numbers: `../shared/MODEL.md` \
-             sections 2, 3 and 6."
+             r_mu 0.6), Table 3 (G_fI 101 J/m^2, eps_eI 7.18e-5, alpha 8). Expected numbers and the reading of \
+             the paper: `docs/model.md`."
         .into(),
     }
 }

@@ -38,10 +38,7 @@ pub fn named_sets(
         let here = format!("{path}.{name}");
         match select(sel, on, base, &here) {
             Ok(mask) => {
-                let elements: Vec<u32> = (mask.iter().enumerate())
-                    .filter(|(_, m)| **m)
-                    .map(|(k, _)| k as u32)
-                    .collect();
+                let elements = held(&mask);
                 if elements.is_empty() {
                     errors.push(InputError::new(here, "the set selects no element"));
                 } else {
@@ -63,7 +60,11 @@ pub fn named_sets(
 
 /// The sorted elements a selector without mesh files holds.
 pub(crate) fn ids(sel: &SelectorSpec, on: &Selectable) -> Vec<u32> {
-    let mask = select(sel, on, Path::new("."), "").expect("a selector without a mesh selects");
+    held(&select(sel, on, Path::new("."), "").expect("a selector without a mesh selects"))
+}
+
+/// The sorted ids of the elements a mask holds.
+fn held(mask: &[bool]) -> Vec<u32> {
     (mask.iter().enumerate())
         .filter(|(_, m)| **m)
         .map(|(k, _)| k as u32)
