@@ -518,12 +518,51 @@ fn full_case() -> Case {
                     peak_fraction: 0.15,
                 },
             ],
+            conditions: vec![
+                dem_scene::ConditionSpec::Force {
+                    set: "gauge_low".into(),
+                    force: [0.0, 1.0, 0.0],
+                },
+                dem_scene::ConditionSpec::Fixed {
+                    set: "gauge_high".into(),
+                    dofs: vec![dem_scene::Dof::Rz],
+                },
+            ],
+            bodies: vec![dem_scene::RigidBodySpec {
+                name: "wall".into(),
+                shape: dem_scene::RigidShapeSpec::Plane {
+                    point: [0.0, -1.0, 0.0],
+                    normal: [0.0, 1.0, 0.0],
+                },
+                friction: 0.2,
+                stiffness_factor: 1.0,
+                seat: None,
+            }],
+            gravity: Some([0.0, -9.81, 0.0]),
+            stop: vec![dem_scene::UntilSpec {
+                sensor: "w".into(),
+                above: Some(1e9),
+                below: None,
+                softening: None,
+            }],
         },
         output: OutputSpec {
             strain_increment: 2e-6,
             max_steps_between_rows: 100,
             vtk: Some(VtkSpec { every_rows: 5 }),
             plot: false,
+            sensors: vec![dem_scene::SensorSpec::Energy {
+                name: "w".into(),
+                term: dem_scene::EnergyTerm::WExt,
+            }],
+            plots: vec![dem_run::case::PlotSpec {
+                x: "strain".into(),
+                y: "w".into(),
+            }],
+            sample_on: Some(dem_run::case::SampleOnSpec {
+                sensor: "w".into(),
+                increment: 1.0,
+            }),
         },
     }
 }

@@ -65,6 +65,18 @@ fn a_killed_run_with_contacts_resumes_to_the_same_series_bit_for_bit() {
     assert!(a["contacts_at_end"].as_u64().unwrap() > 0);
 }
 
+/// A scene with rigid bodies (their motion, contact lists and slips), a
+/// servo (its target) and sensor peaks: all in the checkpoint. The small
+/// three-point bending case up to just past its peak.
+#[test]
+fn a_killed_three_point_bending_run_resumes_to_the_same_series_bit_for_bit() {
+    let mut c = case("small/three_point_bending.json");
+    c["loading"]["path"][1]["until"] = serde_json::json!({"sensor": "cmod_m", "above": 3e-5});
+    c["output"]["plots"] = serde_json::json!([]);
+    let (a, _) = kill_and_resume(&c, 5000, &["steps", "rows", "sensor_peaks", "w_damage_j"]);
+    assert!(a["sensor_peaks"]["load_n"].as_f64().unwrap() > 0.0);
+}
+
 /// Runs `case` uninterrupted (at least `min_steps` steps), then again with
 /// checkpoints every tenth of the run, kills it (`kill -9`) after the third
 /// checkpoint, resumes it and asserts that the series is the same bit for

@@ -50,6 +50,7 @@ fn sparse() -> SampleEvery {
     SampleEvery {
         strain_increment: 1.0,
         max_steps: 400,
+        sensor_increment: None,
     }
 }
 

@@ -12,5 +12,6 @@ mod cli;
 mod contact;
 mod fresh_state;
 mod pipeline;
+mod scenes;
 mod shapes;
 mod warnings;

@@ -88,6 +88,7 @@ fn a_plate_with_a_hole_cracks_through_the_hole() {
     let every = dem_solver::SampleEvery {
         strain_increment: 1e-5,
         max_steps: 5000,
+        sensor_increment: None,
     };
     assert_eq!(sim.run(every, &mut ToTheEnd), Outcome::Completed);
     let f = sim.element_fields();

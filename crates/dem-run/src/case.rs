@@ -58,6 +58,36 @@ pub struct OutputSpec {
     /// Write `stress_strain.png` and `.svg`.
     #[serde(default = "yes")]
     pub plot: bool,
+    /// Sensors: one `series.csv` column each, by name.
+    #[serde(default)]
+    pub sensors: Vec<dem_scene::SensorSpec>,
+    /// Plots of one sensor (or built-in column) against another, each
+    /// written as `<y>_vs_<x>.png` and `.svg`.
+    #[serde(default)]
+    pub plots: Vec<PlotSpec>,
+    /// A row also each time this sensor moves by `increment`.
+    #[serde(default)]
+    pub sample_on: Option<SampleOnSpec>,
+}
+
+/// A plot of column `y` against column `x` (`output.plots[k]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    /// Abscissa: a sensor or a built-in column.
+    pub x: String,
+    /// Ordinate: a sensor or a built-in column.
+    pub y: String,
+}
+
+/// Sampling on a sensor's increment (`output.sample_on`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SampleOnSpec {
+    /// The sensor.
+    pub sensor: String,
+    /// Its increment between rows (> 0).
+    pub increment: f64,
 }
 
 impl Default for OutputSpec {
@@ -67,6 +97,9 @@ impl Default for OutputSpec {
             max_steps_between_rows: default_max_steps(),
             vtk: None,
             plot: true,
+            sensors: Vec::new(),
+            plots: Vec::new(),
+            sample_on: None,
         }
     }
 }
@@ -213,12 +246,150 @@ impl Case {
                 reason: "must be > 0".into(),
             });
         }
+        e.extend(self.scene_errors());
+        e
+    }
+
+    /// The scene's problems the case alone decides: the numbers of every
+    /// condition, body and sensor, sensor names (unique, not a built-in
+    /// column), and every name a field refers to (sets, drives, sensors).
+    fn scene_errors(&self) -> Vec<InputError> {
+        let mut e = Vec::new();
+        let l = &self.loading;
+        let sets: Vec<&str> = (dem_geometry::spec::BUILTIN_SETS.iter().copied())
+            .chain(self.specimen.sets.named.keys().map(String::as_str))
+            .collect();
+        let known_set = |name: &str, path: String, e: &mut Vec<InputError>| {
+            if !sets.contains(&name) {
+                e.push(InputError::new(
+                    path,
+                    format!("no element set {name:?} (the case has {sets:?})"),
+                ));
+            }
+        };
+        for (k, c) in l.conditions.iter().enumerate() {
+            let p = format!("loading.conditions[{k}]");
+            c.errors(&p, &mut e);
+            known_set(c.set(), format!("{p}.set"), &mut e);
+        }
+        for (k, b) in l.bodies.iter().enumerate() {
+            b.errors(&format!("loading.bodies[{k}]"), &mut e);
+        }
+        let mut names: Vec<&str> = Vec::new();
+        for (k, s) in self.output.sensors.iter().enumerate() {
+            let p = format!("output.sensors[{k}]");
+            s.errors(&p, &mut e);
+            let name = s.name();
+            if crate::output::SERIES_COLUMNS.contains(&name) {
+                e.push(InputError::new(
+                    format!("{p}.name"),
+                    format!("{name:?} is a built-in column of series.csv"),
+                ));
+            } else if names.contains(&name) {
+                e.push(InputError::new(
+                    format!("{p}.name"),
+                    format!("another sensor is called {name:?}"),
+                ));
+            }
+            names.push(name);
+            for (field, set) in sensor_sets(s) {
+                known_set(set, format!("{p}.{field}"), &mut e);
+            }
+        }
+        let known_sensor = |name: &str, path: String, e: &mut Vec<InputError>| {
+            if !names.contains(&name) {
+                e.push(InputError::new(
+                    path,
+                    format!("no sensor {name:?} in output.sensors (there are {names:?})"),
+                ));
+            }
+        };
+        let targets: Vec<&str> = (l.conditions.iter())
+            .filter_map(|c| match c {
+                dem_scene::ConditionSpec::Driven { name, .. } => Some(name.as_str()),
+                _ => None,
+            })
+            .chain(l.bodies.iter().map(|b| b.name.as_str()))
+            .collect();
+        for (k, seg) in l.path.iter().enumerate() {
+            if let dem_solver::config::SegmentSpec::Drive {
+                drive,
+                until,
+                servo,
+            } = seg
+            {
+                let p = format!("loading.path[{k}]");
+                for name in drive.keys() {
+                    if !targets.contains(&name.as_str()) {
+                        e.push(InputError::new(
+                            format!("{p}.drive.{name}"),
+                            format!(
+                                "no driven condition or rigid body {name:?} (there are {targets:?})"
+                            ),
+                        ));
+                    }
+                }
+                known_sensor(&until.sensor, format!("{p}.until.sensor"), &mut e);
+                if let Some(s) = servo {
+                    known_sensor(&s.sensor, format!("{p}.servo.sensor"), &mut e);
+                }
+            }
+        }
+        for (k, u) in l.stop.iter().enumerate() {
+            known_sensor(&u.sensor, format!("loading.stop[{k}].sensor"), &mut e);
+        }
+        let column =
+            |name: &str| names.contains(&name) || crate::output::SERIES_COLUMNS.contains(&name);
+        for (k, p) in self.output.plots.iter().enumerate() {
+            for (field, name) in [("x", &p.x), ("y", &p.y)] {
+                if !column(name) {
+                    e.push(InputError::new(
+                        format!("output.plots[{k}].{field}"),
+                        format!("no sensor or series.csv column {name:?}"),
+                    ));
+                }
+            }
+        }
+        if let Some(s) = &self.output.sample_on {
+            known_sensor(&s.sensor, "output.sample_on.sensor".into(), &mut e);
+            if !(s.increment.is_finite() && s.increment > 0.0) {
+                e.push(InputError::new(
+                    "output.sample_on.increment",
+                    format!("must be finite and > 0 (got {})", s.increment),
+                ));
+            }
+        }
         e
     }
 
     /// JSON Schema of the case format.
     pub fn schema() -> serde_json::Value {
         serde_json::to_value(schemars::schema_for!(Case)).expect("a schema is valid JSON")
+    }
+}
+
+/// The sets a sensor names, with their fields.
+fn sensor_sets(s: &dem_scene::SensorSpec) -> Vec<(&'static str, &str)> {
+    use dem_scene::{Gauge, SensorSpec};
+    fn gauge<'a>(g: Option<&'a Gauge>, field: &'static str) -> Option<(&'static str, &'a str)> {
+        match g {
+            Some(Gauge::Set(name)) => Some((field, name.as_str())),
+            _ => None,
+        }
+    }
+    match s {
+        SensorSpec::Force { set: Some(set), .. } => vec![("set", set.as_str())],
+        SensorSpec::Displacement { from, to, .. } => {
+            [gauge(from.as_ref(), "from"), gauge(Some(to), "to")]
+                .into_iter()
+                .flatten()
+                .collect()
+        }
+        SensorSpec::Strain { from, to, .. } => [gauge(Some(from), "from"), gauge(Some(to), "to")]
+            .into_iter()
+            .flatten()
+            .collect(),
+        _ => Vec::new(),
     }
 }
 

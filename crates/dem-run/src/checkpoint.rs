@@ -20,8 +20,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// contact's pair of faces, `dem_contact::ContactFaces`; 4: the bond
 /// histories in the scene's bond order, `dem_solver::scene::FusedLayout`;
 /// 5: the run state as one record, `dem_solver::SimState`, with the active
-/// contacts of the last evaluation).
-pub const CHECKPOINT_VERSION: u32 = 5;
+/// contacts of the last evaluation; 6: the scene's fixtures (rigid bodies'
+/// motions and contacts, held elements' last loads), the sensors' values
+/// and peaks, the servo's target and the stop rule).
+pub const CHECKPOINT_VERSION: u32 = 6;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 const HEADER: usize = 8 + 4 + 8 + 4;
 

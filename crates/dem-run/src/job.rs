@@ -205,6 +205,7 @@ pub fn simulation(case: &Case, specimen: &Specimen) -> Result<Simulation, Vec<In
         &case.model,
         &case.solver,
         &case.loading,
+        &case.output.sensors,
     )
 }
 
@@ -324,8 +325,12 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
             );
         }
     }
-    let series = SeriesWriter::create(&opts.out.join("series.csv"))
-        .map_err(|e| RunError::Io(format!("series.csv: {e}")))?;
+    let series = SeriesWriter::create(
+        &opts.out.join("series.csv"),
+        sim.sensor_names(),
+        sim.has_platens(),
+    )
+    .map_err(|e| RunError::Io(format!("series.csv: {e}")))?;
     let ready = Ready {
         label,
         equilibration_steps: equilibrium.map_or(0, |e| e.steps),
@@ -370,8 +375,13 @@ pub fn resume_run(opts: &RunOptions) -> Result<RunReport, RunError> {
     sim.restore(ck.state)
         .map_err(|e| refuse(format!("the checkpoint does not match its specimen: {e}")))?;
     let series_path = dir.join("series.csv");
-    let series = SeriesWriter::resume(&series_path, ck.series_rows, ck.series_bytes)
-        .map_err(|e| refuse(e.to_string()))?;
+    let series = SeriesWriter::resume(
+        &series_path,
+        ck.series_rows,
+        ck.series_bytes,
+        sim.has_platens(),
+    )
+    .map_err(|e| refuse(e.to_string()))?;
     let samples = crate::output::read_series(&series_path).map_err(|e| refuse(e.to_string()))?;
     if samples.len() as u64 != ck.series_rows {
         return Err(refuse(format!(
@@ -454,6 +464,10 @@ fn follow(ready: Ready, t0: Instant, opts: &RunOptions) -> Result<RunReport, Run
     let every = SampleEvery {
         strain_increment: case.output.strain_increment,
         max_steps: case.output.max_steps_between_rows,
+        sensor_increment: case.output.sample_on.as_ref().and_then(|s| {
+            let k = sim.sensor_names().iter().position(|n| *n == s.sensor)?;
+            Some((k, s.increment))
+        }),
     };
     let outcome = sim.run(every, &mut obs);
     let step_loop_s = loop_before + loop_start.elapsed().as_secs_f64();
@@ -532,9 +546,12 @@ fn report_outcome(outcome: &Outcome, out: &Path, max_steps: u64) {
     }
 }
 
-/// `stress_strain.png` and `.svg`, when the case asks and there are rows.
+/// `stress_strain.png` and `.svg`, when the case asks, has platens and
+/// there are rows; then each of `output.plots` as `<y>_vs_<x>`.
 fn write_plot(case: &Case, out: &Path, samples: &[Sample]) {
-    if !case.output.plot || samples.is_empty() {
+    write_sensor_plots(case, out);
+    let platens = case.loading.platens != dem_solver::config::PlatenSpec::None;
+    if !case.output.plot || !platens || samples.is_empty() {
         return;
     }
     let pts: Vec<(f64, f64)> = samples.iter().map(|s| (s.strain, s.stress_pa)).collect();
@@ -549,5 +566,36 @@ fn write_plot(case: &Case, out: &Path, samples: &[Sample]) {
     };
     if let Err(e) = plot::stress_strain(&out.join("stress_strain"), &title, &[curve]) {
         eprintln!("warning: plot: {e}");
+    }
+}
+
+/// `output.plots`: one column of `series.csv` against another, read back
+/// by the header.
+fn write_sensor_plots(case: &Case, out: &Path) {
+    if case.output.plots.is_empty() {
+        return;
+    }
+    let table = match crate::output::SeriesTable::read(&out.join("series.csv")) {
+        Ok(t) => t,
+        Err(e) => return eprintln!("warning: plot: {e}"),
+    };
+    for p in &case.output.plots {
+        let (Some(x), Some(y)) = (table.column(&p.x), table.column(&p.y)) else {
+            continue; // refused by Case::validate
+        };
+        let points: Vec<(f64, f64)> = x.into_iter().zip(y).collect();
+        let axes = plot::Axes {
+            x: &p.x,
+            y: &p.y,
+            scale: (1.0, 1.0),
+        };
+        let curve = plot::Curve {
+            label: "DBM",
+            points: &points,
+        };
+        let stem = out.join(format!("{}_vs_{}", p.y, p.x));
+        if let Err(e) = plot::xy(&stem, &case.title, axes, &[curve]) {
+            eprintln!("warning: plot: {e}");
+        }
     }
 }

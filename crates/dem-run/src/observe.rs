@@ -99,7 +99,7 @@ impl Progress {
 impl Observer for RunObserver {
     fn sample(&mut self, sim: &Simulation, s: &Sample) -> Result<(), String> {
         self.series
-            .write(s)
+            .write(s, sim.sensor_values())
             .map_err(|e| format!("series.csv: {e}"))?;
         self.samples.push(*s);
         if let Some((vtk, every)) = &mut self.vtk

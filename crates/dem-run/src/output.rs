@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::case::Case;
 
-/// Columns of `series.csv`, in order.
+/// The built-in columns of `series.csv`, in order; the sensors'
+/// (`output.sensors`) follow, by name.
 pub const SERIES_COLUMNS: [&str; 19] = [
     "step",
     "time_s",
@@ -46,13 +47,26 @@ pub struct SeriesWriter {
     pub rows: u64,
     /// Bytes written (header included).
     pub bytes: u64,
+    /// Whether the scene has platens (else `stress_pa` is left empty).
+    pub platens: bool,
+}
+
+/// The header line of a series with the sensors `sensors`.
+pub fn series_header(sensors: &[String]) -> String {
+    let mut h = SERIES_COLUMNS.join(",");
+    for s in sensors {
+        h.push(',');
+        h.push_str(s);
+    }
+    h
 }
 
 impl SeriesWriter {
-    /// Creates the file and writes the header.
-    pub fn create(path: &Path) -> io::Result<Self> {
+    /// Creates the file and writes the header (the built-in columns, then
+    /// one per sensor).
+    pub fn create(path: &Path, sensors: &[String], platens: bool) -> io::Result<Self> {
         let mut out = BufWriter::new(File::create(path)?);
-        let header = format!("{}\n", SERIES_COLUMNS.join(","));
+        let header = format!("{}\n", series_header(sensors));
         out.write_all(header.as_bytes())?;
         out.flush()?;
         Ok(SeriesWriter {
@@ -60,13 +74,14 @@ impl SeriesWriter {
             path: path.to_path_buf(),
             rows: 0,
             bytes: header.len() as u64,
+            platens,
         })
     }
 
     /// Reopens a series at a checkpoint: cut to its first `bytes` (the rows
     /// written after the checkpoint are dropped, to be written again), then
     /// appended to.
-    pub fn resume(path: &Path, rows: u64, bytes: u64) -> io::Result<Self> {
+    pub fn resume(path: &Path, rows: u64, bytes: u64, platens: bool) -> io::Result<Self> {
         let file = std::fs::OpenOptions::new().write(true).open(path)?;
         let len = file.metadata()?.len();
         if len < bytes {
@@ -86,22 +101,28 @@ impl SeriesWriter {
             path: path.to_path_buf(),
             rows,
             bytes,
+            platens,
         })
     }
 
-    /// Appends one row (full precision, shortest round-trip form) and flushes.
-    pub fn write(&mut self, s: &Sample) -> io::Result<()> {
-        let mut line = String::with_capacity(320);
+    /// Appends one row (full precision, shortest round-trip form), the
+    /// sensors' values after the built-in columns, and flushes.
+    pub fn write(&mut self, s: &Sample, sensors: &[f64]) -> io::Result<()> {
+        let mut line = String::with_capacity(320 + 24 * sensors.len());
         use std::fmt::Write as _;
-        writeln!(
+        let stress = if self.platens {
+            format!("{:e}", s.stress_pa)
+        } else {
+            String::new()
+        };
+        write!(
             line,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
+            "{},{:e},{:e},{:e},{:e},{stress},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
             s.step,
             s.time_s,
             s.strain,
             s.strain_x,
             s.strain_z,
-            s.stress_pa,
             s.damage_mean,
             s.broken_bonds,
             s.w_ext_j,
@@ -117,6 +138,10 @@ impl SeriesWriter {
             s.speed_factor
         )
         .expect("formatting into a String");
+        for v in sensors {
+            write!(line, ",{v:e}").expect("formatting into a String");
+        }
+        line.push('\n');
         self.out.write_all(line.as_bytes())?;
         self.out.flush()?;
         self.rows += 1;
@@ -125,54 +150,97 @@ impl SeriesWriter {
     }
 }
 
-/// Reads a `series.csv` back (for tests, the xtask and plots).
-pub fn read_series(path: &Path) -> io::Result<Vec<Sample>> {
-    let text = std::fs::read_to_string(path)?;
-    let mut lines = text.lines();
-    let header = lines.next().unwrap_or_default();
-    if header != SERIES_COLUMNS.join(",") {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!("{}: unexpected header {header:?}", path.display()),
-        ));
-    }
-    let bad = |line: usize| {
-        io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!("{}: malformed row {line}", path.display()),
-        )
-    };
-    let mut rows = Vec::new();
-    for (k, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != SERIES_COLUMNS.len() {
-            return Err(bad(k + 2));
+/// A `series.csv` read by its header: the column names and, per row, the
+/// values (an empty field reads as NaN).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesTable {
+    /// Column names, in order.
+    pub columns: Vec<String>,
+    /// Rows of values, one per column.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl SeriesTable {
+    /// Reads a `series.csv`.
+    pub fn read(path: &Path) -> io::Result<Self> {
+        let text = std::fs::read_to_string(path)?;
+        let mut lines = text.lines();
+        let columns: Vec<String> = (lines.next().unwrap_or_default().split(','))
+            .map(str::to_string)
+            .collect();
+        let mut rows = Vec::new();
+        for (k, line) in lines.enumerate() {
+            let f: Vec<&str> = line.split(',').collect();
+            let bad = || {
+                io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    format!("{}: malformed row {}", path.display(), k + 2),
+                )
+            };
+            if f.len() != columns.len() {
+                return Err(bad());
+            }
+            let row = (f.iter())
+                .map(|v| {
+                    if v.is_empty() {
+                        Ok(f64::NAN)
+                    } else {
+                        v.parse::<f64>().map_err(|_| bad())
+                    }
+                })
+                .collect::<io::Result<Vec<f64>>>()?;
+            rows.push(row);
         }
-        let num = |i: usize| f[i].parse::<f64>().map_err(|_| bad(k + 2));
-        let int = |i: usize| f[i].parse::<u64>().map_err(|_| bad(k + 2));
-        rows.push(Sample {
-            step: int(0)?,
-            time_s: num(1)?,
-            strain: num(2)?,
-            strain_x: num(3)?,
-            strain_z: num(4)?,
-            stress_pa: num(5)?,
-            damage_mean: num(6)?,
-            broken_bonds: int(7)?,
-            w_ext_j: num(8)?,
-            e_elastic_j: num(9)?,
-            e_kinetic_j: num(10)?,
-            w_damage_j: num(11)?,
-            w_closure_j: num(12)?,
-            w_friction_j: num(13)?,
-            w_damping_j: num(14)?,
-            balance_error: num(15)?,
-            segment: int(16)? as usize,
-            criticality: num(17)?,
-            speed_factor: num(18)?,
-        });
+        Ok(SeriesTable { columns, rows })
     }
-    Ok(rows)
+
+    /// The values of column `name`, if there is one.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let k = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// Reads the built-in columns of a `series.csv` back (for tests, the
+/// xtask, plots and resume), each found by its name in the header; the
+/// sensors' columns are in [`SeriesTable`]. An empty `stress_pa` (a scene
+/// without platens) reads as 0.
+pub fn read_series(path: &Path) -> io::Result<Vec<Sample>> {
+    let t = SeriesTable::read(path)?;
+    let mut idx = [0usize; SERIES_COLUMNS.len()];
+    for (k, name) in SERIES_COLUMNS.iter().enumerate() {
+        idx[k] = t.columns.iter().position(|c| c == name).ok_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("{}: no column {name:?} in the header", path.display()),
+            )
+        })?;
+    }
+    let rows = t.rows.iter().map(|r| {
+        let v = |k: usize| r[idx[k]];
+        Sample {
+            step: v(0) as u64,
+            time_s: v(1),
+            strain: v(2),
+            strain_x: v(3),
+            strain_z: v(4),
+            stress_pa: if v(5).is_nan() { 0.0 } else { v(5) },
+            damage_mean: v(6),
+            broken_bonds: v(7) as u64,
+            w_ext_j: v(8),
+            e_elastic_j: v(9),
+            e_kinetic_j: v(10),
+            w_damage_j: v(11),
+            w_closure_j: v(12),
+            w_friction_j: v(13),
+            w_damping_j: v(14),
+            balance_error: v(15),
+            segment: v(16) as usize,
+            criticality: v(17),
+            speed_factor: v(18),
+        }
+    });
+    Ok(rows.collect())
 }
 
 /// One row of `series.csv` in the energy-balance check.
@@ -347,6 +415,13 @@ pub struct Summary {
     pub capped_bonds: usize,
     /// Rows of series.csv.
     pub rows: u64,
+    /// The highest value of each force sensor (`output.sensors` of kind
+    /// `force`), by name (N).
+    #[serde(default)]
+    pub sensor_peaks: std::collections::BTreeMap<String, f64>,
+    /// The stop rule (`loading.stop` index) that ended the run, if any.
+    #[serde(default)]
+    pub stopped_by: Option<usize>,
     /// What the run could not vouch for, one line each (also printed on
     /// stderr): capped bonds or masses, an equilibration that did not
     /// converge, an energy balance off. Empty: nothing.
@@ -434,6 +509,8 @@ impl Summary {
             contacts_at_end: sim.active_contacts(),
             capped_bonds: p.capped_bonds,
             rows: samples.len() as u64,
+            sensor_peaks: sim.force_peaks().into_iter().collect(),
+            stopped_by: sim.stopped_by(),
             warnings,
         }
     }
@@ -464,7 +541,8 @@ mod tests {
     fn series_round_trip() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("series.csv");
-        let mut w = SeriesWriter::create(&path).unwrap();
+        let names = ["load_n".to_string(), "cmod_m".to_string()];
+        let mut w = SeriesWriter::create(&path, &names, true).unwrap();
         let s = Sample {
             step: 3,
             time_s: 1.25e-7,
@@ -474,10 +552,33 @@ mod tests {
             segment: 2,
             ..Default::default()
         };
-        w.write(&s).unwrap();
-        w.write(&s).unwrap();
+        w.write(&s, &[1.5, -1.0 / 3.0]).unwrap();
+        w.write(&s, &[2.5, 0.0]).unwrap();
         let back = read_series(&path).unwrap();
         assert_eq!(back, vec![s, s]);
+        let t = SeriesTable::read(&path).unwrap();
+        assert_eq!(t.column("cmod_m"), Some(vec![-1.0 / 3.0, 0.0]));
+        assert_eq!(t.column("load_n"), Some(vec![1.5, 2.5]));
+        assert_eq!(t.column("nothing"), None);
+    }
+
+    #[test]
+    fn a_scene_without_platens_leaves_the_stress_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("series.csv");
+        let mut w = SeriesWriter::create(&path, &[], false).unwrap();
+        w.write(&Sample::default(), &[]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(row[5], "");
+        assert!(
+            SeriesTable::read(&path)
+                .unwrap()
+                .column("stress_pa")
+                .unwrap()[0]
+                .is_nan()
+        );
+        assert_eq!(read_series(&path).unwrap()[0].stress_pa, 0.0);
     }
 
     /// Rows with these balance errors, steps 10, 20, ...

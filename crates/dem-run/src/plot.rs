@@ -1,4 +1,5 @@
-//! Stress-strain plots (the paper's Figure 4 for one case) as PNG and SVG.
+//! Plots as PNG and SVG: stress-strain (the paper's Figure 4 for one case)
+//! and one `series.csv` column against another (`output.plots`).
 //!
 //! Text is drawn with DejaVu Sans embedded in the binary (its licence is in
 //! `assets/`), so plotting needs no system font.
@@ -31,19 +32,43 @@ fn register_font() {
 /// Pixels of the PNG plot.
 const SIZE: (u32, u32) = (1000, 700);
 
+/// The axes of a plot: labels, and the factor each coordinate is shown
+/// multiplied by.
+#[derive(Clone, Copy, Debug)]
+pub struct Axes<'a> {
+    /// Abscissa label.
+    pub x: &'a str,
+    /// Ordinate label.
+    pub y: &'a str,
+    /// Factors on the abscissa and the ordinate.
+    pub scale: (f64, f64),
+}
+
+/// The axes of a stress-strain plot.
+const STRESS_STRAIN: Axes = Axes {
+    x: "gauge strain (x 1e-3)",
+    y: "net-section stress (MPa)",
+    scale: (1e3, 1e-6),
+};
+
 /// Writes `stem.png` and `stem.svg`: stress (MPa) against strain (x 1e-3).
-/// Both are drawn in memory, then written whole ([`dem_io::write_atomic`]).
 pub fn stress_strain(stem: &Path, title: &str, curves: &[Curve]) -> Result<(), String> {
+    xy(stem, title, STRESS_STRAIN, curves)
+}
+
+/// Writes `stem.png` and `stem.svg` of `curves` on `axes`. Both are drawn
+/// in memory, then written whole ([`dem_io::write_atomic`]).
+pub fn xy(stem: &Path, title: &str, axes: Axes, curves: &[Curve]) -> Result<(), String> {
     register_font();
     let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-        draw(root, title, curves)?;
+        draw(root, title, axes, curves)?;
     }
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        draw(root, title, curves)?;
+        draw(root, title, axes, curves)?;
     }
     let png = stem.with_extension("png");
     dem_io::write_atomic(&png, |w| {
@@ -60,6 +85,7 @@ pub fn stress_strain(stem: &Path, title: &str, curves: &[Curve]) -> Result<(), S
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
+    axes: Axes,
     curves: &[Curve],
 ) -> Result<(), String>
 where
@@ -67,14 +93,15 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
+    let (sx, sy) = axes.scale;
     let (mut x0, mut x1, mut y0, mut y1) = (0.0f64, 1e-6f64, 0.0f64, 1e-3f64);
     for c in curves {
         for &(e, s) in c.points {
             if e.is_finite() && s.is_finite() {
-                x0 = x0.min(e * 1e3);
-                x1 = x1.max(e * 1e3);
-                y0 = y0.min(s * 1e-6);
-                y1 = y1.max(s * 1e-6);
+                x0 = x0.min(e * sx);
+                x1 = x1.max(e * sx);
+                y0 = y0.min(s * sy);
+                y1 = y1.max(s * sy);
             }
         }
     }
@@ -88,8 +115,8 @@ where
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc("gauge strain (x 1e-3)")
-        .y_desc("net-section stress (MPa)")
+        .x_desc(axes.x)
+        .y_desc(axes.y)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
         .draw()
@@ -99,7 +126,7 @@ where
         let color = palette[k % palette.len()];
         chart
             .draw_series(LineSeries::new(
-                c.points.iter().map(|&(e, s)| (e * 1e3, s * 1e-6)),
+                c.points.iter().map(|&(e, s)| (e * sx, s * sy)),
                 color.stroke_width(2),
             ))
             .map_err(err)?

@@ -107,6 +107,7 @@ impl Bench {
             model,
             &SolverSpec::default(),
             &self.loading,
+            &[],
         )
         .unwrap();
         if self.strain != 0.0 {
@@ -216,6 +217,10 @@ fn main() {
             ramp_steps: 0,
             platens: Default::default(),
             path: vec![SegmentSpec::Strain { target: 0.05 }],
+            conditions: vec![],
+            bodies: vec![],
+            gravity: None,
+            stop: vec![],
         },
         steps,
         reps: std::env::var("STEP_BENCH_REPS").map_or(5, |v| v.parse().expect("reps")),

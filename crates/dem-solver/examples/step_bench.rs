@@ -245,6 +245,7 @@ impl Bench<'_> {
             model,
             &SolverSpec::default(),
             &self.loading,
+            &[],
         )
         .unwrap();
         if *stretch > 0.0 {
@@ -414,6 +415,10 @@ fn main() {
             ramp_steps: 0,
             platens: Default::default(),
             path: vec![SegmentSpec::Strain { target: 0.05 }],
+            conditions: vec![],
+            bodies: vec![],
+            gravity: None,
+            stop: vec![],
         },
         steps,
     };

@@ -625,11 +625,14 @@ pub enum PlatenSpec {
     Glued,
     /// Platen elements free to slide laterally and rotate; only y is imposed.
     Sliding,
+    /// No platens: the specimen is held and loaded by `loading.conditions`
+    /// and `loading.bodies` only (the `stress_pa` column is left empty).
+    None,
 }
 
 /// One segment of the loading path: the top platen moves along y (tension
 /// positive) until the target is reached.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SegmentSpec {
     /// Until the gauge strain reaches `target`.
@@ -653,13 +656,29 @@ pub enum SegmentSpec {
         /// In (0, 1).
         peak_fraction: f64,
     },
+    /// Driven conditions and rigid bodies move at the velocities of
+    /// `drive` (m/s; ramped over `ramp_steps`, scaled by the quasi-static
+    /// speed factor and by the servo), every other one is held, until the
+    /// sensor test `until` is met (several conditions at once give
+    /// non-proportional paths).
+    Drive {
+        /// Velocity (m/s) of each driven condition or body, by name.
+        drive: dem_scene::DriveSpec,
+        /// When the segment ends.
+        until: dem_scene::UntilSpec,
+        /// A servo scaling the drive so that a sensor follows a rate.
+        #[serde(default)]
+        servo: Option<dem_scene::ServoSpec>,
+    },
 }
 
 /// The loading: two platen layers, the bottom fixed, the top following a path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LoadingSpec {
-    /// Nominal strain rate of the specimen (1/s): platen speed = rate x height.
+    /// Nominal strain rate of the specimen (1/s): platen speed = rate x
+    /// height. Needed by the platen segments only (default 0).
+    #[serde(default)]
     pub strain_rate: f64,
     /// Steps over which the platen speed ramps up (smoothstep) after each
     /// reversal, to limit stress waves.
@@ -670,6 +689,18 @@ pub struct LoadingSpec {
     pub platens: PlatenSpec,
     /// The segments, in order.
     pub path: Vec<SegmentSpec>,
+    /// Boundary conditions on element sets, per degree of freedom.
+    #[serde(default)]
+    pub conditions: Vec<dem_scene::ConditionSpec>,
+    /// Rigid bodies touching the specimen through contacts.
+    #[serde(default)]
+    pub bodies: Vec<dem_scene::RigidBodySpec>,
+    /// Gravity as a body force (m/s^2); absent: none.
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+    /// Stop rules: the run ends (completed) when any of them is met.
+    #[serde(default)]
+    pub stop: Vec<dem_scene::UntilSpec>,
 }
 
 fn default_ramp_steps() -> u64 {
@@ -913,7 +944,26 @@ impl LoadingSpec {
     /// target finite and reachable from where the previous segment ends.
     pub fn validate(&self, path: &str) -> Vec<InputError> {
         let mut e = Vec::new();
-        finite_positive(&mut e, path, "strain_rate", self.strain_rate);
+        let platens = self.platens != PlatenSpec::None;
+        if platens
+            || self
+                .path
+                .iter()
+                .any(|s| !matches!(s, SegmentSpec::Drive { .. }))
+        {
+            finite_positive(&mut e, path, "strain_rate", self.strain_rate);
+        }
+        if let Some(g) = self.gravity
+            && !g.iter().all(|x| x.is_finite())
+        {
+            e.push(InputError::new(
+                format!("{path}.gravity"),
+                format!("must be finite (got {g:?})"),
+            ));
+        }
+        for (k, u) in self.stop.iter().enumerate() {
+            u.errors(&format!("{path}.stop[{k}]"), &mut e);
+        }
         if self.path.is_empty() {
             e.push(InputError {
                 path: format!("{path}.path"),
@@ -924,6 +974,12 @@ impl LoadingSpec {
         let mut last_stress: Option<f64> = Some(0.0);
         for (k, s) in self.path.iter().enumerate() {
             let p = format!("{path}.path[{k}]");
+            if !platens && !matches!(s, SegmentSpec::Drive { .. }) {
+                e.push(InputError::new(
+                    format!("{p}.kind"),
+                    "without platens (loading.platens: none) a segment drives conditions or bodies: kind `drive`",
+                ));
+            }
             match *s {
                 SegmentSpec::Strain { target } => {
                     if !target.is_finite() || target.abs() >= 0.1 {
@@ -983,6 +1039,32 @@ impl LoadingSpec {
                     last_strain = None;
                     last_stress = None;
                 }
+                SegmentSpec::Drive {
+                    ref drive,
+                    ref until,
+                    ref servo,
+                } => {
+                    if drive.is_empty() {
+                        e.push(InputError::new(
+                            format!("{p}.drive"),
+                            "drives nothing: name a driven condition or a body",
+                        ));
+                    }
+                    for (name, v) in drive {
+                        if !v.iter().all(|x| x.is_finite()) {
+                            e.push(InputError::new(
+                                format!("{p}.drive.{name}"),
+                                format!("velocity must be finite (got {v:?})"),
+                            ));
+                        }
+                    }
+                    until.errors(&format!("{p}.until"), &mut e);
+                    if let Some(s) = servo {
+                        s.errors(&format!("{p}.servo"), &mut e);
+                    }
+                    last_strain = None;
+                    last_stress = None;
+                }
             }
         }
         e
@@ -1022,6 +1104,10 @@ mod tests {
             ramp_steps: 10,
             platens: PlatenSpec::Glued,
             path: vec![],
+            conditions: vec![],
+            bodies: vec![],
+            gravity: None,
+            stop: vec![],
         };
         assert_eq!(l.validate("loading")[0].path, "loading.path");
         l.path = vec![

@@ -32,10 +32,12 @@
 
 pub mod config;
 pub mod contact;
+pub mod fixture;
 pub mod loading;
 pub mod pass;
 pub mod run;
 pub mod scene;
+pub mod sensor;
 
 pub use run::{
     Diagnostic, ElementFields, Equilibrium, Observer, Outcome, Sample, SampleEvery, Simulation,

@@ -83,12 +83,12 @@ pub fn element_pass(scene: &mut Scene, drive: Drive, out: &mut Vec<ElementStats>
         adjacency,
         params,
         contact,
+        fixtures,
     } = scene;
+    let ctx = Ctx::of(params, drive, fixtures.as_ref());
     match contact {
-        None => run_elements::<false>(elements, bonds, adjacency, params, drive, &[], &[], out),
-        Some(c) => run_elements::<true>(
-            elements, bonds, adjacency, params, drive, &c.force, &c.torque, out,
-        ),
+        None => run_elements::<false>(elements, bonds, adjacency, &ctx, &[], &[], out),
+        Some(c) => run_elements::<true>(elements, bonds, adjacency, &ctx, &c.force, &c.torque, out),
     }
 }
 
@@ -97,15 +97,13 @@ pub(super) fn run_elements<const CONTACT: bool>(
     el: &mut Elements,
     bonds: &Bonds,
     adj: &Adjacency,
-    p: &SceneParams,
-    drive: Drive,
+    ctx: &Ctx,
     contact_force: &[DVec3],
     contact_torque: &[DVec3],
     out: &mut Vec<ElementStats>,
 ) {
     let loads = &bonds.loads[..];
     let chunks = el.len().div_ceil(ELEMENT_CHUNK);
-    let ctx = Ctx::of(p, drive);
     (
         el.position.par_chunks_mut(ELEMENT_CHUNK),
         el.velocity.par_chunks_mut(ELEMENT_CHUNK),
@@ -134,7 +132,7 @@ pub(super) fn run_elements<const CONTACT: bool>(
                 f,
                 t,
             };
-            update_chunk(&ctx, c * ELEMENT_CHUNK, &consts, adj, loads, extra, chunk)
+            update_chunk(ctx, c * ELEMENT_CHUNK, &consts, adj, loads, extra, chunk)
         })
         .collect_into_vec(out);
     debug_assert_eq!(out.len(), chunks);
@@ -211,8 +209,8 @@ pub(super) fn update_chunk<L: LoadSource + ?Sized>(
     while k < x.len() {
         let e = base + k;
         if k + N <= x.len()
-            && !(ctx.drive.platens_active
-                && consts.role[e..e + N].iter().any(|r| r & role::PLATEN != 0))
+            && !(ctx.platens_held && consts.role[e..e + N].iter().any(|r| r & role::PLATEN != 0))
+            && !ctx.fixtures.is_some_and(|fx| fx.any_held(e, N))
             && lanes::update_free(
                 ctx,
                 e,
@@ -263,20 +261,31 @@ pub(super) fn update_chunk<L: LoadSource + ?Sized>(
     st
 }
 
-pub(super) struct Ctx {
+pub(super) struct Ctx<'a> {
     pub(super) dt: f64,
     pub(super) damping: Damping,
     pub(super) platens: Platens,
     pub(super) drive: Drive,
+    /// Whether the platen layers are held this step.
+    pub(super) platens_held: bool,
+    /// The scene's fixtures while the loading holds the specimen (not in
+    /// the free equilibration).
+    pub(super) fixtures: Option<&'a Fixtures>,
+    /// Gravity and the physical masses it acts on.
+    pub(super) gravity: Option<(DVec3, &'a [f64])>,
 }
 
-impl Ctx {
-    pub(super) fn of(p: &SceneParams, drive: Drive) -> Self {
+impl<'a> Ctx<'a> {
+    pub(super) fn of(p: &SceneParams, drive: Drive, fixtures: Option<&'a Fixtures>) -> Self {
+        let fixtures = fixtures.filter(|_| drive.platens_active);
         Ctx {
             dt: p.dt,
             damping: p.damping,
             platens: p.platens,
             drive,
+            platens_held: drive.platens_active && p.platens != Platens::None,
+            fixtures,
+            gravity: fixtures.and_then(Fixtures::gravity),
         }
     }
 }
@@ -311,12 +320,21 @@ pub(super) fn update_element(
         f += fc;
         t += tc;
     }
+    if let Some((g, mass)) = ctx.gravity {
+        f += mass[e] * g;
+    }
+    let fixture = ctx.fixtures.and_then(|fx| fx.held(e));
+    if let Some(x) = fixture {
+        f += x.force;
+        t += x.torque;
+    }
     let f_old = *s.f;
     *s.f = f;
     *s.t = t;
 
-    let held = ctx.drive.platens_active && role & role::PLATEN != 0;
+    let held = ctx.platens_held && role & role::PLATEN != 0;
     let rotation_free = !held || ctx.platens == Platens::Sliding;
+    let rotation_free = rotation_free && fixture.is_none_or(|x| x.free_r != DVec3::ZERO);
     if held {
         // External work over the last drift: the platen holds the element
         // against the bonds' force (trapezoid in time).
@@ -330,7 +348,9 @@ pub(super) fn update_element(
     add_gauges(st, role, *s.x);
 
     // Translation: the free components get the two half kicks.
-    let free = if !held {
+    let free = if let Some(x) = fixture {
+        x.free_t
+    } else if !held {
         DVec3::ONE
     } else if ctx.platens == Platens::Sliding {
         DVec3::new(1.0, 0.0, 1.0)
@@ -354,6 +374,8 @@ pub(super) fn update_element(
             0.0
         };
         v = v * free + DVec3::new(0.0, vy, 0.0);
+    } else if let Some(x) = fixture {
+        v = v * free + x.velocity;
     }
     *s.v = v;
     *s.x += v * ctx.dt;
@@ -373,6 +395,12 @@ pub(super) fn update_element(
         let (l1, w) = kick_rot(ctx, l, t, omega, h);
         l = l1;
         st.w_damping_start += w;
+        if let Some(x) = fixture.filter(|x| x.free_r != DVec3::ONE) {
+            // Some rotations held: their components of the angular
+            // velocity are taken out, L rebuilt from what is left.
+            let omega = world_omega(*s.r, inv_inertia, l) * x.free_r;
+            l = *s.r * ((s.r.transpose() * omega) / inv_inertia);
+        }
         *s.l = l;
         // Implicit-midpoint orientation update (one predictor), body frame:
         // q_mid = q exp(w_body h), and the body view of l at q_mid is

@@ -60,7 +60,7 @@ pub fn fused_step(
 
 /// What every fused chunk reads.
 pub(super) struct Fused<'a> {
-    pub(super) ctx: Ctx,
+    pub(super) ctx: Ctx<'a>,
     pub(super) opts: BondOptions,
     pub(super) consts: lanes::ElementConsts<'a>,
     pub(super) adj: &'a Adjacency,
@@ -85,6 +85,7 @@ pub(super) fn fused<const DAMAGE: bool, const CLOSURE: bool>(
         bonds,
         adjacency,
         params,
+        fixtures,
         ..
     } = scene;
     let cross = bonds.layout.cross;
@@ -120,7 +121,7 @@ pub(super) fn fused<const DAMAGE: bool, const CLOSURE: bool>(
         ..
     } = el;
     let shared = Fused {
-        ctx: Ctx::of(params, drive),
+        ctx: Ctx::of(params, drive, fixtures.as_ref()),
         opts,
         consts: lanes::ElementConsts {
             mass,

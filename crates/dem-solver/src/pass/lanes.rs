@@ -247,6 +247,9 @@ pub(super) fn update_free(
             f += fc[e + i];
             t += tc[e + i];
         }
+        if let Some((g, mass)) = ctx.gravity {
+            f += mass[e + i] * g;
+        }
         (fs[i], ts[i]) = (f, t);
     }
     let (m, inv_m) = (
@@ -582,6 +585,9 @@ mod tests {
                                 top_velocity: 0.1,
                                 complete_kick,
                             },
+                            platens_held: true,
+                            fixtures: None,
+                            gravity: None,
                         };
                         let mut init = random_state(&mut rng);
                         if spin {

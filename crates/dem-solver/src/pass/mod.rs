@@ -44,6 +44,7 @@ pub use measure::*;
 
 use dem_beam::simd::Lanes;
 
+use crate::fixture::Fixtures;
 use crate::scene::{
     Adjacency, BondConst, BondHistory, BondLaw, BondLoads, Bonds, Damping, Elements, FusedLayout,
     Platens, Scene, SceneParams, role,

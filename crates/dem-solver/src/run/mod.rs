@@ -20,10 +20,12 @@ use dem_geometry::{InputError, Specimen};
 pub use report::ElementFields;
 pub use state::SimState;
 
-use crate::config::{LoadingSpec, MaterialSpec, ModelSpec, SolverModeSpec, SolverSpec};
-use crate::loading::{Controller, LoadingPath};
+use crate::config::{LoadingSpec, MaterialSpec, ModelSpec, PlatenSpec, SolverModeSpec, SolverSpec};
+use crate::fixture::Fixtures;
+use crate::loading::{Controller, LoadingPath, Until};
 use crate::pass::{BondStats, ElementStats, FusedBuffers};
 use crate::scene::{Scene, role};
+use dem_scene::{Description, SceneInput, Sensor, SensorSpec};
 use state::{RunCursor, RunState};
 
 /// One row of the time series (MODEL.md section 5 sensors and energies).
@@ -109,6 +111,8 @@ pub struct SampleEvery {
     pub strain_increment: f64,
     /// And at least every this many steps.
     pub max_steps: u64,
+    /// And when this sensor (index) moved by this much since the last sample.
+    pub sensor_increment: Option<(usize, f64)>,
 }
 
 /// What a run reports to its caller.
@@ -144,6 +148,8 @@ pub struct Equilibrium {
 #[derive(Clone, Debug)]
 struct Settings {
     path: LoadingPath,
+    /// `loading.stop`.
+    stop: Vec<Until>,
     max_steps: u64,
     energy_growth_tolerance: f64,
     /// The quasi-static mode's platen speed control; `None` in explicit mode.
@@ -168,10 +174,11 @@ struct Prestress {
 }
 
 impl Settings {
-    fn of(model: &ModelSpec, solver: &SolverSpec, loading: &LoadingSpec) -> Self {
+    fn of(model: &ModelSpec, solver: &SolverSpec, (path, stop): (LoadingPath, Vec<Until>)) -> Self {
         let q = &solver.quasi_static;
         Settings {
-            path: LoadingPath::of(loading),
+            path,
+            stop,
             max_steps: solver.max_steps,
             energy_growth_tolerance: solver.energy_growth_tolerance,
             speed: (solver.mode == SolverModeSpec::QuasiStatic).then_some(SpeedControl {
@@ -199,6 +206,10 @@ pub struct Simulation {
     gauge_count: [f64; 6],
     /// Centroid distances of the packing, where a prestress ramp starts.
     l0_packing: Vec<f64>,
+    /// The sensors (`output.sensors`), their names, and which are forces.
+    sensors: Vec<Sensor>,
+    sensor_names: Vec<String>,
+    force_sensors: Vec<bool>,
     run: RunState,
     bond_buf: Vec<BondStats>,
     elem_buf: Vec<ElementStats>,
@@ -206,14 +217,16 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Assembles the scene of a case on a prepared specimen. Returns every
-    /// input problem with its JSON path; nothing has run then.
+    /// Assembles the scene of a case on a prepared specimen, with the
+    /// sensors `sensors` (`output.sensors`). Returns every input problem
+    /// with its JSON path; nothing has run then.
     pub fn new(
         specimen: &Specimen,
         material: &MaterialSpec,
         model: &ModelSpec,
         solver: &SolverSpec,
         loading: &LoadingSpec,
+        sensors: &[SensorSpec],
     ) -> Result<Self, Vec<InputError>> {
         let mut errors = material.validate("material");
         errors.extend(model.validate("model"));
@@ -222,7 +235,9 @@ impl Simulation {
         if !errors.is_empty() {
             return Err(errors);
         }
-        let scene = Scene::assemble(specimen, material, model, solver, loading.platens)?;
+        let description = describe(specimen, material, loading, sensors)?;
+        let path = resolve_path(specimen, loading, &description)?;
+        let mut scene = Scene::assemble(specimen, material, model, solver, loading.platens)?;
         let mut gauge_count = [0.0; 6];
         for r in &scene.elements.role {
             for (k, (flag, _)) in role::GAUGES.iter().enumerate() {
@@ -235,20 +250,71 @@ impl Simulation {
         let l0_packing = (scene.bonds.source.iter())
             .map(|&k| specimen.bonds.l0[k as usize])
             .collect();
-        let controller = Controller::new(loading, scene.params.height);
+        let n_sensors = description.sensors.len();
+        let controller = Controller::new(loading, scene.params.height, n_sensors);
+        let (sensors, sensor_names, force_sensors) = (
+            description.sensors.clone(),
+            description.sensor_names.clone(),
+            description.force_sensors.clone(),
+        );
+        if !description.is_empty() {
+            let mass = (0..specimen.elements.len())
+                .map(|k| specimen.elements.mass(k, material.density))
+                .collect();
+            scene.fixtures = Some(Fixtures::new(
+                description,
+                &scene.elements.position,
+                mass,
+                loading.ramp_steps,
+            ));
+        }
         let mut sim = Simulation {
             scene,
-            settings: Settings::of(model, solver, loading),
+            settings: Settings::of(model, solver, path),
             volume: specimen.elements.volume.clone(),
             gauge_count,
             l0_packing,
-            run: RunState::start(controller),
+            sensors,
+            sensor_names,
+            force_sensors,
+            run: RunState::start(controller, vec![0.0; n_sensors]),
             bond_buf: Vec::new(),
             elem_buf: Vec::new(),
             fused: FusedBuffers::default(),
         };
         sim.set_reference();
         Ok(sim)
+    }
+
+    /// The sensors' names (`output.sensors` order).
+    pub fn sensor_names(&self) -> &[String] {
+        &self.sensor_names
+    }
+
+    /// The sensors' values at the last step.
+    pub fn sensor_values(&self) -> &[f64] {
+        &self.run.sensors
+    }
+
+    /// The highest value of each force sensor so far, by name.
+    pub fn force_peaks(&self) -> Vec<(String, f64)> {
+        (self.sensor_names.iter())
+            .zip(self.run.controller.sensor_peaks())
+            .zip(&self.force_sensors)
+            .filter(|(_, f)| **f)
+            .map(|((n, p), _)| (n.clone(), *p))
+            .collect()
+    }
+
+    /// The stop rule (index into `loading.stop`) that ended the path, if any.
+    pub fn stopped_by(&self) -> Option<usize> {
+        self.run.controller.stopped_by()
+    }
+
+    /// Whether the platen layers hold the specimen (`loading.platens` not
+    /// `none`): the net-section stress means something.
+    pub fn has_platens(&self) -> bool {
+        self.scene.params.platens != crate::scene::Platens::None
     }
 
     /// Time step (s).
@@ -328,7 +394,11 @@ impl Simulation {
             }
             let segment = self.run.controller.segment();
             let c = self.run.cursor;
+            let sensor_moved = every
+                .sensor_increment
+                .is_some_and(|(k, inc)| (self.run.sensors[k] - c.last_sensor).abs() >= inc);
             let want = c.force_sample
+                || sensor_moved
                 || (self.run.last.strain - c.last_strain).abs() >= every.strain_increment
                 || self.run.step - c.last_step >= every.max_steps;
             match self.step(want) {
@@ -338,6 +408,9 @@ impl Simulation {
                         last_strain: s.strain,
                         last_step: s.step,
                         force_sample: false,
+                        last_sensor: every
+                            .sensor_increment
+                            .map_or(f64::NEG_INFINITY, |(k, _)| self.run.sensors[k]),
                     };
                     if let Err(e) = observer.sample(self, &s) {
                         return Outcome::ObserverFailed(e);
@@ -378,4 +451,45 @@ pub fn initial_slope(samples: &[Sample], strain_limit: f64) -> Option<f64> {
         }
     }
     (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// The scene of `loading` and `sensors` resolved on `specimen`.
+fn describe(
+    specimen: &Specimen,
+    material: &MaterialSpec,
+    loading: &LoadingSpec,
+    sensors: &[SensorSpec],
+) -> Result<Description, Vec<InputError>> {
+    let platen_held: Vec<u32> = if loading.platens == PlatenSpec::None {
+        Vec::new()
+    } else {
+        [&specimen.sets.bottom[..], &specimen.sets.top[..]].concat()
+    };
+    let input = SceneInput {
+        conditions: &loading.conditions,
+        bodies: &loading.bodies,
+        gravity: loading.gravity,
+        sensors,
+        platen_held: &platen_held,
+        e_mu: material.e_mu,
+    };
+    Description::resolve(&input, specimen)
+}
+
+/// The loading path on the scene `d`, a servo's drive checked to reach its
+/// sensor through the bonds.
+fn resolve_path(
+    specimen: &Specimen,
+    loading: &LoadingSpec,
+    d: &Description,
+) -> Result<(LoadingPath, Vec<Until>), Vec<InputError>> {
+    let centroid = &specimen.elements.centroid;
+    let bonds = (&specimen.bonds.i[..], &specimen.bonds.j[..]);
+    let connected = |t, sensor| match d.sensor_elements(sensor, centroid) {
+        None => true,
+        Some(to) => {
+            dem_scene::connected(centroid.len(), bonds, &d.target_elements(t, centroid), &to)
+        }
+    };
+    LoadingPath::resolve(loading, d, &connected)
 }

@@ -17,6 +17,8 @@ pub(super) struct RunCursor {
     pub(super) last_strain: f64,
     pub(super) last_step: u64,
     pub(super) force_sample: bool,
+    /// The sampled sensor's value at the last sample (`output.sample_on`).
+    pub(super) last_sensor: f64,
 }
 
 impl Default for RunCursor {
@@ -25,6 +27,7 @@ impl Default for RunCursor {
             last_strain: f64::NEG_INFINITY,
             last_step: 0,
             force_sample: true,
+            last_sensor: f64::NEG_INFINITY,
         }
     }
 }
@@ -82,11 +85,13 @@ pub(super) struct RunState {
     pub(super) critical_bonds: u64,
     pub(super) cursor: RunCursor,
     pub(super) controller: Controller,
+    /// The sensors' values at the last step (`output.sensors` order).
+    pub(super) sensors: Vec<f64>,
 }
 
 impl RunState {
     /// The state before the reference is set: nothing taken, nothing booked.
-    pub(super) fn start(controller: Controller) -> Self {
+    pub(super) fn start(controller: Controller, sensors: Vec<f64>) -> Self {
         RunState {
             step: 0,
             time: 0.0,
@@ -104,6 +109,7 @@ impl RunState {
             critical_bonds: 0,
             cursor: RunCursor::default(),
             controller,
+            sensors,
         }
     }
 }
@@ -195,6 +201,7 @@ pub struct SimState {
     rest_length: Vec<f64>,
     bonds: Vec<BondState>,
     contact: Option<ContactState>,
+    fixtures: Option<crate::fixture::FixtureState>,
 }
 
 impl Simulation {
@@ -210,6 +217,7 @@ impl Simulation {
                 evaluations: c.evaluations,
                 active: c.active,
             }),
+            fixtures: self.scene.fixtures.as_ref().map(|f| f.state()),
         }
     }
 
@@ -223,6 +231,7 @@ impl Simulation {
             rest_length,
             bonds,
             contact,
+            fixtures,
         } = s;
         let (n, nb) = (self.scene.elements.len(), self.scene.bonds.len());
         if bonds.len() != nb || rest_length.len() != nb {
@@ -247,7 +256,32 @@ impl Simulation {
         {
             return Err("the state's contact history names elements the scene lacks".into());
         }
+        if fixtures.is_some() != self.scene.fixtures.is_some() {
+            return Err(
+                "the state and the scene differ in having fixtures (conditions, bodies, gravity)"
+                    .into(),
+            );
+        }
+        if run.sensors.len() != self.run.sensors.len() {
+            return Err(format!(
+                "the state has {} sensors, the scene {}",
+                run.sensors.len(),
+                self.run.sensors.len()
+            ));
+        }
+        // Restored on a copy: a refusal leaves the simulation as it was.
+        let restored = match (self.scene.fixtures.as_ref(), fixtures) {
+            (Some(f), Some(saved)) => {
+                let mut f = f.clone();
+                f.restore(saved)?;
+                Some(f)
+            }
+            _ => None,
+        };
         elements.put(&mut self.scene.elements)?;
+        if restored.is_some() {
+            self.scene.fixtures = restored;
+        }
         self.run = run;
         for (b, l0) in self.scene.bonds.constant.iter_mut().zip(rest_length) {
             b.l0 = l0;

@@ -9,11 +9,13 @@ use glam::DVec3;
 use super::state::{Ledger, Measure};
 use super::{Diagnostic, Equilibrium, Sample, Simulation};
 use crate::contact::contact_pass;
+use crate::loading::{Measures, Segment};
 use crate::pass::{
     self, BondStats, Drive, ElementStats, bond_pass, element_pass, fused_step, sum_bond_stats,
     sum_element_stats,
 };
 use crate::scene::{Damping, role};
+use crate::sensor::{self, Energies};
 
 /// The kinetic-to-elastic ratio of the equilibration is checked every this
 /// many steps (it needs an energy pass).
@@ -200,20 +202,27 @@ impl Simulation {
     /// One step of the loading. With `sample`, the elastic energy is computed
     /// too and a full [`Sample`] of this step is returned.
     pub fn step(&mut self, sample: bool) -> Result<Option<Sample>, Diagnostic> {
-        let top_velocity = self.run.controller.velocity(
-            &self.settings.path,
-            self.run.last.strain,
-            self.run.last.stress,
-        ) * self.update_speed_factor();
+        let speed = self.update_speed_factor();
+        let m = Measures {
+            strain: self.run.last.strain,
+            stress: self.run.last.stress,
+            sensors: &self.run.sensors,
+        };
+        let command = self
+            .run
+            .controller
+            .command(&self.settings.path, &m, self.dt() * speed);
         let drive = Drive {
             platens_active: true,
-            top_velocity,
+            top_velocity: command.top_velocity * speed,
             complete_kick: !self.run.fresh,
         };
         self.run.fresh = false;
+        self.before_passes(command.drive_factor * speed);
         let e_elastic = self.passes(drive, sample);
         let s = sum_element_stats(&self.elem_buf);
         self.book_element_stats(&s);
+        self.after_passes(&s);
         let (strain, lateral) = self.measure(&s);
         let (step, time) = (self.run.step, self.run.time);
         self.run.step += 1;
@@ -230,13 +239,73 @@ impl Simulation {
                 details: vec![],
             });
         }
-        let path = &self.settings.path;
-        self.run.controller.update(path, strain, stress);
+        if let Some(k) = self.run.sensors.iter().position(|v| !v.is_finite()) {
+            return Err(Diagnostic {
+                step,
+                time_s: time,
+                summary: format!(
+                    "non-finite sensor {}: {}",
+                    self.sensor_names[k], self.run.sensors[k]
+                ),
+                details: vec![],
+            });
+        }
+        let m = Measures {
+            strain,
+            stress,
+            sensors: &self.run.sensors,
+        };
+        (self.run.controller).update(&self.settings.path, &self.settings.stop, &m);
         let Some(e_el) = e_elastic else {
             return Ok(None);
         };
         self.sample_of(step, time, (strain, lateral), e_el, s.kinetic)
             .map(Some)
+    }
+
+    /// Before the passes: the sensors that read positions (at this step's
+    /// positions, those the loads are computed at), then the fixtures'
+    /// drive (`factor`: ramp, servo and speed factor on the segment's
+    /// velocities) and external loads.
+    fn before_passes(&mut self, factor: f64) {
+        let (el, dt) = (&self.scene.elements, self.scene.params.dt);
+        let bodies = self.scene.fixtures.as_ref().map_or(&[][..], |f| f.bodies());
+        for (k, s) in self.sensors.iter().enumerate() {
+            if sensor::reads_positions(s) {
+                self.run.sensors[k] = sensor::value(s, el, bodies, &Energies::default());
+            }
+        }
+        if let Some(fx) = self.scene.fixtures.as_mut() {
+            let drive = match self.settings.path.0.get(self.run.controller.segment()) {
+                Some(Segment::Drive(d)) => &d.drive[..],
+                _ => &[],
+            };
+            fx.before_passes(el, dt, (drive, factor));
+        }
+    }
+
+    /// After the passes: the fixtures' external work and the bodies' moves,
+    /// then the sensors that read loads and energies.
+    fn after_passes(&mut self, s: &ElementStats) {
+        let (el, dt) = (&self.scene.elements, self.scene.params.dt);
+        if let Some(fx) = self.scene.fixtures.as_mut() {
+            self.run.ledger.w_ext += fx.after_passes(el, dt);
+        }
+        let l = &self.run.ledger;
+        let energies = Energies {
+            w_ext: l.w_ext,
+            e_kinetic: s.kinetic,
+            w_damage: l.w_damage,
+            w_closure: l.w_released,
+            w_friction: l.w_friction,
+            w_damping: l.w_damping,
+        };
+        let bodies = self.scene.fixtures.as_ref().map_or(&[][..], |f| f.bodies());
+        for (k, sen) in self.sensors.iter().enumerate() {
+            if !sensor::reads_positions(sen) {
+                self.run.sensors[k] = sensor::value(sen, el, bodies, &energies);
+            }
+        }
     }
 
     /// The passes of a step: the fused sweep where nothing runs between the

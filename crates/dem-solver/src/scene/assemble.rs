@@ -369,6 +369,7 @@ fn scene_params(s: SceneInputs) -> SceneParams {
         platens: match s.platens {
             PlatenSpec::Glued => Platens::Glued,
             PlatenSpec::Sliding => Platens::Sliding,
+            PlatenSpec::None => Platens::None,
         },
         net_section_area: domain.net_section_area,
         gauge_length: domain.gauge_length,

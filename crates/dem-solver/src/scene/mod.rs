@@ -528,6 +528,8 @@ pub enum Platens {
     Glued,
     /// Free to slide laterally and rotate; only y is imposed.
     Sliding,
+    /// No platens: the platen layers are free elements.
+    None,
 }
 
 /// Global parameters of the scene.
@@ -581,6 +583,10 @@ pub struct Scene {
     pub params: SceneParams,
     /// Contacts (`model.contact`); `None`: no contact work in the step loop.
     pub contact: Option<ContactScene>,
+    /// Conditions, rigid bodies and gravity of the scene
+    /// (`loading.conditions`, `loading.bodies`, `loading.gravity`); `None`:
+    /// the platens only.
+    pub fixtures: Option<crate::fixture::Fixtures>,
 }
 
 impl Scene {
@@ -629,6 +635,7 @@ impl Scene {
             adjacency,
             params,
             contact: None,
+            fixtures: None,
         }
     }
 }

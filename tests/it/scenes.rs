@@ -1,0 +1,166 @@
+//! Scenes of a user's own: boundary conditions, rigid bodies, sensors,
+//! drive segments and servos, on the shipped small cases.
+
+use crate::common;
+
+use common::{case, root, run_case, write_case};
+use dem_run::output::SeriesTable;
+
+/// The notched beam on two rollers, loaded by a pin under a servo on the
+/// crack mouth opening: in the servo segment `cmod_m` never decreases, the
+/// load falls below 30 % of its peak, and nothing stops the run early.
+#[test]
+fn three_point_bending_follows_the_crack_mouth_opening_past_the_peak() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tpb");
+    let s = run_case(
+        &root().join("cases/small/three_point_bending.json"),
+        &out,
+        None,
+    );
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["balance_ok"], true, "{s}");
+    let t = SeriesTable::read(&out.join("series.csv")).unwrap();
+    let (load, cmod, segment) = (
+        t.column("load_n").unwrap(),
+        t.column("cmod_m").unwrap(),
+        t.column("segment").unwrap(),
+    );
+    let peak = s["sensor_peaks"]["load_n"].as_f64().unwrap();
+    assert!(peak >= load.iter().cloned().fold(0.0, f64::max), "{peak}");
+    let servo: Vec<usize> = (0..segment.len()).filter(|&k| segment[k] == 1.0).collect();
+    assert!(
+        servo.len() > 20,
+        "{} rows in the servo segment",
+        servo.len()
+    );
+    for w in servo.windows(2) {
+        assert!(
+            cmod[w[1]] >= cmod[w[0]],
+            "cmod_m decreases from row {} to {}: {} -> {}",
+            w[0],
+            w[1],
+            cmod[w[0]],
+            cmod[w[1]]
+        );
+    }
+    let last = *load.last().unwrap();
+    assert!(
+        last < 0.3 * peak,
+        "the load ends at {last} N, peak {peak} N"
+    );
+    // The crack grew: the specimen is damaged, the supports carry the load.
+    assert!(s["w_damage_j"].as_f64().unwrap() > 0.0);
+    let support = s["sensor_peaks"]["support_n"].as_f64().unwrap();
+    assert!(
+        (support / peak - 0.5).abs() < 0.2,
+        "one roller carries {support} N of a {peak} N peak"
+    );
+    assert!(out.join("load_n_vs_cmod_m.png").exists());
+    assert!(out.join("load_n_vs_cmod_m.svg").exists());
+    assert!(
+        !out.join("stress_strain.png").exists(),
+        "no platens, no stress"
+    );
+}
+
+/// A bar of `size` (m) held at the bottom (every degree of freedom) and
+/// driven at the top by `grip` along y, with `gravity`, until `until`.
+fn bar(size: [f64; 3], grip: f64, gravity: f64, until: serde_json::Value) -> serde_json::Value {
+    let mut c = case("small/elastic_tension.json");
+    c["specimen"]["domain"] = serde_json::json!({"kind": "box", "size": size});
+    c["loading"] = serde_json::json!({
+        "platens": "none",
+        "gravity": [0.0, -gravity, 0.0],
+        "conditions": [
+            {"kind": "fixed", "set": "bottom", "dofs": ["ux", "uy", "uz", "rx", "ry", "rz"]},
+            {"kind": "driven", "name": "grip", "set": "top", "dofs": ["uy"]}
+        ],
+        "path": [{"kind": "drive", "drive": {"grip": [0.0, grip, 0.0]}, "until": until}]
+    });
+    c["output"] = serde_json::json!({
+        "plot": false,
+        "sensors": [
+            {"kind": "force", "name": "bottom_n", "set": "bottom", "direction": [0.0, 1.0, 0.0]},
+            {"kind": "force", "name": "top_n", "set": "top", "direction": [0.0, 1.0, 0.0]},
+            {"kind": "displacement", "name": "stretch_m", "from": "gauge_low", "to": "gauge_high", "direction": [0.0, 1.0, 0.0]},
+            {"kind": "energy", "name": "work_j", "term": "w_ext"},
+            {"kind": "energy", "name": "kinetic_j", "term": "e_kinetic"}
+        ]
+    });
+    c
+}
+
+/// Fixed and driven conditions without platens: a bar pulled at the top
+/// is held at the bottom by the same force (equilibrium), its energy
+/// balance closes, and `stress_pa` is empty.
+#[test]
+fn a_fixed_and_a_driven_set_pull_a_bar_in_equilibrium() {
+    let dir = tempfile::tempdir().unwrap();
+    let until = serde_json::json!({"sensor": "stretch_m", "above": 2e-6});
+    let p = write_case(
+        dir.path(),
+        "bar.json",
+        &bar([0.03, 0.06, 0.03], 0.02, 0.0, until),
+    );
+    let out = dir.path().join("bar");
+    let s = run_case(&p, &out, None);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["balance_ok"], true, "{s}");
+    let t = SeriesTable::read(&out.join("series.csv")).unwrap();
+    let (bottom, top) = (t.column("bottom_n").unwrap(), t.column("top_n").unwrap());
+    let stress = t.column("stress_pa").unwrap();
+    assert!(
+        stress.iter().all(|v| v.is_nan()),
+        "no platens: stress_pa is empty"
+    );
+    let k = bottom.len() - 1;
+    assert!(top[k] > 100.0, "the grip pulls: {} N", top[k]);
+    assert!(
+        (-bottom[k] / top[k] - 1.0).abs() < 0.05,
+        "bottom {} N, top {} N",
+        bottom[k],
+        top[k]
+    );
+    assert_eq!(t.column("work_j").unwrap(), t.column("w_ext_j").unwrap());
+}
+
+/// Gravity: a bar clamped at both ends (the grip driven at zero velocity)
+/// settles within 20,000 steps (the step limit ends the run), and its two
+/// supports carry its weight.
+#[test]
+fn gravity_loads_the_supports_with_the_weight() {
+    let dir = tempfile::tempdir().unwrap();
+    let size = [0.03, 0.06, 0.03];
+    let until = serde_json::json!({"sensor": "stretch_m", "above": 1.0});
+    let mut c = bar(size, 0.0, 1000.0, until);
+    c["solver"]["max_steps"] = serde_json::json!(20000);
+    let p = write_case(dir.path(), "sag.json", &c);
+    let out = dir.path().join("sag");
+    let o = common::dem_run(&[
+        "run",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = common::summary(&out);
+    assert_eq!(s["outcome"], "step_limit", "{s}");
+    assert_eq!(s["balance_ok"], true, "{s}");
+    let t = SeriesTable::read(&out.join("series.csv")).unwrap();
+    let (bottom, top) = (t.column("bottom_n").unwrap(), t.column("top_n").unwrap());
+    let k = bottom.len() - 1;
+    let weight = 2400.0 * size.iter().product::<f64>() * 1000.0;
+    let carried = bottom[k] + top[k];
+    assert!(
+        (carried / weight - 1.0).abs() < 0.02,
+        "the supports carry {carried} N of a {weight} N weight"
+    );
+    assert!(bottom[k] > 0.0 && top[k] > 0.0, "{} {}", bottom[k], top[k]);
+}
