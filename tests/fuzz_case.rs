@@ -517,8 +517,27 @@ fn full_case() -> Case {
                 SegmentSpec::Softening {
                     peak_fraction: 0.15,
                 },
+                SegmentSpec::Drive {
+                    drive: [("wall".to_string(), [0.0, -1e-3, 0.0])].into(),
+                    until: dem_scene::UntilSpec {
+                        sensor: "w".into(),
+                        above: Some(1.0),
+                        below: None,
+                        softening: None,
+                    },
+                    servo: Some(dem_scene::ServoSpec {
+                        sensor: "w".into(),
+                        rate: 1.0,
+                        max_factor: 2.0,
+                        response_steps: 100.0,
+                    }),
+                },
             ],
             conditions: vec![
+                dem_scene::ConditionSpec::Pressure {
+                    set: "gauge_low".into(),
+                    pressure: 1e3,
+                },
                 dem_scene::ConditionSpec::Force {
                     set: "gauge_low".into(),
                     force: [0.0, 1.0, 0.0],
@@ -528,16 +547,28 @@ fn full_case() -> Case {
                     dofs: vec![dem_scene::Dof::Rz],
                 },
             ],
-            bodies: vec![dem_scene::RigidBodySpec {
-                name: "wall".into(),
-                shape: dem_scene::RigidShapeSpec::Plane {
-                    point: [0.0, -1.0, 0.0],
-                    normal: [0.0, 1.0, 0.0],
+            bodies: vec![
+                dem_scene::RigidBodySpec {
+                    name: "wall".into(),
+                    shape: dem_scene::RigidShapeSpec::Plane {
+                        point: [0.0, -1.0, 0.0],
+                        normal: [0.0, 1.0, 0.0],
+                    },
+                    friction: 0.2,
+                    stiffness_factor: 1.0,
+                    seat: None,
                 },
-                friction: 0.2,
-                stiffness_factor: 1.0,
-                seat: None,
-            }],
+                dem_scene::RigidBodySpec {
+                    name: "block".into(),
+                    shape: dem_scene::RigidShapeSpec::Box {
+                        min: [0.0, 1.0, 0.0],
+                        max: [0.1, 1.1, 0.1],
+                    },
+                    friction: 0.0,
+                    stiffness_factor: 2.0,
+                    seat: Some([0.0, -1.0, 0.0]),
+                },
+            ],
             gravity: Some([0.0, -9.81, 0.0]),
             stop: vec![dem_scene::UntilSpec {
                 sensor: "w".into(),

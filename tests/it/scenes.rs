@@ -164,3 +164,71 @@ fn gravity_loads_the_supports_with_the_weight() {
     );
     assert!(bottom[k] > 0.0 && top[k] > 0.0, "{} {}", bottom[k], top[k]);
 }
+
+/// A shipped small case, run: its summary and series.
+fn shipped(name: &str) -> (serde_json::Value, SeriesTable, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let s = run_case(&root().join("cases/small").join(name), &out, None);
+    assert_eq!(s["outcome"], "completed", "{name}: {s}");
+    assert_eq!(s["balance_ok"], true, "{name}: {s}");
+    let t = SeriesTable::read(&out.join("series.csv")).unwrap();
+    (s, t, dir)
+}
+
+/// The disc between two flat platens splits: the load peaks, the disc
+/// opens across the loaded diameter.
+#[test]
+fn the_brazilian_disc_peaks_and_opens_across_its_loaded_diameter() {
+    let (s, t, _dir) = shipped("brazilian.json");
+    let peak = s["sensor_peaks"]["load_n"].as_f64().unwrap();
+    // Splitting stress 2 P / (pi D t) of the 50 mm x 20 mm disc.
+    let splitting = 2.0 * peak / (std::f64::consts::PI * 0.05 * 0.02);
+    assert!(
+        splitting > 1e6 && splitting < 1e8,
+        "splitting stress {splitting} Pa"
+    );
+    let opening = t.column("opening_m").unwrap();
+    let load = t.column("load_n").unwrap();
+    let k_peak = (0..load.len())
+        .max_by(|a, b| load[*a].total_cmp(&load[*b]))
+        .unwrap();
+    assert!(k_peak + 1 < load.len(), "the run ends at its peak");
+    assert!(
+        *opening.last().unwrap() > 2.0 * opening[k_peak],
+        "the disc opens past the peak: {} at the peak, {} at the end",
+        opening[k_peak],
+        opening.last().unwrap()
+    );
+}
+
+/// The cylinder between frictional platens is shortened to the strain the
+/// segment asks, the load growing with it.
+#[test]
+fn the_cylinder_is_compressed_between_frictional_platens() {
+    let (s, t, _dir) = shipped("compression_cylinder.json");
+    let strain = t.column("axial_strain").unwrap();
+    let load = t.column("load_n").unwrap();
+    assert!(*strain.last().unwrap() <= -0.003, "{:?}", strain.last());
+    let k = load.len() / 2;
+    assert!(
+        load[k] > 0.0 && *load.last().unwrap() > load[k],
+        "{} {:?}",
+        load[k],
+        load.last()
+    );
+    assert!(s["sensor_peaks"]["load_n"].as_f64().unwrap() > 0.0);
+    // The platen followed its drive: its displacement over the specimen's
+    // height exceeds the gauge strain's magnitude (the ends deform more).
+    let platen = t.column("platen_m").unwrap();
+    assert!(*platen.last().unwrap() / 0.1 >= 0.9 * -strain.last().unwrap());
+}
+
+/// A part read from the repository's own STL (a dog-bone) pulled by the
+/// platens breaks in tension.
+#[test]
+fn the_dog_bone_from_an_stl_breaks_in_tension() {
+    let (s, _t, _dir) = shipped("mesh_part.json");
+    assert!(s["peak_stress_pa"].as_f64().unwrap() > 1e6, "{s}");
+    assert!(s["w_damage_j"].as_f64().unwrap() > 0.0);
+}

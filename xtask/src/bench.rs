@@ -80,6 +80,10 @@ pub struct BenchArgs {
     /// Do not build step_bench first.
     #[arg(long)]
     no_build: bool,
+    /// The three-point bending scene against the platen scene at 50,000
+    /// elements (cost per bond-step, interleaved runs; a few minutes).
+    #[arg(long)]
+    scenes: bool,
 }
 
 /// One goal line.
@@ -937,6 +941,7 @@ fn command_line(args: &BenchArgs) -> String {
         (args.million, " --million"),
         (args.cyclic, " --cyclic"),
         (args.no_kernel, " --no-kernel"),
+        (args.scenes, " --scenes"),
         (args.fresh, " --fresh"),
     ] {
         if on {
@@ -1118,6 +1123,23 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
     }
     if run_cyclic {
         sections.push(setup.cyclic(&target)?);
+    }
+    if args.scenes {
+        let (body, ratio, verdict) = crate::scene_bench::scenes(&target)?;
+        let mut goals = Vec::new();
+        goal(
+            &mut goals,
+            "three-point bending over platen scene, per bond-step".into(),
+            format!("{ratio:.2}"),
+            &format!("<= {}", crate::scene_bench::RATIO_GOAL),
+            verdict,
+        );
+        println!("\n{body}");
+        let body = format!(
+            "## Scenes: rigid bodies and servo against platens\n\n{}\n{body}",
+            provenance(&setup.root, &setup.command)
+        );
+        sections.push(("bench-scenes".into(), body));
     }
     if let Some(path) = &args.report {
         for (name, body) in &sections {

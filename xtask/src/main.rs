@@ -17,6 +17,7 @@ mod fracture;
 mod polyhedra;
 mod report;
 mod runner;
+mod scene_bench;
 mod soak;
 mod stability;
 // The example writes every field of its lines; the xtask reads those its
