@@ -232,3 +232,49 @@ fn the_dog_bone_from_an_stl_breaks_in_tension() {
     assert!(s["peak_stress_pa"].as_f64().unwrap() > 1e6, "{s}");
     assert!(s["w_damage_j"].as_f64().unwrap() > 0.0);
 }
+
+/// A pressure on the top face of a bar held at the bottom: the support
+/// carries pressure x area once the bar has settled (the step limit ends
+/// the run).
+#[test]
+fn a_pressure_on_a_face_is_carried_by_the_support() {
+    let dir = tempfile::tempdir().unwrap();
+    let until = serde_json::json!({"sensor": "stretch_m", "above": 1.0});
+    let mut c = bar([0.03, 0.06, 0.03], 0.0, 0.0, until);
+    c["specimen"]["sets"] = serde_json::json!({"named": {
+        "top_face": {"kind": "surface", "direction": [0.0, 1.0, 0.0], "angle": 10.0}
+    }});
+    // The grip is not needed: the pressure loads the top.
+    c["loading"]["conditions"][1] = serde_json::json!(
+        {"kind": "pressure", "set": "top_face", "pressure": 1.0e6}
+    );
+    c["loading"]["path"][0]["drive"] = serde_json::json!({"grip": [0.0, 0.0, 0.0]});
+    c["loading"]["conditions"].as_array_mut().unwrap().push(
+        serde_json::json!({"kind": "driven", "name": "grip", "set": "gauge_high", "dofs": ["ux"]}),
+    );
+    c["solver"]["max_steps"] = serde_json::json!(20000);
+    let p = write_case(dir.path(), "pressed.json", &c);
+    let out = dir.path().join("pressed");
+    let o = common::dem_run(&[
+        "run",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = common::summary(&out);
+    assert_eq!(s["balance_ok"], true, "{s}");
+    let t = SeriesTable::read(&out.join("series.csv")).unwrap();
+    let bottom = *t.column("bottom_n").unwrap().last().unwrap();
+    let expected = 1.0e6 * 0.03 * 0.03;
+    assert!(
+        (bottom / expected - 1.0).abs() < 0.02,
+        "the support carries {bottom} N of {expected} N"
+    );
+}

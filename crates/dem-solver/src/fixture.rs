@@ -100,6 +100,8 @@ pub struct Fixtures {
     ramp_steps: u64,
     /// Physical mass of each element and gravity, if any.
     gravity: Option<(DVec3, Vec<f64>)>,
+    /// Gravity's work over the last drift, from before the passes to after.
+    gravity_work: f64,
 }
 
 impl Fixtures {
@@ -142,6 +144,7 @@ impl Fixtures {
             },
             ramp_steps,
             description: d,
+            gravity_work: 0.0,
         };
         for (k, body) in f.description.bodies.iter().enumerate() {
             let r = &f.description.contact_radius;
@@ -263,6 +266,12 @@ impl Fixtures {
             let s = ((self.state.steps + 1) as f64 / self.ramp_steps as f64).min(1.0);
             s * s * (3.0 - 2.0 * s)
         };
+        if let Some((g, mass)) = &self.gravity {
+            // Gravity's work over the last drift, m g . v dt with the drift's
+            // velocity (as the other external work, booked after the passes).
+            let p: DVec3 = (mass.iter().zip(&el.velocity)).map(|(m, v)| *m * *v).sum();
+            self.gravity_work = g.dot(p) * dt;
+        }
         for h in &mut self.held {
             let e = h.element as usize;
             h.force = ramp * h.load;
@@ -296,11 +305,7 @@ impl Fixtures {
             w += 0.5 * ((h.force_prev + h.force) * h.free_t).dot(h.velocity_prev) * dt;
             h.force_prev = h.force;
         }
-        if let Some((g, mass)) = &self.gravity {
-            // Gravity's work over the drift just taken: m g . (x_new - x).
-            let p: DVec3 = (mass.iter().zip(&el.velocity)).map(|(m, v)| *m * *v).sum();
-            w += g.dot(p) * dt;
-        }
+        w += std::mem::take(&mut self.gravity_work);
         for b in &mut self.state.bodies {
             b.offset += b.velocity * dt;
             b.since_listing += 1;
