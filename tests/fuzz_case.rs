@@ -448,6 +448,7 @@ fn full_case() -> Case {
                     seed: 1,
                 }),
             },
+            boundary: dem_geometry::Boundary::Clip,
         },
         specimen_file: Some("specimen.dem".into()),
         material: MaterialSpec {

@@ -137,20 +137,7 @@ fn gravity_loads_the_supports_with_the_weight() {
     c["solver"]["max_steps"] = serde_json::json!(20000);
     let p = write_case(dir.path(), "sag.json", &c);
     let out = dir.path().join("sag");
-    let o = common::dem_run(&[
-        "run",
-        p.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(4),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let s = common::summary(&out);
+    let s = run_to_step_limit(&p, &out);
     assert_eq!(s["outcome"], "step_limit", "{s}");
     assert_eq!(s["balance_ok"], true, "{s}");
     let t = SeriesTable::read(&out.join("series.csv")).unwrap();
@@ -163,6 +150,16 @@ fn gravity_loads_the_supports_with_the_weight() {
         "the supports carry {carried} N of a {weight} N weight"
     );
     assert!(bottom[k] > 0.0 && top[k] > 0.0, "{} {}", bottom[k], top[k]);
+}
+
+/// Runs `case` into `out`, which must end on `solver.max_steps` (exit
+/// 4): its summary.
+fn run_to_step_limit(case: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
+    let (case, out) = (case.to_str().unwrap(), out.to_str().unwrap());
+    let o = common::dem_run(&["run", case, "--out", out, "--quiet"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(4), "{stderr}");
+    common::summary(std::path::Path::new(out))
 }
 
 /// A shipped small case, run: its summary and series.
@@ -255,20 +252,7 @@ fn a_pressure_on_a_face_is_carried_by_the_support() {
     c["solver"]["max_steps"] = serde_json::json!(20000);
     let p = write_case(dir.path(), "pressed.json", &c);
     let out = dir.path().join("pressed");
-    let o = common::dem_run(&[
-        "run",
-        p.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(4),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let s = common::summary(&out);
+    let s = run_to_step_limit(&p, &out);
     assert_eq!(s["balance_ok"], true, "{s}");
     let t = SeriesTable::read(&out.join("series.csv")).unwrap();
     let bottom = *t.column("bottom_n").unwrap().last().unwrap();

@@ -58,12 +58,15 @@ pub use error::{GeometryError, InputError};
 pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};
 pub use spec::{
-    BUILTIN_SETS, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation, SelectorSpec,
-    SetsSpec, SpecimenSpec,
+    BUILTIN_SETS, Boundary, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation,
+    SelectorSpec, SetsSpec, SpecimenSpec,
 };
 pub use specimen::{
     Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, SET_BOTTOM,
     SET_GAUGE_HIGH, SET_GAUGE_LOW, SET_TOP, Specimen, StageTimes, assemble, prepare, prepare_in,
     prepare_timed,
 };
-pub use voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};
+pub use voronoi::{
+    CLIP_FACE, CellMeshes, Inside, Tessellation, principal_axes, radical_voronoi,
+    radical_voronoi_in,
+};

@@ -34,6 +34,32 @@ pub struct SpecimenSpec {
     /// see [`crate::edit`]).
     #[serde(default, skip_serializing_if = "EditsSpec::is_empty")]
     pub edits: EditsSpec,
+    /// How the cells meet the domain's surface (default `remove`).
+    #[serde(default, skip_serializing_if = "Boundary::is_remove")]
+    pub boundary: Boundary,
+}
+
+/// The boundary treatment of a specimen (`specimen.boundary`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Boundary {
+    /// Pack the bounding box, tessellate, remove the elements whose sphere
+    /// centre lies outside the domain (the cells keep their faceted
+    /// outline).
+    #[default]
+    Remove,
+    /// The spheres inside the domain are tessellated, and each cell is
+    /// clipped by the domain's surface: by planes through points of the
+    /// surface near its vertices outside the domain (a curved surface is
+    /// faceted at the cell size), keeping the convex piece that holds its
+    /// generator; bonds only across the facets that remain.
+    Clip,
+}
+
+impl Boundary {
+    fn is_remove(&self) -> bool {
+        *self == Boundary::Remove
+    }
 }
 
 /// The specimen's shape (m): a solid, or a union or difference of solids.
@@ -638,6 +664,7 @@ impl SpecimenSpec {
             packing: PackingSpec::with_elements(elements),
             sets: SetsSpec::default(),
             edits: EditsSpec::default(),
+            boundary: Boundary::Remove,
         }
     }
 

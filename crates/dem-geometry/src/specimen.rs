@@ -11,8 +11,10 @@ use std::path::Path;
 use crate::error::{GeometryError, InputError};
 use crate::packing::{Packing, morton_order, pack};
 use crate::shape::Shape;
-use crate::spec::{DomainSpec, SelectorSpec, SpecimenSpec};
-use crate::voronoi::{CellMeshes, Tessellation, principal_axes, radical_voronoi};
+use crate::spec::{Boundary, DomainSpec, SelectorSpec, SpecimenSpec};
+use crate::voronoi::{
+    CellMeshes, Tessellation, principal_axes, radical_voronoi, radical_voronoi_in,
+};
 
 /// Face neighbour id, in [`CellMeshes::face_neighbour`], of a face shared with
 /// a cell removed in a notch (MODEL.md 1.3). Walls are `-1..=-6` (see
@@ -465,14 +467,19 @@ pub fn prepare_timed(
         )]));
     }
     let domain = Domain::from_spec(spec, &shape);
-    let packing = pack(&spec.packing, domain.box_min, domain.box_max)?;
+    let mut packing = pack(&spec.packing, domain.box_min, domain.box_max)?;
     let t1 = std::time::Instant::now();
-    let tess = radical_voronoi(
-        &packing.centre,
-        &packing.radius,
-        domain.box_min,
-        domain.box_max,
-    )?;
+    let bounds = (domain.box_min, domain.box_max);
+    let tess = match spec.boundary {
+        Boundary::Remove => radical_voronoi(&packing.centre, &packing.radius, bounds.0, bounds.1)?,
+        Boundary::Clip => {
+            // Only the spheres inside are tessellated; their cells are
+            // clipped by the surface.
+            packing = spheres_inside(packing, &shape);
+            let inside = |p: DVec3| shape.contains(p);
+            radical_voronoi_in(&packing.centre, &packing.radius, bounds, Some(&inside))?
+        }
+    };
     let t2 = std::time::Instant::now();
     let mut specimen = assemble(spec, domain, &shape, &packing, &tess)?;
     let on = crate::select::Selectable {
@@ -492,6 +499,33 @@ pub fn prepare_timed(
     Ok((specimen, times))
 }
 
+/// The packing's spheres whose centre is inside `shape`, their contact
+/// pairs renumbered (the statistics stay those of the whole packing).
+fn spheres_inside(mut packing: Packing, shape: &Shape) -> Packing {
+    let keep: Vec<bool> = packing.centre.iter().map(|c| shape.contains(*c)).collect();
+    let mut new = vec![u32::MAX; keep.len()];
+    let mut k = 0u32;
+    for (i, kept) in keep.iter().enumerate() {
+        if *kept {
+            new[i] = k;
+            k += 1;
+        }
+    }
+    let mut it = keep.iter();
+    packing
+        .centre
+        .retain(|_| *it.next().expect("one flag per sphere"));
+    let mut it = keep.iter();
+    packing
+        .radius
+        .retain(|_| *it.next().expect("one flag per sphere"));
+    packing.bonds = (packing.bonds.iter())
+        .filter(|[a, b]| keep[*a as usize] && keep[*b as usize])
+        .map(|[a, b]| [new[*a as usize], new[*b as usize]])
+        .collect();
+    packing
+}
+
 /// Builds the specimen from a packing and its tessellation (notches, renumbering,
 /// bonds, sets, meshes).
 pub fn assemble(
@@ -509,7 +543,7 @@ pub fn assemble(
         )]));
     }
     let (elements, cells) = elements_and_cells(&order, packing, tess);
-    let bonds = bonds_of(&order, packing, tess)?;
+    let bonds = bonds_of(&order, packing, tess, spec.boundary == Boundary::Clip)?;
     let sets = element_sets(spec, &domain, packing, &elements, &cells);
     let stats = packing_stats(packing, order.old_of_new.len(), &bonds);
     Ok(Specimen {
@@ -618,6 +652,7 @@ fn bonds_of(
     order: &Renumbering,
     packing: &Packing,
     tess: &Tessellation,
+    clipped: bool,
 ) -> Result<Bonds, GeometryError> {
     let new_of_old = &order.new_of_old;
     let mut pairs: Vec<(u32, u32, usize, usize)> = Vec::with_capacity(packing.bonds.len());
@@ -641,6 +676,8 @@ fn bonds_of(
         let a_vorono = match (fa, fb) {
             (Some(x), Some(y)) => 0.5 * (x + y),
             (Some(x), None) | (None, Some(x)) => x,
+            // Clipping took the facet away: no bond across it.
+            (None, None) if clipped => continue,
             (None, None) => return Err(GeometryError::MissingFacet { i: a, j: b }),
         };
         let ci = tess.centroid[a];

@@ -41,6 +41,14 @@ pub const WALL_Y_MAX: i64 = -4;
 pub const WALL_Z_MIN: i64 = -5;
 /// Face neighbour id of the wall `z = z_max`.
 pub const WALL_Z_MAX: i64 = -6;
+/// Face neighbour id of a face cut by the domain's surface
+/// (`specimen.boundary: clip`).
+pub const CLIP_FACE: i64 = -8;
+/// Cuts by the domain's surface per cell, at most.
+const MAX_CLIPS: usize = 24;
+/// A vertex outside the domain by less than this fraction of the cell's
+/// radius counts as on its surface.
+const CLIP_DEPTH: f64 = 1e-3;
 
 /// Relative tolerance of the plane tests (times the cell's length scale).
 const PLANE_EPS: f64 = 1e-11;
@@ -452,6 +460,7 @@ fn compute_cell(
     grid: &Grid,
     poly: &mut Poly,
     cand: &mut Vec<(f64, u32)>,
+    inside: Option<&Inside<'_>>,
 ) -> Result<CellOut, GeometryError> {
     let ci = centres[i];
     let ri = radii[i];
@@ -526,6 +535,10 @@ fn compute_cell(
         }
         s = reach_done + 1;
     }
+    if let Some(inside) = inside {
+        clip_to_domain(poly, ci, inside, eps)
+            .map_err(|reason| GeometryError::DegenerateCell { id: i, reason })?;
+    }
     let (vol, first, second) = polyhedron_moments(&poly.verts, &poly.face_start, &poly.face_idx);
     if vol.is_nan() || vol <= 0.0 {
         return Err(GeometryError::DegenerateCell {
@@ -555,6 +568,9 @@ fn compute_cell(
     })
 }
 
+/// The inside test of a domain (`specimen.boundary: clip`).
+pub type Inside<'a> = dyn Fn(DVec3) -> bool + Sync + 'a;
+
 /// The radical Voronoi tessellation of spheres (`centres`, `radii`) clipped to
 /// the box `[lo, hi]` (MODEL.md 1.2). Every centre must lie in the box.
 /// Deterministic; independent of the rayon thread count.
@@ -563,6 +579,17 @@ pub fn radical_voronoi(
     radii: &[f64],
     lo: DVec3,
     hi: DVec3,
+) -> Result<Tessellation, GeometryError> {
+    radical_voronoi_in(centres, radii, (lo, hi), None)
+}
+
+/// [`radical_voronoi`], each cell then clipped by the domain `inside`
+/// (every centre inside it): see [`clip_to_domain`].
+pub fn radical_voronoi_in(
+    centres: &[DVec3],
+    radii: &[f64],
+    (lo, hi): (DVec3, DVec3),
+    inside: Option<&Inside<'_>>,
 ) -> Result<Tessellation, GeometryError> {
     assert_eq!(centres.len(), radii.len(), "one radius per centre");
     let n = centres.len();
@@ -584,7 +611,9 @@ pub fn radical_voronoi(
         .with_min_len(64)
         .map_init(
             || (Poly::default(), Vec::new()),
-            |(poly, cand), i| compute_cell(i, centres, radii, r_max, lo, hi, &grid, poly, cand),
+            |(poly, cand), i| {
+                compute_cell(i, centres, radii, r_max, lo, hi, &grid, poly, cand, inside)
+            },
         )
         .collect();
     let mut t = Tessellation {
@@ -605,6 +634,77 @@ pub fn radical_voronoi(
         t.cells.push_cell(&c.verts, faces);
     }
     Ok(t)
+}
+
+/// The point where the segment from `a` (inside the domain) to `b` leaves
+/// it, by bisection; `None` when `b` is inside too.
+fn surface_point(a: DVec3, b: DVec3, inside: &Inside<'_>) -> Option<DVec3> {
+    if inside(b) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if inside(a + (b - a) * mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(a + (b - a) * (0.5 * (lo + hi)))
+}
+
+/// Clips the cell of generator `ci` (local coordinates centred on it) by
+/// the domain's surface: while a vertex lies outside by more than
+/// [`CLIP_DEPTH`] of the cell's radius, the deepest one is cut away by the
+/// plane through three surface points near it (where the segments from
+/// the generator to it and to two points beside it leave the domain), the
+/// generator's side kept: the convex piece that holds the generator. A
+/// curved surface is so faceted at the cell's size. The new faces are
+/// [`CLIP_FACE`]s.
+fn clip_to_domain(poly: &mut Poly, ci: DVec3, inside: &Inside<'_>, eps: f64) -> Result<(), String> {
+    for _ in 0..MAX_CLIPS {
+        let radius = poly.max_r2().sqrt();
+        let tol = CLIP_DEPTH * radius;
+        let mut deepest: Option<(f64, DVec3, DVec3)> = None;
+        for v in &poly.verts {
+            let p = ci + *v;
+            if let Some(s) = surface_point(ci, p, inside) {
+                let depth = (p - s).length();
+                if depth > tol && deepest.is_none_or(|d| depth > d.0) {
+                    deepest = Some((depth, *v, s));
+                }
+            }
+        }
+        let Some((_, v, s)) = deepest else {
+            return Ok(());
+        };
+        let dir = v.normalize();
+        let (t1, t2) = dir.any_orthonormal_pair();
+        let h = 0.05 * v.length();
+        let beside = |t: DVec3| surface_point(ci, ci + v + h * t, inside);
+        let mut n = match (beside(t1), beside(t2)) {
+            (Some(s1), Some(s2)) => (s1 - s).cross(s2 - s).normalize_or_zero(),
+            _ => DVec3::ZERO,
+        };
+        if n == DVec3::ZERO || n.dot(dir).abs() < 0.01 {
+            n = dir;
+        }
+        if n.dot(dir) < 0.0 {
+            n = -n;
+        }
+        let d = n.dot(s - ci);
+        if d <= 0.0 {
+            // The plane would pass behind the generator: cut at the
+            // surface point along the vertex's own direction instead.
+            n = dir;
+        }
+        let d = n.dot(s - ci);
+        if let Cut::Emptied = poly.cut(n, d, CLIP_FACE, eps) {
+            return Err("emptied by the domain's surface".into());
+        }
+    }
+    Ok(())
 }
 
 /// Principal moments and axes of a symmetric 3x3 tensor by cyclic Jacobi

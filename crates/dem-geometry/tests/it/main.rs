@@ -3,6 +3,7 @@
 
 mod common;
 
+mod clip;
 mod edits;
 mod packing;
 mod sets;

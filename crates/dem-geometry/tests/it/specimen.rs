@@ -438,6 +438,7 @@ fn box_domain_has_no_notches() {
         packing: PackingSpec::with_elements(600),
         sets: SetsSpec::default(),
         edits: Default::default(),
+        boundary: Default::default(),
     };
     let s = prepare(&spec).unwrap();
     assert!(s.domain.notches.is_empty());
@@ -522,6 +523,7 @@ fn invalid_specs_report_every_problem_with_its_path() {
         packing: PackingSpec::with_elements(100),
         sets: SetsSpec::default(),
         edits: Default::default(),
+        boundary: Default::default(),
     };
     assert_eq!(
         paths(&spec.validate("s")),

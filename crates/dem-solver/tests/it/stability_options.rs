@@ -33,6 +33,7 @@ fn spec(edits: EditsSpec) -> SpecimenSpec {
         },
         sets: SetsSpec::default(),
         edits,
+        boundary: Default::default(),
     }
 }
 
