@@ -449,6 +449,10 @@ fn full_case() -> Case {
                 }),
             },
             boundary: dem_geometry::Boundary::Clip,
+            rotation: Some(dem_geometry::RotationSpec {
+                axis: [1.0, 0.0, 0.0],
+                angle: 90.0,
+            }),
         },
         specimen_file: Some("specimen.dem".into()),
         material: MaterialSpec {

@@ -59,7 +59,7 @@ pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};
 pub use spec::{
     BUILTIN_SETS, Boundary, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation,
-    SelectorSpec, SetsSpec, SpecimenSpec,
+    RotationSpec, SelectorSpec, SetsSpec, SpecimenSpec,
 };
 pub use specimen::{
     Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, SET_BOTTOM,

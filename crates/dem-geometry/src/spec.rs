@@ -37,6 +37,31 @@ pub struct SpecimenSpec {
     /// How the cells meet the domain's surface (default `remove`).
     #[serde(default, skip_serializing_if = "Boundary::is_remove")]
     pub boundary: Boundary,
+    /// A rotation of the prepared specimen about the origin, after its
+    /// sets are selected (absent: none): the same specimen in another
+    /// orientation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<RotationSpec>,
+}
+
+/// A rotation (`specimen.rotation`): `angle` degrees about `axis`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RotationSpec {
+    /// The axis (need not be unit).
+    pub axis: [f64; 3],
+    /// The angle (degrees, right-handed about `axis`).
+    pub angle: f64,
+}
+
+impl RotationSpec {
+    /// The rotation as a unit quaternion.
+    pub fn quat(&self) -> glam::DQuat {
+        glam::DQuat::from_axis_angle(
+            glam::DVec3::from_array(self.axis).normalize(),
+            self.angle.to_radians(),
+        )
+    }
 }
 
 /// The boundary treatment of a specimen (`specimen.boundary`).
@@ -665,6 +690,7 @@ impl SpecimenSpec {
             sets: SetsSpec::default(),
             edits: EditsSpec::default(),
             boundary: Boundary::Remove,
+            rotation: None,
         }
     }
 
@@ -677,6 +703,21 @@ impl SpecimenSpec {
         self.sets_errors(path, domain_ok, &mut errors);
         self.named_set_errors(path, &mut errors);
         errors.extend(self.edits.validate(&join_path(path, "edits")));
+        if let Some(r) = &self.rotation {
+            let a = r.axis;
+            if !(a.iter().all(|x| x.is_finite()) && a.iter().any(|x| *x != 0.0)) {
+                errors.push(InputError::new(
+                    join_path(path, "rotation.axis"),
+                    format!("must be finite and not zero (got {a:?})"),
+                ));
+            }
+            if !r.angle.is_finite() {
+                errors.push(InputError::new(
+                    join_path(path, "rotation.angle"),
+                    format!("must be finite (got {})", r.angle),
+                ));
+            }
+        }
         errors
     }
 

@@ -489,6 +489,9 @@ pub fn prepare_timed(
     specimen.sets.named = crate::select::named_sets(&spec.sets, &on, base, "specimen.sets.named")
         .map_err(GeometryError::Invalid)?;
     crate::edit::apply(&spec.edits, &mut specimen, "specimen.edits")?;
+    if let Some(r) = &spec.rotation {
+        rotate(&mut specimen, r.quat());
+    }
     let t3 = std::time::Instant::now();
     let times = StageTimes {
         packing: (t1 - t0).as_secs_f64(),
@@ -497,6 +500,24 @@ pub fn prepare_timed(
         total: (t3 - t0).as_secs_f64(),
     };
     Ok((specimen, times))
+}
+
+/// Rotates a prepared specimen about the origin by `q` (`specimen.rotation`):
+/// positions, orientations and cell vertices. Lengths, areas, masses,
+/// principal inertia and the element sets are unchanged; so is the
+/// [`Domain`], which describes the specimen as prepared, before the
+/// rotation (its box, net section, gauge length, height).
+fn rotate(s: &mut Specimen, q: DQuat) {
+    let el = &mut s.elements;
+    for p in el.centroid.iter_mut().chain(el.sphere_centre.iter_mut()) {
+        *p = q * *p;
+    }
+    for o in &mut el.orientation {
+        *o = (q * *o).normalize();
+    }
+    for v in &mut s.cells.vertices {
+        *v = q * *v;
+    }
 }
 
 /// The packing's spheres whose centre is inside `shape`, their contact

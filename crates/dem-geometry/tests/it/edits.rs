@@ -22,6 +22,7 @@ fn spec(short_bonds: Option<ShortBondsSpec>) -> SpecimenSpec {
         sets: SetsSpec::default(),
         edits: EditsSpec { short_bonds },
         boundary: Default::default(),
+        rotation: None,
     }
 }
 

@@ -439,6 +439,7 @@ fn box_domain_has_no_notches() {
         sets: SetsSpec::default(),
         edits: Default::default(),
         boundary: Default::default(),
+        rotation: None,
     };
     let s = prepare(&spec).unwrap();
     assert!(s.domain.notches.is_empty());
@@ -524,6 +525,7 @@ fn invalid_specs_report_every_problem_with_its_path() {
         sets: SetsSpec::default(),
         edits: Default::default(),
         boundary: Default::default(),
+        rotation: None,
     };
     assert_eq!(
         paths(&spec.validate("s")),

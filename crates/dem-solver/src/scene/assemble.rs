@@ -119,7 +119,14 @@ fn element_state(specimen: &Specimen, density: f64) -> Elements {
     let mut roles = specimen.sets.codes(el.len());
     let layer = 2.0 * specimen.packing.mean_radius;
     let (lo, hi) = (specimen.domain.box_min, specimen.domain.box_max);
+    // The layers of the specimen as prepared (the domain's box), before a
+    // `specimen.rotation`.
+    let back = specimen
+        .spec
+        .rotation
+        .map_or(glam::DQuat::IDENTITY, |r| r.quat().inverse());
     for (r, x) in roles.iter_mut().zip(&el.centroid) {
+        let x = back * *x;
         for (axis, low, high) in [
             (0, role::SIDE_X_LOW, role::SIDE_X_HIGH),
             (2, role::SIDE_Z_LOW, role::SIDE_Z_HIGH),

@@ -34,6 +34,7 @@ fn spec(edits: EditsSpec) -> SpecimenSpec {
         sets: SetsSpec::default(),
         edits,
         boundary: Default::default(),
+        rotation: None,
     }
 }
 
