@@ -13,11 +13,12 @@ use dem_run::output::SeriesTable;
 fn three_point_bending_follows_the_crack_mouth_opening_past_the_peak() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("tpb");
-    let s = run_case(
-        &root().join("cases/small/three_point_bending.json"),
-        &out,
-        None,
-    );
+    let mut c = case("small/three_point_bending.json");
+    c["output"]["sensors"].as_array_mut().unwrap().push(serde_json::json!(
+        {"kind": "body_moment", "name": "pin_moment_nm", "body": "pin", "direction": [0.0, 0.0, 1.0]}
+    ));
+    let p = write_case(dir.path(), "tpb.json", &c);
+    let s = run_case(&p, &out, None);
     assert_eq!(s["outcome"], "completed", "{s}");
     assert_eq!(s["balance_ok"], true, "{s}");
     let t = SeriesTable::read(&out.join("series.csv")).unwrap();
@@ -56,6 +57,11 @@ fn three_point_bending_follows_the_crack_mouth_opening_past_the_peak() {
         (support / peak - 0.5).abs() < 0.2,
         "one roller carries {support} N of a {peak} N peak"
     );
+    // Frictionless contacts push along the normals of the pin's surface,
+    // through its axis: no moment about it.
+    let moment = t.column("pin_moment_nm").unwrap();
+    let worst = moment.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(worst <= 1e-9 * peak * 0.006, "pin moment {worst} N m");
     assert!(out.join("load_n_vs_cmod_m.png").exists());
     assert!(out.join("load_n_vs_cmod_m.svg").exists());
     assert!(

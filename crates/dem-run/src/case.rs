@@ -296,6 +296,15 @@ impl Case {
                 known_set(set, format!("{p}.{field}"), &mut e);
             }
         }
+        e.extend(self.reference_errors(&names));
+        e
+    }
+
+    /// The problems of the names a segment, a stop rule, a plot or the
+    /// sampling refer to (`names`: the sensors').
+    fn reference_errors(&self, names: &[&str]) -> Vec<InputError> {
+        let mut e = Vec::new();
+        let l = &self.loading;
         let known_sensor = |name: &str, path: String, e: &mut Vec<InputError>| {
             if !names.contains(&name) {
                 e.push(InputError::new(

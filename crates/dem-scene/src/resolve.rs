@@ -77,6 +77,13 @@ pub enum Sensor {
         /// Divide by the initial distance.
         strain: bool,
     },
+    /// The moment of a body's contact forces along `direction`.
+    BodyMoment {
+        /// Body index.
+        body: usize,
+        /// Unit direction.
+        direction: DVec3,
+    },
     /// A body's displacement along `direction`.
     BodyDisplacement {
         /// Body index.
@@ -535,6 +542,12 @@ fn sensor(
             body: body(b, errors)?,
             direction: unit(direction),
         },
+        SensorSpec::BodyMoment {
+            body: b, direction, ..
+        } => Sensor::BodyMoment {
+            body: body(b, errors)?,
+            direction: unit(direction),
+        },
         SensorSpec::Energy { term, .. } => Sensor::Energy(*term),
     })
 }
@@ -593,9 +606,9 @@ impl Description {
     pub fn sensor_elements(&self, k: usize, centroid: &[DVec3]) -> Option<Vec<u32>> {
         match &self.sensors[k] {
             Sensor::SetForce { elements, .. } => Some(elements.clone()),
-            Sensor::BodyForce { body, .. } | Sensor::BodyDisplacement { body, .. } => {
-                Some(self.near_body(*body, centroid))
-            }
+            Sensor::BodyForce { body, .. }
+            | Sensor::BodyDisplacement { body, .. }
+            | Sensor::BodyMoment { body, .. } => Some(self.near_body(*body, centroid)),
             Sensor::Relative { from, to, .. } => Some([&from[..], &to[..]].concat()),
             Sensor::Energy(_) => None,
         }

@@ -370,6 +370,17 @@ pub enum SensorSpec {
         /// Direction (need not be unit).
         direction: [f64; 3],
     },
+    /// The moment (N m) of a rigid body's contact forces on the specimen
+    /// about its reference point (a plane's point, a box's centre, a
+    /// cylinder's mid-axis), along `direction`.
+    BodyMoment {
+        /// Column name.
+        name: String,
+        /// The body.
+        body: String,
+        /// Direction (need not be unit).
+        direction: [f64; 3],
+    },
     /// The displacement (m) of a rigid body along `direction`.
     BodyDisplacement {
         /// Column name.
@@ -396,6 +407,7 @@ impl SensorSpec {
             | Self::Displacement { name, .. }
             | Self::Strain { name, .. }
             | Self::BodyDisplacement { name, .. }
+            | Self::BodyMoment { name, .. }
             | Self::Energy { name, .. } => name,
         }
     }
@@ -425,7 +437,8 @@ impl SensorSpec {
             }
             Self::Displacement { direction, .. }
             | Self::Strain { direction, .. }
-            | Self::BodyDisplacement { direction, .. } => Some(direction),
+            | Self::BodyDisplacement { direction, .. }
+            | Self::BodyMoment { direction, .. } => Some(direction),
             Self::Energy { .. } => None,
         };
         if let Some(d) = dir {

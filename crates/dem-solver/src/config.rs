@@ -1044,30 +1044,43 @@ impl LoadingSpec {
                     ref until,
                     ref servo,
                 } => {
-                    if drive.is_empty() {
-                        e.push(InputError::new(
-                            format!("{p}.drive"),
-                            "drives nothing: name a driven condition or a body",
-                        ));
-                    }
-                    for (name, v) in drive {
-                        if !v.iter().all(|x| x.is_finite()) {
-                            e.push(InputError::new(
-                                format!("{p}.drive.{name}"),
-                                format!("velocity must be finite (got {v:?})"),
-                            ));
-                        }
-                    }
-                    until.errors(&format!("{p}.until"), &mut e);
-                    if let Some(s) = servo {
-                        s.errors(&format!("{p}.servo"), &mut e);
-                    }
+                    drive_errors((drive, until, servo.as_ref()), &p, &mut e);
                     last_strain = None;
                     last_stress = None;
                 }
             }
         }
         e
+    }
+}
+
+/// The problems of a drive segment's numbers at `p`.
+fn drive_errors(
+    (drive, until, servo): (
+        &dem_scene::DriveSpec,
+        &dem_scene::UntilSpec,
+        Option<&dem_scene::ServoSpec>,
+    ),
+    p: &str,
+    e: &mut Vec<InputError>,
+) {
+    if drive.is_empty() {
+        e.push(InputError::new(
+            format!("{p}.drive"),
+            "drives nothing: name a driven condition or a body",
+        ));
+    }
+    for (name, v) in drive {
+        if !v.iter().all(|x| x.is_finite()) {
+            e.push(InputError::new(
+                format!("{p}.drive.{name}"),
+                format!("velocity must be finite (got {v:?})"),
+            ));
+        }
+    }
+    until.errors(&format!("{p}.until"), e);
+    if let Some(s) = servo {
+        s.errors(&format!("{p}.servo"), e);
     }
 }
 

@@ -52,6 +52,7 @@ pub fn value(s: &Sensor, el: &Elements, bodies: &[BodyMotion], energies: &Energi
             .map(|&e| el.force[e as usize].dot(*direction))
             .sum::<f64>(),
         Sensor::BodyForce { body, direction } => bodies[*body].force.dot(*direction),
+        Sensor::BodyMoment { body, direction } => bodies[*body].moment.dot(*direction),
         Sensor::Relative {
             from,
             to,
