@@ -35,7 +35,7 @@ pub fn named_sets(
     let mut out = Vec::new();
     let mut errors = Vec::new();
     for (name, sel) in &sets.named {
-        let here = format!("{path}.{name}");
+        let here = format!("{path}.{}", name.escape_debug());
         match select(sel, on, base, &here) {
             Ok(mask) => {
                 let elements = held(&mask);

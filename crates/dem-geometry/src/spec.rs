@@ -775,7 +775,7 @@ impl SpecimenSpec {
     fn named_set_errors(&self, path: &str, errors: &mut Vec<InputError>) {
         let npath = join_path(&join_path(path, "sets"), "named");
         for (name, sel) in &self.sets.named {
-            let here = join_path(&npath, name);
+            let here = join_path(&npath, &name.escape_debug().to_string());
             let valid = !name.is_empty()
                 && (name.chars()).all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
             if !valid {

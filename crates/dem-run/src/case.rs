@@ -331,7 +331,7 @@ impl Case {
                 for name in drive.keys() {
                     if !targets.contains(&name.as_str()) {
                         e.push(InputError::new(
-                            format!("{p}.drive.{name}"),
+                            format!("{p}.drive.{}", name.escape_debug()),
                             format!(
                                 "no driven condition or rigid body {name:?} (there are {targets:?})"
                             ),

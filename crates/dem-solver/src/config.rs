@@ -1073,7 +1073,7 @@ fn drive_errors(
     for (name, v) in drive {
         if !v.iter().all(|x| x.is_finite()) {
             e.push(InputError::new(
-                format!("{p}.drive.{name}"),
+                format!("{p}.drive.{}", name.escape_debug()),
                 format!("velocity must be finite (got {v:?})"),
             ));
         }

@@ -132,7 +132,7 @@ impl LoadingPath {
                         match d.target(name) {
                             Some(t) => targets.push((t, DVec3::from_array(*v))),
                             None => errors.push(InputError::new(
-                                format!("{p}.drive.{name}"),
+                                format!("{p}.drive.{}", name.escape_debug()),
                                 format!(
                                     "no driven condition or rigid body {name:?} (driven: {:?}, bodies: {:?})",
                                     d.driven,
