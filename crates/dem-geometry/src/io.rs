@@ -43,9 +43,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GeometryError;
 use crate::spec::SpecimenSpec;
-use crate::specimen::{
-    Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, Specimen,
-};
+use crate::specimen::{Bonds, Domain, ElementSets, Elements, NamedSet, PackingStats, Specimen};
 use crate::voronoi::CellMeshes;
 
 /// Magic bytes of the specimen file.
@@ -529,7 +527,8 @@ impl Specimen {
                     return Err(format!("cell {cell}: face {f} has bad vertex ids"));
                 }
                 let nb = c.face_neighbour[f];
-                if nb < NOTCH_FACE || nb >= n as i64 {
+                // The lowest surface id: a face cut by the domain's surface.
+                if nb < crate::CLIP_FACE || nb >= n as i64 {
                     return Err(format!("cell {cell}: face {f} has neighbour {nb}"));
                 }
             }

@@ -11,14 +11,14 @@ use glam::DVec3;
 use crate::error::InputError;
 use crate::shape::Shape;
 use crate::spec::{SelectorSpec, SetsSpec};
-use crate::specimen::{NOTCH_FACE, NamedSet};
+use crate::specimen::NamedSet;
 use crate::voronoi::CellMeshes;
 
 /// What a selector looks at: the elements' centroids and cells.
 pub struct Selectable<'a> {
     /// Cell centroids.
     pub centroid: &'a [DVec3],
-    /// The cells (face neighbours: a wall `< 0` or [`NOTCH_FACE`] is on
+    /// The cells (face neighbours: a wall `< 0` or [`crate::NOTCH_FACE`] is on
     /// the surface).
     pub cells: &'a CellMeshes,
 }
@@ -143,23 +143,14 @@ fn select(
     })
 }
 
-/// Whether cell `e` has a surface face whose outward normal (Newell's
-/// normal of the face polygon) is within the cone `u . n >= cos |n|`.
+/// Whether cell `e` has a surface face whose outward normal (its area
+/// vector) is within the cone `u . n >= cos |n|`.
 fn on_surface_facing(cells: &CellMeshes, e: usize, u: DVec3, cos: f64) -> bool {
     cells.faces(e).any(|f| {
-        let nb = cells.face_neighbour[f];
-        if !(nb < 0 || nb == NOTCH_FACE) {
+        if !cells.on_surface(f) {
             return false;
         }
-        let idx = cells.face(f);
-        let mut n = DVec3::ZERO;
-        for k in 0..idx.len() {
-            let (a, b) = (
-                cells.vertices[idx[k] as usize],
-                cells.vertices[idx[(k + 1) % idx.len()] as usize],
-            );
-            n += a.cross(b);
-        }
+        let n = cells.face_area_vector(f);
         let len = n.length();
         len > 0.0 && u.dot(n) >= cos * len
     })

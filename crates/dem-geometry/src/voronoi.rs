@@ -108,6 +108,28 @@ impl CellMeshes {
         &self.face_vertices[self.face_start[f] as usize..self.face_start[f + 1] as usize]
     }
 
+    /// Whether face `f` is on the specimen's surface: towards a wall of the
+    /// packing box, a removed cell ([`crate::NOTCH_FACE`]) or the domain's
+    /// surface ([`CLIP_FACE`]), all negative neighbour ids.
+    pub fn on_surface(&self, f: usize) -> bool {
+        self.face_neighbour[f] < 0
+    }
+
+    /// The area vector of face `f` (m^2): half of Newell's sum over its
+    /// polygon, along its normal, outward for a cell's own faces.
+    pub fn face_area_vector(&self, f: usize) -> DVec3 {
+        let idx = self.face(f);
+        let mut n = DVec3::ZERO;
+        for k in 0..idx.len() {
+            let (a, b) = (
+                self.vertices[idx[k] as usize],
+                self.vertices[idx[(k + 1) % idx.len()] as usize],
+            );
+            n += a.cross(b);
+        }
+        0.5 * n
+    }
+
     /// Area of the face of cell `c` across which `neighbour` is, if any.
     pub fn facet_area(&self, c: usize, neighbour: i64) -> Option<f64> {
         self.faces(c)

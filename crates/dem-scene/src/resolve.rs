@@ -3,7 +3,7 @@
 //! become plain shapes with their contact radii, sensors become element
 //! lists. Every problem is refused here, with its JSON path, before a step.
 
-use dem_geometry::{InputError, NOTCH_FACE, Specimen};
+use dem_geometry::{InputError, Specimen};
 use glam::DVec3;
 
 use crate::body::BodyShape;
@@ -306,25 +306,11 @@ fn surface_area_vectors(specimen: &Specimen) -> Vec<DVec3> {
         .map(|e| {
             cells
                 .faces(e)
-                .filter(|&f| {
-                    let nb = cells.face_neighbour[f];
-                    nb < 0 || nb == NOTCH_FACE
-                })
-                .map(|f| face_area_vector(cells, f))
+                .filter(|&f| cells.on_surface(f))
+                .map(|f| cells.face_area_vector(f))
                 .sum()
         })
         .collect()
-}
-
-fn face_area_vector(cells: &dem_geometry::CellMeshes, f: usize) -> DVec3 {
-    let idx = cells.face(f);
-    let mut n = DVec3::ZERO;
-    for k in 0..idx.len() {
-        let a = cells.vertices[idx[k] as usize];
-        let b = cells.vertices[idx[(k + 1) % idx.len()] as usize];
-        n += a.cross(b);
-    }
-    0.5 * n
 }
 
 /// Per element, the radius it touches a body with: the equivalent-sphere
@@ -338,12 +324,9 @@ fn contact_radii(specimen: &Specimen) -> Vec<f64> {
             let r = (3.0 * el.volume[e] / (4.0 * std::f64::consts::PI)).cbrt();
             cells
                 .faces(e)
-                .filter(|&f| {
-                    let nb = cells.face_neighbour[f];
-                    nb < 0 || nb == NOTCH_FACE
-                })
+                .filter(|&f| cells.on_surface(f))
                 .filter_map(|f| {
-                    let a = face_area_vector(cells, f);
+                    let a = cells.face_area_vector(f);
                     let len = a.length();
                     (len > 0.0).then(|| {
                         let v = cells.vertices[cells.face(f)[0] as usize];

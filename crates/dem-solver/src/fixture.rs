@@ -260,12 +260,7 @@ impl Fixtures {
     ) {
         self.relist_due(el);
         self.set_drive(drive, factor);
-        let ramp = if self.ramp_steps == 0 {
-            1.0
-        } else {
-            let s = ((self.state.steps + 1) as f64 / self.ramp_steps as f64).min(1.0);
-            s * s * (3.0 - 2.0 * s)
-        };
+        let ramp = crate::loading::ramp(self.state.steps, self.ramp_steps);
         if let Some((g, mass)) = &self.gravity {
             // Gravity's work over the last drift, m g . v dt with the drift's
             // velocity (as the other external work, booked after the passes).
@@ -349,11 +344,11 @@ impl Fixtures {
         }
         held.sort_by_key(|h| h.element);
         held.dedup_by_key(|h| h.element);
-        // Keep the last force of elements that stay held.
+        // Keep the last force of elements that stay held (the velocities
+        // are set by the next step's drive).
         for h in &mut held {
             if let Ok(k) = old.binary_search_by_key(&h.element, |o| o.element) {
                 h.force_prev = old[k].force_prev;
-                h.velocity = old[k].velocity;
             }
         }
         self.bits.iter_mut().for_each(|b| *b = 0);

@@ -346,12 +346,7 @@ impl Controller {
 
     /// The smoothstep ramp of the speed after a segment start.
     fn ramp(&self) -> f64 {
-        if self.ramp_steps == 0 {
-            1.0
-        } else {
-            let s = ((self.steps_in_segment + 1) as f64 / self.ramp_steps as f64).min(1.0);
-            s * s * (3.0 - 2.0 * s)
-        }
+        ramp(self.steps_in_segment, self.ramp_steps)
     }
 
     /// What moves over the next step, given the current measurements
@@ -487,6 +482,19 @@ impl Controller {
         } else {
             ControlEvent::SegmentDone(done)
         }
+    }
+}
+
+/// The smoothstep ramp `s^2 (3 - 2 s)`, `s = min(1, (steps + 1) /
+/// ramp_steps)`, of a step `steps` after its start (1 for `ramp_steps` 0):
+/// the drive's speed after a segment start, the conditions' loads after the
+/// start of loading.
+pub fn ramp(steps: u64, ramp_steps: u64) -> f64 {
+    if ramp_steps == 0 {
+        1.0
+    } else {
+        let s = ((steps + 1) as f64 / ramp_steps as f64).min(1.0);
+        s * s * (3.0 - 2.0 * s)
     }
 }
 

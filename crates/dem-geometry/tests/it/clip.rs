@@ -27,6 +27,8 @@ fn prepared(case: &str, elements: usize, boundary: Boundary) -> Specimen {
 fn check(elements: usize, tolerance: f64) {
     for (case, exact) in shapes() {
         let s = prepared(case, elements, Boundary::Clip);
+        let back = Specimen::from_bytes(&s.to_bytes()).unwrap();
+        assert_eq!(back.cells.face_neighbour, s.cells.face_neighbour, "{case}");
         let r = prepared(case, elements, Boundary::Remove);
         let ((volume, z), (volume_r, z_r)) = (figures(&s), figures(&r));
         let (error, error_r) = (volume / exact - 1.0, volume_r / exact - 1.0);
@@ -83,7 +85,7 @@ pub fn figures(s: &Specimen) -> (f64, f64) {
         bonds[*j as usize] += 1;
     }
     let interior: Vec<usize> = (0..n)
-        .filter(|&e| s.cells.faces(e).all(|f| s.cells.face_neighbour[f] >= 0))
+        .filter(|&e| s.cells.faces(e).all(|f| !s.cells.on_surface(f)))
         .collect();
     let z = interior.iter().map(|&e| bonds[e] as f64).sum::<f64>() / interior.len() as f64;
     (volume, z)
