@@ -75,7 +75,7 @@ fn main() -> ExitCode {
     // passes start from inside it: from the main thread each pass was a
     // hand-off to the pool and back (two thread wake-ups per pass), which
     // made a 1-thread run of a 500-element case 2.2x slower
-    // (docs/performance.md, "Stepping from inside the pool").
+    // (docs/performance.md at e75f3b4, "Stepping from inside the pool").
     let pool = match rayon::ThreadPoolBuilder::new()
         .num_threads(cli.threads.unwrap_or(0))
         .build()

@@ -225,7 +225,7 @@ pub(super) const NEAR_ONSET: f64 = 0.9;
 /// bond's packed law is read only past onset, a few bonds in a block, as
 /// good as random along the bonds: not a stream the hardware prefetcher
 /// follows, and at 50k elements the laws do not stay cached from one step
-/// to the next (docs/performance.md, "Prefetches"). A bond not
+/// to the next (docs/performance.md at e75f3b4, "Prefetches"). A bond not
 /// expected past onset prefetches the block's first law again (in cache
 /// after the first), without a branch. The second prefetch is the next
 /// record's start: with the first, it covers both lines of a 72-byte

@@ -6,7 +6,7 @@
 //! inside the pool (`pool.install(|| sim.run(..))`, as `dem-run` does): from
 //! any other thread each pass is a hand-off to the pool's workers and back,
 //! two thread wake-ups per pass, which made a 500-element run 2.2x slower
-//! (docs/performance.md, "Stepping from inside the pool").
+//! (docs/performance.md at e75f3b4, "Stepping from inside the pool").
 //!
 //! `step.rs` takes one step and books it; `state.rs` defines the state a
 //! checkpoint holds; `report.rs` the diagnostics and the per-element fields.

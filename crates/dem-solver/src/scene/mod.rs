@@ -179,7 +179,7 @@ impl BondConst {
     /// ([`BeamSection::circular`]): only `E`, `G` and `L0` are kept, `A`,
     /// `I` and `J` are rebuilt from `R_beam` where read ([`Self::section`]).
     /// Why: 24 bytes less per bond in the bond pass's largest stream, for
-    /// five multiplications per bond (docs/performance.md, "Bond records in
+    /// five multiplications per bond (docs/performance.md at e75f3b4, "Bond records in
     /// 144 + 72 bytes").
     pub fn new(
         i: u32,
@@ -242,7 +242,7 @@ pub struct BondState {
 /// The gather applies the side's sign to `f1` (`f1 * -1.0` is `-f1` bit
 /// for bit). 72 bytes, not the 96 of both sides stored whole: at 50k
 /// elements this machine's bond pass is bound by memory traffic, and the
-/// loads are most of what it writes (docs/performance.md, "Bond records in
+/// loads are most of what it writes (docs/performance.md at e75f3b4, "Bond records in
 /// 144 + 72 bytes").
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondLoads {
