@@ -17,6 +17,9 @@ fn three_point_bending_follows_the_crack_mouth_opening_past_the_peak() {
     c["output"]["sensors"].as_array_mut().unwrap().push(serde_json::json!(
         {"kind": "body_moment", "name": "pin_moment_nm", "body": "pin", "direction": [0.0, 0.0, 1.0]}
     ));
+    c["output"]["sensors"].as_array_mut().unwrap().push(serde_json::json!(
+        {"kind": "stress", "name": "shear_pa", "point": [0.05, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "direction": [0.0, 1.0, 0.0]}
+    ));
     let p = write_case(dir.path(), "tpb.json", &c);
     let s = run_case(&p, &out, None);
     assert_eq!(s["outcome"], "completed", "{s}");
@@ -62,6 +65,17 @@ fn three_point_bending_follows_the_crack_mouth_opening_past_the_peak() {
     let moment = t.column("pin_moment_nm").unwrap();
     let worst = moment.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(worst <= 1e-9 * peak * 0.006, "pin moment {worst} N m");
+    // Between a roller and the pin the section carries the roller's
+    // reaction as shear (less the bodies' contacts on the far side).
+    let at_peak = (0..load.len())
+        .max_by(|a, b| load[*a].total_cmp(&load[*b]))
+        .unwrap();
+    let shear = t.column("shear_pa").unwrap()[at_peak] * 0.04 * 0.02;
+    let reaction = t.column("support_n").unwrap()[at_peak];
+    assert!(
+        (shear + reaction).abs() < 0.05 * reaction,
+        "section shear force {shear} N, roller reaction {reaction} N"
+    );
     assert!(out.join("load_n_vs_cmod_m.png").exists());
     assert!(out.join("load_n_vs_cmod_m.svg").exists());
     assert!(
@@ -91,7 +105,9 @@ fn bar(size: [f64; 3], grip: f64, gravity: f64, until: serde_json::Value) -> ser
             {"kind": "force", "name": "top_n", "set": "top", "direction": [0.0, 1.0, 0.0]},
             {"kind": "displacement", "name": "stretch_m", "from": "gauge_low", "to": "gauge_high", "direction": [0.0, 1.0, 0.0]},
             {"kind": "energy", "name": "work_j", "term": "w_ext"},
-            {"kind": "energy", "name": "kinetic_j", "term": "e_kinetic"}
+            {"kind": "energy", "name": "kinetic_j", "term": "e_kinetic"},
+            {"kind": "stress", "name": "mid_sigma_pa", "point": [0.0, 0.5 * size[1], 0.0], "normal": [0.0, 1.0, 0.0]},
+            {"kind": "stress", "name": "mid_tau_pa", "point": [0.0, 0.5 * size[1], 0.0], "normal": [0.0, 2.0, 0.0], "direction": [1.0, 0.0, 0.0]}
         ]
     });
     c
@@ -99,7 +115,9 @@ fn bar(size: [f64; 3], grip: f64, gravity: f64, until: serde_json::Value) -> ser
 
 /// Fixed and driven conditions without platens: a bar pulled at the top
 /// is held at the bottom by the same force (equilibrium), its energy
-/// balance closes, and `stress_pa` is empty.
+/// balance closes, and `stress_pa` is empty. The mid-height section
+/// carries the grip's force over the bar's cross-section, in tension and
+/// without shear.
 #[test]
 fn a_fixed_and_a_driven_set_pull_a_bar_in_equilibrium() {
     let dir = tempfile::tempdir().unwrap();
@@ -129,6 +147,19 @@ fn a_fixed_and_a_driven_set_pull_a_bar_in_equilibrium() {
         top[k]
     );
     assert_eq!(t.column("work_j").unwrap(), t.column("w_ext_j").unwrap());
+    let (sigma, tau) = (
+        t.column("mid_sigma_pa").unwrap()[k],
+        t.column("mid_tau_pa").unwrap()[k],
+    );
+    let nominal = top[k] / (0.03 * 0.03);
+    assert!(
+        (sigma / nominal - 1.0).abs() < 0.02,
+        "mid-height stress {sigma} Pa, grip force over the section {nominal} Pa"
+    );
+    assert!(
+        tau.abs() < 0.02 * sigma,
+        "shear {tau} Pa, normal {sigma} Pa"
+    );
 }
 
 /// Gravity: a bar clamped at both ends (the grip driven at zero velocity)

@@ -91,6 +91,16 @@ pub enum Sensor {
         /// Unit direction.
         direction: DVec3,
     },
+    /// Minus the loads on the elements on one side of a plane section,
+    /// along `direction`, over the section's area.
+    SectionStress {
+        /// The elements on the normal's side.
+        side: Vec<u32>,
+        /// Unit direction.
+        direction: DVec3,
+        /// The section's area (m^2).
+        area: f64,
+    },
     /// A ledger term.
     Energy(EnergyTerm),
 }
@@ -531,7 +541,70 @@ fn sensor(
             body: body(b, errors)?,
             direction: unit(direction),
         },
+        SensorSpec::Stress {
+            point,
+            normal,
+            direction,
+            ..
+        } => section_stress(
+            specimen,
+            DVec3::from_array(*point),
+            unit(normal),
+            direction.as_ref().map_or(unit(normal), unit),
+            path,
+            errors,
+        )?,
         SensorSpec::Energy { term, .. } => Sensor::Energy(*term),
+    })
+}
+
+/// The stress sensor of the section through `point` with unit normal `n`:
+/// the elements whose centroid is on the normal's side, and the area of the
+/// cell facets between the two sides projected on the plane (the facets
+/// together separate the sides, so the projections tile the section).
+fn section_stress(
+    specimen: &Specimen,
+    point: DVec3,
+    n: DVec3,
+    direction: DVec3,
+    path: &str,
+    errors: &mut Vec<InputError>,
+) -> Option<Sensor> {
+    let above: Vec<bool> = (specimen.elements.centroid.iter())
+        .map(|c| (*c - point).dot(n) > 0.0)
+        .collect();
+    let cells = &specimen.cells;
+    let area: f64 = (0..cells.len())
+        .filter(|c| !above[*c])
+        .flat_map(|c| cells.faces(c))
+        .filter(|f| {
+            let across = cells.face_neighbour[*f];
+            across >= 0 && above[across as usize]
+        })
+        .map(|f| cells.face_area_vector(f).dot(n))
+        .sum();
+    let side: Vec<u32> = (0..above.len() as u32)
+        .filter(|e| above[*e as usize])
+        .collect();
+    if side.is_empty() || side.len() == above.len() || area <= 0.0 {
+        errors.push(InputError::new(
+            format!("{path}.point"),
+            format!(
+                "the plane through {:?} with normal {:?} does not cut the specimen \
+                 ({} of its {} elements on the normal's side, section {:e} m^2)",
+                point.to_array(),
+                n.to_array(),
+                side.len(),
+                above.len(),
+                area.max(0.0)
+            ),
+        ));
+        return None;
+    }
+    Some(Sensor::SectionStress {
+        side,
+        direction,
+        area,
     })
 }
 
@@ -593,6 +666,7 @@ impl Description {
             | Sensor::BodyDisplacement { body, .. }
             | Sensor::BodyMoment { body, .. } => Some(self.near_body(*body, centroid)),
             Sensor::Relative { from, to, .. } => Some([&from[..], &to[..]].concat()),
+            Sensor::SectionStress { side, .. } => Some(side.clone()),
             Sensor::Energy(_) => None,
         }
     }

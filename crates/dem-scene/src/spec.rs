@@ -390,6 +390,24 @@ pub enum SensorSpec {
         /// Direction (need not be unit).
         direction: [f64; 3],
     },
+    /// The mean stress (Pa) over the plane section through `point` with
+    /// normal `normal`: the force that the part on the normal's side takes
+    /// from the other part, along `direction` (absent: the normal, the
+    /// normal stress, tension positive), over the section's area. The
+    /// force is the sum of the bond and contact forces on the elements on
+    /// that side, whose mutual forces cancel; the area is that of the cell
+    /// facets between the two sides, projected on the plane.
+    Stress {
+        /// Column name.
+        name: String,
+        /// A point of the plane (m).
+        point: [f64; 3],
+        /// Its normal (need not be unit).
+        normal: [f64; 3],
+        /// The traction component (absent: `normal`).
+        #[serde(default)]
+        direction: Option<[f64; 3]>,
+    },
     /// An energy term of the ledger (J).
     Energy {
         /// Column name.
@@ -408,6 +426,7 @@ impl SensorSpec {
             | Self::Strain { name, .. }
             | Self::BodyDisplacement { name, .. }
             | Self::BodyMoment { name, .. }
+            | Self::Stress { name, .. }
             | Self::Energy { name, .. } => name,
         }
     }
@@ -439,6 +458,16 @@ impl SensorSpec {
             | Self::Strain { direction, .. }
             | Self::BodyDisplacement { direction, .. }
             | Self::BodyMoment { direction, .. } => Some(direction),
+            Self::Stress {
+                point,
+                normal,
+                direction: d,
+                ..
+            } => {
+                finite3(point, &format!("{path}.point"), errors);
+                direction(normal, &format!("{path}.normal"), errors);
+                d.as_ref()
+            }
             Self::Energy { .. } => None,
         };
         if let Some(d) = dir {

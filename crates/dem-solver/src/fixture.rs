@@ -183,6 +183,14 @@ impl Fixtures {
         Some(&self.held[k])
     }
 
+    /// The external force on element `e` in this step's loads (N): its
+    /// conditions' and bodies' share, and gravity.
+    pub fn external_force(&self, e: usize) -> DVec3 {
+        let held = self.held(e).map_or(DVec3::ZERO, |h| h.force);
+        let weight = self.gravity().map_or(DVec3::ZERO, |(g, m)| m[e] * g);
+        held + weight
+    }
+
     /// The bodies' motions.
     pub fn bodies(&self) -> &[BodyMotion] {
         &self.state.bodies

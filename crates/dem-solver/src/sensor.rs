@@ -1,12 +1,13 @@
 //! The scene's sensors evaluated at a step ([`dem_scene::Sensor`]): forces
 //! of supports and bodies on the specimen, relative displacements and
-//! strains between gauge points, bodies' displacements, energy terms. One
+//! strains between gauge points, the mean stress over a plane section,
+//! bodies' displacements, energy terms. One
 //! function per kind of reading, all pure over the element arrays.
 
 use dem_scene::{EnergyTerm, Sensor};
 use glam::DVec3;
 
-use crate::fixture::BodyMotion;
+use crate::fixture::Fixtures;
 use crate::scene::Elements;
 
 /// The ledger terms and kinetic energy a sensor may read (J).
@@ -40,9 +41,10 @@ pub fn reads_positions(s: &Sensor) -> bool {
     matches!(s, Sensor::Relative { .. } | Sensor::BodyDisplacement { .. })
 }
 
-/// The value of sensor `s` at the current state (`bodies`: the fixtures'
-/// motions; `energies`: the ledger after the step).
-pub fn value(s: &Sensor, el: &Elements, bodies: &[BodyMotion], energies: &Energies) -> f64 {
+/// The value of sensor `s` at the current state (`fixtures`: the scene's
+/// bodies and external loads; `energies`: the ledger after the step).
+pub fn value(s: &Sensor, el: &Elements, fixtures: Option<&Fixtures>, energies: &Energies) -> f64 {
+    let bodies = fixtures.map_or(&[][..], Fixtures::bodies);
     match s {
         Sensor::SetForce {
             elements,
@@ -71,6 +73,19 @@ pub fn value(s: &Sensor, el: &Elements, bodies: &[BodyMotion], energies: &Energi
             } else {
                 gap - gap0
             }
+        }
+        Sensor::SectionStress {
+            side,
+            direction,
+            area,
+        } => {
+            // The loads of the side's own bonds and contacts cancel; what
+            // is left, less the external loads, comes across the section.
+            let external = |e: usize| fixtures.map_or(DVec3::ZERO, |f| f.external_force(e));
+            let across: DVec3 = (side.iter())
+                .map(|&e| el.force[e as usize] - external(e as usize))
+                .sum();
+            -across.dot(*direction) / area
         }
         Sensor::BodyDisplacement { body, direction } => bodies[*body].offset.dot(*direction),
         Sensor::Energy(term) => match term {

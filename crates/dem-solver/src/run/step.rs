@@ -269,10 +269,10 @@ impl Simulation {
     /// velocities) and external loads.
     fn before_passes(&mut self, factor: f64) {
         let (el, dt) = (&self.scene.elements, self.scene.params.dt);
-        let bodies = self.scene.fixtures.as_ref().map_or(&[][..], |f| f.bodies());
+        let fixtures = self.scene.fixtures.as_ref();
         for (k, s) in self.sensors.iter().enumerate() {
             if sensor::reads_positions(s) {
-                self.run.sensors[k] = sensor::value(s, el, bodies, &Energies::default());
+                self.run.sensors[k] = sensor::value(s, el, fixtures, &Energies::default());
             }
         }
         if let Some(fx) = self.scene.fixtures.as_mut() {
@@ -300,10 +300,10 @@ impl Simulation {
             w_friction: l.w_friction,
             w_damping: l.w_damping,
         };
-        let bodies = self.scene.fixtures.as_ref().map_or(&[][..], |f| f.bodies());
+        let fixtures = self.scene.fixtures.as_ref();
         for (k, sen) in self.sensors.iter().enumerate() {
             if !sensor::reads_positions(sen) {
-                self.run.sensors[k] = sensor::value(sen, el, bodies, &energies);
+                self.run.sensors[k] = sensor::value(sen, el, fixtures, &energies);
             }
         }
     }
