@@ -346,12 +346,16 @@ fn rotated_pull(axis: [f64; 3], angle: f64) -> Vec<f64> {
 
 /// No fixed axis: the same pull rotated by 90 degrees about x and by an
 /// arbitrary rotation. Before the peak the force agrees within 1e-9 of the
-/// peak; over the whole path within 2 % (relative L2). Not bit for bit,
-/// even for the 90-degree turn: the rotated coordinates are a permutation,
-/// but the sums of the kinematics then add them in another order. With
-/// viscous damping: the default local damping is per world component.
-/// (The built-in `strain` columns measure along the world axes: a rotated
-/// specimen is measured by its sensors.)
+/// peak (measured: 7.6e-12 and 5.2e-11); over the whole path within 2 %
+/// (relative L2; measured 1.3e-11 and 2.4e-10, but the softening branch
+/// may amplify round-off). Not bit for bit, even for the 90-degree turn:
+/// the rotated coordinates are a permutation, but the sums of the
+/// kinematics then add them in another order. The beams' reference `y0`
+/// comes from the elements' own axes: taken from the world's, the twist
+/// made the arbitrary rotation differ by 1.1e-7. With viscous damping: the
+/// default local damping is per world component. (The built-in `strain`
+/// columns measure along the world axes: a rotated specimen is measured by
+/// its sensors.)
 #[test]
 fn a_rotated_scene_gives_the_same_curve() {
     let base = rotated_pull([1.0, 0.0, 0.0], 0.0);
@@ -364,20 +368,13 @@ fn a_rotated_scene_gives_the_same_curve() {
         "peak {peak} at row {peak_row} of {}",
         base.len()
     );
-    // The pre-peak tolerance: 1e-9 of the peak for the quarter turn; an
-    // arbitrary rotation is off by 1.1e-7 (2e-7 on the elastic lattice,
-    // growing with the load: an orientation dependence of the stiffness at
-    // that level, not found yet), so it is held to 1e-6 here.
-    for (axis, angle, tolerance) in [
-        ([1.0, 0.0, 0.0], 90.0, 1e-9),
-        ([0.3, -0.5, 0.8], 37.0, 1e-6),
-    ] {
+    for (axis, angle) in [([1.0, 0.0, 0.0], 90.0), ([0.3, -0.5, 0.8], 37.0)] {
         let turned = rotated_pull(axis, angle);
         let pre = (0..peak_row)
             .map(|k| (turned[k] - base[k]).abs() / peak)
             .fold(0.0, f64::max);
         assert!(
-            pre <= tolerance,
+            pre <= 1e-9,
             "rotated {angle} about {axis:?}: pre-peak off by {pre:e} of the peak"
         );
         let n = base.len().min(turned.len());

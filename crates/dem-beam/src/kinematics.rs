@@ -23,10 +23,14 @@ impl BondAnchors {
     /// Anchors of a bond created between elements at `p1`, `p2` with
     /// orientations `q1`, `q2` (unit quaternions, body to world).
     ///
-    /// `x0 = (p2 - p1)/|p2 - p1|` (needs `p1 != p2`); `y0` is
-    /// [`BondAnchors::reference_y0`]`(x0)`. The rest length `L0` is not
-    /// stored here (it lives in [`crate::BeamSection`]), so a prestressed bond
-    /// (MODEL.md section 4) uses the same anchors.
+    /// `x0 = (p2 - p1)/|p2 - p1|` (needs `p1 != p2`); `y0` is taken in the
+    /// body frame of element 1: `b1 =` [`BondAnchors::reference_y0`]`(a1)`,
+    /// `y0 = R_1 b1`. Choosing it from the element's own axes rather than the
+    /// world's keeps the lattice objective: the twist depends on `y0` at
+    /// second order in the bending, so a world-axis choice made a rotated
+    /// specimen respond differently (by ~1e-7 of its peak). The rest length
+    /// `L0` is not stored here (it lives in [`crate::BeamSection`]), so a
+    /// prestressed bond (MODEL.md section 4) uses the same anchors.
     #[inline]
     #[must_use]
     pub fn new(p1: DVec3, q1: DQuat, p2: DVec3, q2: DQuat) -> Self {
@@ -38,19 +42,24 @@ impl BondAnchors {
     #[must_use]
     pub fn from_matrices(p1: DVec3, r1: &DMat3, p2: DVec3, r2: &DMat3) -> Self {
         let x0 = (p2 - p1).normalize();
-        let y0 = Self::reference_y0(x0);
+        let a1 = r1.transpose() * x0;
+        let y0 = *r1 * Self::reference_y0(a1);
+        // Both ends take y0 back into their body frames by the same
+        // operations, so that two elements of one orientation get the same
+        // anchors bit for bit (no round-off twist at rest).
         Self {
-            a1: r1.transpose() * x0,
+            a1,
             b1: r1.transpose() * y0,
             a2: r2.transpose() * x0,
             b2: r2.transpose() * y0,
         }
     }
 
-    /// The deterministic reference `y0 _|_ x0` used by [`BondAnchors::new`]:
-    /// the world axis least aligned with the unit vector `x0`, made orthogonal
-    /// to it and normalised (well conditioned: that axis is at least ~55 deg
-    /// away from `x0`).
+    /// The deterministic reference `y0 _|_ x0` used by [`BondAnchors::new`],
+    /// in the frame `x0` is given in (element 1's body frame there): the
+    /// coordinate axis least aligned with the unit vector `x0`, made
+    /// orthogonal to it and normalised (well conditioned: that axis is at
+    /// least ~55 deg away from `x0`).
     #[inline]
     #[must_use]
     pub fn reference_y0(x0: DVec3) -> DVec3 {
@@ -242,6 +251,50 @@ mod tests {
             let y0 = BondAnchors::reference_y0(x0);
             assert_abs_diff_eq!(y0.length(), 1.0, epsilon = 1e-15);
             assert_abs_diff_eq!(y0.dot(x0), 0.0, epsilon = 1e-15);
+        }
+    }
+
+    /// Rotating both elements (positions and orientations) by any `Q` leaves
+    /// the body-frame anchors and every end rotation and twist unchanged:
+    /// `y0` comes from element 1's axes, not the world's.
+    #[test]
+    fn anchors_and_rotations_are_objective() {
+        let q1 = DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -1.2, 2.0);
+        let q2 = DQuat::from_euler(glam::EulerRot::ZXY, -0.7, 0.4, 0.1);
+        let (p1, p2) = (DVec3::new(0.1, 0.2, 0.3), DVec3::new(1.0, -0.5, 0.7));
+        // A deformed state: element 2 moved and both turned a little.
+        let dq1 = DQuat::from_scaled_axis(DVec3::new(2e-3, -1e-3, 3e-3));
+        let dq2 = DQuat::from_scaled_axis(DVec3::new(-1e-3, 4e-3, 2e-3));
+        let dp2 = DVec3::new(1e-3, -2e-3, 5e-4);
+        let reference = BondAnchors::new(p1, q1, p2, q2);
+        let moved = BeamKinematics::from_quats(&reference, p1, dq1 * q1, p2 + dp2, dq2 * q2);
+        for (axis, angle) in [(DVec3::new(0.3, -0.5, 0.8), 37.0f64), (DVec3::Z, 45.0)] {
+            let q = DQuat::from_axis_angle(axis.normalize(), angle.to_radians());
+            let turned = BondAnchors::new(q * p1, q * q1, q * p2, q * q2);
+            for (a, b) in [
+                (turned.a1, reference.a1),
+                (turned.b1, reference.b1),
+                (turned.a2, reference.a2),
+                (turned.b2, reference.b2),
+            ] {
+                assert!((a - b).length() < 1e-14, "{a} vs {b}");
+            }
+            let kin = BeamKinematics::from_quats(
+                &turned,
+                q * p1,
+                q * dq1 * q1,
+                q * (p2 + dp2),
+                q * dq2 * q2,
+            );
+            for (a, b) in [
+                (kin.theta_1y, moved.theta_1y),
+                (kin.theta_1z, moved.theta_1z),
+                (kin.theta_2y, moved.theta_2y),
+                (kin.theta_2z, moved.theta_2z),
+                (kin.theta_t, moved.theta_t),
+            ] {
+                assert_abs_diff_eq!(a, b, epsilon = 1e-14);
+            }
         }
     }
 

@@ -5,7 +5,6 @@ use crate::common;
 
 use approx::assert_relative_eq;
 use common::{Dofs, Pair, block, is_translation, random_unit, rng};
-use dem_beam::BondAnchors;
 use glam::{DQuat, DVec3};
 
 /// The loads are minus the gradient of `BeamEnergy` with respect to the
@@ -242,11 +241,13 @@ fn pure_bending_has_no_shear() {
             kin.length * theta * theta / 6.0,
             max_relative = 1e-6
         );
+        // No twist but round-off (the reference y0 is a generic direction).
         assert!(kin.theta_t.abs() < 1e-15);
-        assert_relative_eq!(
+        assert!(
+            (kin.delta_ii(pair.r_beam) - kin.curve_excess()).abs() <= pair.r_beam * 1e-15,
+            "delta_II* {} against the curve excess {}",
             kin.delta_ii(pair.r_beam),
-            kin.curve_excess(),
-            max_relative = 1e-12
+            kin.curve_excess()
         );
         assert!(kin.elongation(pair.section.l0).abs() < 1e-14);
     }
@@ -293,7 +294,9 @@ fn pure_stretch_and_cantilever_magnitudes() {
     assert!(kin.delta_ii(0.3) < 1e-24);
 
     // Cantilever, tip pushed by delta along n with the tip rotation that frees its moment.
-    let n = BondAnchors::reference_y0(x0);
+    // Along the bond's reference y0 (element 1's b1 in the world), so that
+    // the shear lies on one chord-frame axis.
+    let n = rest.q1 * rest.anchors.b1;
     let delta = 1e-5;
     d[6..9].copy_from_slice(&(delta * n).to_array());
     d[9..12].copy_from_slice(&(1.5 * delta / 1.2 * x0.cross(n)).to_array());
