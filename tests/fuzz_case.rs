@@ -41,8 +41,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use dem_geometry::{
-    DomainSpec, EditsSpec, PackingSpec, Relaxation, SelectorSpec, SetsSpec, ShortBondsSpec,
-    SpecimenSpec,
+    CoordinationOver, DomainSpec, EditsSpec, PackingSpec, Relaxation, SelectorSpec, SetsSpec,
+    ShortBondsSpec, SpecimenSpec,
 };
 use dem_run::case::{Case, CaseError, OutputSpec, VtkSpec};
 use dem_solver::config::{
@@ -393,6 +393,7 @@ fn full_case() -> Case {
                 elements: 500,
                 radius_spread: 0.25,
                 coordination: 6.2,
+                coordination_over: CoordinationOver::All,
                 interpenetration: 1.5e-4,
                 relaxation: Relaxation::Dynamic,
                 seed: 3,

@@ -58,8 +58,8 @@ pub use error::{GeometryError, InputError};
 pub use io::{SPECIMEN_FILE, SPECIMEN_FORMAT_VERSION, SpecimenSummary};
 pub use packing::{Packing, pack};
 pub use spec::{
-    BUILTIN_SETS, Boundary, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec, Relaxation,
-    RotationSpec, SelectorSpec, SetsSpec, SpecimenSpec,
+    BUILTIN_SETS, Boundary, CoordinationOver, DomainSpec, MAX_ELEMENTS, MIN_ELEMENTS, PackingSpec,
+    Relaxation, RotationSpec, SelectorSpec, SetsSpec, SpecimenSpec,
 };
 pub use specimen::{
     Aabb, Bonds, Domain, ElementSets, Elements, NOTCH_FACE, NamedSet, PackingStats, SET_BOTTOM,

@@ -23,7 +23,10 @@
 //!    until the largest residual force is below [`FTOL_REL`] of the mean
 //!    contact force. The mean coordination `Z = 2 pairs / N` (overlapping
 //!    sphere pairs, counted over **all** spheres, rattlers included; wall
-//!    contacts not counted) is measured at each such equilibrium and the
+//!    contacts not counted; or, with [`CoordinationOver::Bulk`], the mean
+//!    number of overlapping neighbours of the spheres at least
+//!    [`BULK_DEPTH`] mean diameters from every wall) is measured at each
+//!    such equilibrium and the
 //!    radius scale is searched (damped secant steps, then regula falsi in the
 //!    bracket) until `|Z - target| <= max(`[`COORDINATION_TOL`]`, 1/N)`. The
 //!    overlapping pairs of that state are the bonds (MODEL.md 1.4). If the
@@ -107,7 +110,7 @@ use rayon::prelude::*;
 
 use crate::error::GeometryError;
 use crate::grid::Grid;
-use crate::spec::{PackingSpec, Relaxation};
+use crate::spec::{CoordinationOver, PackingSpec, Relaxation};
 
 /// Packing fraction of the nominal spheres in the packing box (sets the box size).
 pub const PHI_REF: f64 = 0.66;
@@ -118,6 +121,10 @@ pub const INSERT_ATTEMPTS: usize = 60;
 /// Spheres per chunk of the deterministic reductions.
 pub const CHUNK: usize = 1024;
 
+/// Depth of the packing box's surface layer left out of the coordination
+/// with [`CoordinationOver::Bulk`], in mean sphere diameters: the layers
+/// nearer the walls are measured below the bulk's (module documentation).
+pub const BULK_DEPTH: f64 = 1.5;
 /// Target tolerance of the compaction search on the mean coordination.
 pub const COORDINATION_TOL: f64 = 0.02;
 /// FIRE parameters (Bitzek et al. 2006), in packing units (k = 1, m = 1, mean radius 1).
@@ -583,17 +590,46 @@ impl Sim {
         r.contacts as f64 / self.n() as f64
     }
 
+    /// The spheres counted by the coordination target: all, or those whose
+    /// centre lies [`BULK_DEPTH`] mean diameters (`2 scale`, the nominal
+    /// mean radius being 1) or more from every wall.
+    fn counted(&self, over: CoordinationOver) -> Vec<bool> {
+        let depth = BULK_DEPTH * 2.0 * self.scale;
+        let l = self.l;
+        self.pos
+            .iter()
+            .map(|p| match over {
+                CoordinationOver::All => true,
+                CoordinationOver::Bulk => p.min(l - *p).min_element() >= depth,
+            })
+            .collect()
+    }
+
+    /// Mean number of overlapping neighbours of the `counted` spheres (any
+    /// neighbour counts), or `None` when none is counted.
+    fn coordination_of(&self, counted: &[bool]) -> Option<f64> {
+        let (mut pairs, mut spheres) = (0usize, 0usize);
+        for i in (0..self.n()).filter(|&i| counted[i]) {
+            spheres += 1;
+            let nl = &self.nl[self.nl_start[i] as usize..self.nl_start[i + 1] as usize];
+            pairs += nl.iter().filter(|&&j| self.overlap(i, j as usize)).count();
+        }
+        (spheres > 0).then(|| pairs as f64 / spheres as f64)
+    }
+
+    fn overlap(&self, i: usize, j: usize) -> bool {
+        let sr = self.scale * (self.r0[i] + self.r0[j]);
+        (self.pos[i] - self.pos[j]).length_squared() < sr * sr
+    }
+
     /// The overlapping pairs `i < j`, sorted.
     fn contact_pairs(&self) -> Vec<[u32; 2]> {
         let mut out = Vec::new();
         for i in 0..self.n() {
             for &j in &self.nl[self.nl_start[i] as usize..self.nl_start[i + 1] as usize] {
                 let j = j as usize;
-                if j > i {
-                    let sr = self.scale * (self.r0[i] + self.r0[j]);
-                    if (self.pos[i] - self.pos[j]).length_squared() < sr * sr {
-                        out.push([i as u32, j as u32]);
-                    }
+                if j > i && self.overlap(i, j) {
+                    out.push([i as u32, j as u32]);
                 }
             }
         }
@@ -1083,7 +1119,10 @@ fn compact(
     for _ in 0..MAX_EVAL {
         let r = sim.minimise();
         compaction_steps += r.iterations;
-        let z = sim.coordination(&r);
+        let z = match spec.coordination_over {
+            CoordinationOver::All => sim.coordination(&r),
+            CoordinationOver::Bulk => bulk_coordination(sim, n)?,
+        };
         log.push(PackingStep {
             stage: Stage::Compaction,
             scale: sim.scale,
@@ -1110,6 +1149,19 @@ fn compact(
     sim.pos = bpos;
     let r = sim.minimise();
     Ok(compaction_steps + r.iterations)
+}
+
+/// The mean coordination of the bulk spheres ([`CoordinationOver::Bulk`]);
+/// refused when the box is too thin to hold any.
+fn bulk_coordination(sim: &Sim, n: usize) -> Result<f64, GeometryError> {
+    sim.coordination_of(&sim.counted(CoordinationOver::Bulk))
+        .ok_or_else(|| {
+            GeometryError::Packing(format!(
+                "coordination over the bulk: no sphere of {n} lies {BULK_DEPTH} mean diameters \
+                 from every wall of the packing box (too thin a box for so few spheres; use \
+                 more spheres or coordination_over \"all\")"
+            ))
+        })
 }
 
 /// Relaxation to the target interpenetration (module documentation):

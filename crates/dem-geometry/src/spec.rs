@@ -392,6 +392,10 @@ pub struct PackingSpec {
     /// spheres (default 6.2: MODEL.md 1.1, paper section 3).
     #[serde(default = "default_coordination")]
     pub coordination: f64,
+    /// Which spheres the `coordination` target counts (default `all`, as
+    /// the paper does; see [`CoordinationOver`]).
+    #[serde(default)]
+    pub coordination_over: CoordinationOver,
     /// Relaxation target of the mean relative interpenetration
     /// `mean((R_i + R_j - d_ij) / (R_i + R_j))`: 0 (no prestress, default) or
     /// 1.5e-4 (the paper's prestress). Over the contacts (the bond pairs that
@@ -407,6 +411,28 @@ pub struct PackingSpec {
     /// Seed of the ChaCha8 random stream (default 0).
     #[serde(default)]
     pub seed: u64,
+}
+
+/// Which spheres the compaction's coordination target is counted over
+/// (`specimen.packing.coordination_over`; method in [`crate::packing`]).
+///
+/// The packing's walls are not material: a sphere at a wall has no
+/// neighbours on that side, so with the target over all spheres the bulk
+/// sits above it (on a 20,000-sphere cube at 6.2 overall, 4.0 within half
+/// a mean diameter of a wall, 5.7 in the next half, 6.5-6.6 beyond one and a
+/// half diameters).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CoordinationOver {
+    /// Default: every sphere of the packing box (the paper's count; the
+    /// shipped calibrations assume it).
+    #[default]
+    All,
+    /// The bulk: the spheres whose centre lies at least
+    /// [`crate::packing::BULK_DEPTH`] mean diameters from every wall of the
+    /// packing box, so that the material away from the surface has the
+    /// target coordination. A box too thin to hold such spheres is refused.
+    Bulk,
 }
 
 /// How the compacted packing is relaxed (MODEL.md 1.1; method in [`crate::packing`]).
@@ -446,6 +472,7 @@ impl PackingSpec {
             elements,
             radius_spread: default_radius_spread(),
             coordination: default_coordination(),
+            coordination_over: CoordinationOver::default(),
             interpenetration: 0.0,
             relaxation: Relaxation::default(),
             seed: 0,

@@ -1,9 +1,11 @@
 //! `specimen.boundary: clip` on the shapes of the shipped cases: the
 //! total cell volume against the domain's (closed form), and the mean
-//! coordination of the elements that do not touch the surface.
+//! coordination of the elements that do not touch the surface (the
+//! packing's target counted over its bulk, `coordination_over: bulk`).
 
 use std::path::{Path, PathBuf};
 
+use dem_geometry::spec::CoordinationOver;
 use dem_geometry::{Boundary, Specimen, SpecimenSpec, prepare_in};
 
 fn cases() -> PathBuf {
@@ -11,17 +13,20 @@ fn cases() -> PathBuf {
 }
 
 /// The specimen of a shipped small case with `elements` spheres and the
-/// boundary treatment `boundary`.
+/// boundary treatment `boundary`, its coordination target (6.2) counted
+/// over the bulk of the packing.
 fn prepared(case: &str, elements: usize, boundary: Boundary) -> Specimen {
     let text = std::fs::read_to_string(cases().join(case)).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut spec: SpecimenSpec = serde_json::from_value(json["specimen"].clone()).unwrap();
     spec.packing.elements = elements;
     spec.boundary = boundary;
+    spec.packing.coordination_over = CoordinationOver::Bulk;
     prepare_in(&spec, &cases()).unwrap()
 }
 
 /// Clipped at `elements`: the volume within `tolerance` of the domain's,
+/// the mean coordination of the elements that touch no surface 6.2 +- 0.2,
 /// and the interior lattice as `remove` leaves it (its mean coordination
 /// within 0.1). Prints both treatments' figures.
 fn check(elements: usize, tolerance: f64) {
@@ -34,7 +39,8 @@ fn check(elements: usize, tolerance: f64) {
         let (error, error_r) = (volume / exact - 1.0, volume_r / exact - 1.0);
         println!(
             "{case}: clip {} elements, volume {:+.3} %, interior coordination {z:.3}; \
-             remove {} elements, volume {:+.3} %, interior coordination {z_r:.3}; packing {:.3}",
+             remove {} elements, volume {:+.3} %, interior coordination {z_r:.3}; \
+             packing {:.3} over all spheres",
             s.elements.len(),
             100.0 * error,
             r.elements.len(),
@@ -45,6 +51,10 @@ fn check(elements: usize, tolerance: f64) {
             error.abs() < tolerance,
             "{case}: cell volume off by {:.3} %",
             100.0 * error
+        );
+        assert!(
+            (z - 6.2).abs() <= 0.2,
+            "{case}: interior coordination {z}, not 6.2 +- 0.2"
         );
         assert!(
             (z - z_r).abs() <= 0.1,

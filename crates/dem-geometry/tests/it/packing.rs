@@ -229,3 +229,30 @@ fn too_few_spheres_for_the_target_fail_with_a_message() {
         Err(e) => assert!(e.to_string().contains("not reached"), "{e}"),
     }
 }
+
+/// `coordination_over: bulk`: the target holds for the spheres 1.5 mean
+/// diameters or more from the walls, and the whole packing, its wall
+/// layers included, sits below it; a box too thin for any such sphere is
+/// refused with the reason.
+#[test]
+fn bulk_coordination_leaves_the_wall_layers_out() {
+    use dem_geometry::packing::BULK_DEPTH;
+    use dem_geometry::spec::CoordinationOver;
+    let mut s = uniform(3000, 0.0, 3);
+    s.coordination_over = CoordinationOver::Bulk;
+    let p = pack(&s, DVec3::ZERO, BOX).unwrap();
+    let depth = BULK_DEPTH * 2.0 * p.mean_radius;
+    let bulk: Vec<bool> = (p.centre.iter())
+        .map(|c| c.min(BOX - *c).min_element() >= depth)
+        .collect();
+    let pairs = (p.bonds.iter())
+        .map(|&[i, j]| usize::from(bulk[i as usize]) + usize::from(bulk[j as usize]))
+        .sum::<usize>();
+    let z_bulk = pairs as f64 / bulk.iter().filter(|b| **b).count() as f64;
+    assert!((z_bulk - 6.2).abs() <= 0.1, "bulk Z = {z_bulk}");
+    assert!(p.coordination < 6.0, "Z over all = {}", p.coordination);
+
+    let thin = DVec3::new(0.06, 0.05, 0.002);
+    let e = pack(&s, DVec3::ZERO, thin).unwrap_err().to_string();
+    assert!(e.contains("coordination over the bulk"), "{e}");
+}
