@@ -47,9 +47,9 @@ use dem_geometry::{
 use dem_run::case::{Case, CaseError, OutputSpec, VtkSpec};
 use dem_solver::config::{
     AreaRatioSpec, ClosureAreaSpec, ClosureMomentsSpec, ClosureSpec, ContactGeometrySpec,
-    ContactSpec, DamageSpec, DampingSpec, Eq6MagnitudesSpec, LoadingSpec, MassFactorExcessSpec,
-    MaterialSpec, ModeIIStiffnessSpec, ModelSpec, PlatenSpec, PrestressSpec, QuasiStaticSpec,
-    SegmentSpec, SnapBackSpec, SolverModeSpec, SolverSpec, StiffBondsSpec,
+    ContactSpec, DamageReference, DamageSpec, DampingSpec, Eq6MagnitudesSpec, LoadingSpec,
+    MassFactorExcessSpec, MaterialSpec, ModeIIStiffnessSpec, ModelSpec, PlatenSpec, PrestressSpec,
+    QuasiStaticSpec, SegmentSpec, SnapBackSpec, SolverModeSpec, SolverSpec, StiffBondsSpec,
 };
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
@@ -491,6 +491,7 @@ fn full_case() -> Case {
                 ramp_transits: 20.0,
                 equilibration_steps: 1000,
                 kinetic_tolerance: 1e-6,
+                damage_from: DamageReference::RestLength,
             }),
             contact: None,
         },

@@ -37,6 +37,26 @@ fn a_killed_run_resumes_to_the_same_series_bit_for_bit() {
     );
 }
 
+/// A prestressed run (`damage_from: equilibrium`): the damage reference
+/// comes back from the checkpoint's reference positions, bit for bit.
+#[test]
+fn a_killed_prestressed_run_resumes_to_the_same_series_bit_for_bit() {
+    let mut c = case("small/cyclic_tc_prestress.json");
+    c["loading"]["path"] = serde_json::json!([
+        {"kind": "strain", "target": 2.0e-4},
+        {"kind": "stress_over_peak", "target": -1.0},
+        {"kind": "strain", "target": 4.5e-4},
+        {"kind": "stress_over_peak", "target": -1.0}
+    ]);
+    c["output"] = serde_json::json!({"max_steps_between_rows": 200, "plot": false});
+    let (a, _) = kill_and_resume(
+        &c,
+        6000,
+        &["steps", "rows", "w_damage_j", "mean_prestress_pa"],
+    );
+    assert!(a["w_damage_j"].as_f64().unwrap() > 0.0);
+}
+
 /// With contacts on (spheres, friction: the friction history is in the
 /// checkpoint): the elastic lattice compressed until its unbonded
 /// neighbours press on each other.

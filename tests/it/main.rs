@@ -12,6 +12,7 @@ mod cli;
 mod contact;
 mod fresh_state;
 mod pipeline;
+mod prestress;
 mod scenes;
 mod shapes;
 mod warnings;

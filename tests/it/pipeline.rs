@@ -152,7 +152,7 @@ fn cyclic_shows_the_unilateral_effect() {
 /// bonds and elements in one sweep); a step that samples takes the bond and
 /// element passes apart. The two are the same bit for bit, so what a run
 /// computes does not depend on how often it samples: a run sampling every
-/// step (never fused) and one sampling every 500 steps (fused in between)
+/// step (never fused) and one sampling every 300 steps (fused in between)
 /// give the same strain, stress, damage and broken bonds at each step the
 /// second one sampled. Damage and closure on, the lattice loaded past its
 /// peak.
@@ -164,7 +164,7 @@ fn the_results_do_not_depend_on_how_often_a_run_samples() {
     c["output"] =
         serde_json::json!({"strain_increment": 1.0, "max_steps_between_rows": 1, "plot": false});
     let every = write_case(dir.path(), "every.json", &c);
-    c["output"]["max_steps_between_rows"] = 500.into();
+    c["output"]["max_steps_between_rows"] = 300.into();
     let sparse = write_case(dir.path(), "sparse.json", &c);
     let s_every = run_case(&every, &dir.path().join("every"), Some(2));
     let s_sparse = run_case(&sparse, &dir.path().join("sparse"), Some(2));

@@ -25,8 +25,8 @@ const LINEAR_TOL: f64 = 0.02;
 /// Checks 4c, 4i: the compressive slope after damage recovers at least this
 /// share of the initial one (the fit).
 const RECOVERED_MIN: f64 = 0.95;
-/// Check 4i: with `closure.area: beam` the compressive slope is at most
-/// this share of the initial one.
+/// Check 4c: with the default `closure.area: beam` the compressive slope
+/// is at most this share of the initial one.
 const BEAM_AREA_MAX: f64 = 1.05;
 /// Check 4d: without prestress, the strain at zero stress stays below this
 /// share of the strain at the reversal.
@@ -272,12 +272,13 @@ pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
     let r0 = batch.run_or_cap("cyclic/no_prestress", &c.plain);
     let r1 = batch.run_or_cap("cyclic/prestress", &c.pre);
     let area_ratio = area_ratio(batch, &c.plain);
-    // The alternative of eq. 9 read alone (`model.closure.area: beam`): the
-    // closed bond is the intact beam, on the small specimen, first cycles.
-    let beam_area = shipped("cases/small/cyclic_tc.json").map(|mut c| {
-        c.model.closure.get_or_insert_with(Default::default).area = ClosureAreaSpec::Beam;
+    // The alternative of eq. 10 as printed (`model.closure.area: vorono`):
+    // the closed bond is stiffer than the intact beam, on the small
+    // specimen, first cycles.
+    let vorono_area = shipped("cases/small/cyclic_tc.json").map(|mut c| {
+        c.model.closure.get_or_insert_with(Default::default).area = ClosureAreaSpec::Vorono;
         truncate_cycles(&mut c, 4);
-        batch.run_or_cap("cyclic/closure_area_beam", &c)
+        batch.run_or_cap("cyclic/closure_area_vorono", &c)
     });
     let _ = writeln!(
         body,
@@ -323,7 +324,7 @@ pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
     if let Some((_, _, cs)) = cyc_sets.iter().find(|c| c.0 == "no prestress")
         && !cs.is_empty()
     {
-        unilateral_checks(report, cs, area_ratio, &beam_area);
+        unilateral_checks(report, cs, area_ratio, &vorono_area);
         no_prestress_checks(report, cs);
     }
     prestress_checks(report, &r1, &cyc_sets);
@@ -416,12 +417,12 @@ fn run_tables(
 }
 
 /// Checks 4c and 4i: the compressive slope after damage, with the
-/// closure area of eq. 10 and with `closure.area: beam`.
+/// default closure area (`beam`, eq. 9) and with eq. 10's (`vorono`).
 fn unilateral_checks(
     report: &mut Report,
     cs: &[Cycle],
     area_ratio: f64,
-    beam_area: &Result<Run, String>,
+    vorono_area: &Result<Run, String>,
 ) {
     let ratios: Vec<f64> = cs.iter().map(|c| c.comp_ratio).collect();
     let (lo, hi) = range(&ratios);
@@ -433,25 +434,26 @@ fn unilateral_checks(
             ratios[ratios.len() - 1]
         ),
         format!(
-            "initial stiffness recovered, at most the eq. 10 bound mean A_vorono/A_beam = {area_ratio:.2}: \
-             PASS in [{RECOVERED_MIN}, {area_ratio:.2}]"
+            "1 (paper: the initial stiffness; the closed bond is the intact beam), \
+             PASS in [{RECOVERED_MIN}, {BEAM_AREA_MAX}]"
         ),
-        Verdict::of(lo >= RECOVERED_MIN && hi <= area_ratio),
+        Verdict::of(lo >= RECOVERED_MIN && hi <= BEAM_AREA_MAX),
     );
-    let what = "cyclic run with `model.closure.area: beam`";
-    match beam_area {
+    let what = "cyclic run with `model.closure.area: vorono`";
+    match vorono_area {
         Ok(rb) if rb.ok() => {
             let (_, cb) = cycles(rb);
             let rs: Vec<f64> = cb.iter().map(|c| c.comp_ratio).collect();
             let (lo, hi) = range(&rs);
             report.check(
                 "4i",
-                "unilateral effect with `model.closure.area: beam` (eq. 9 alone), small specimen, 4 cycles",
+                "unilateral effect with `model.closure.area: vorono` (eq. 10 as printed), small specimen, 4 cycles",
                 format!("{lo:.3} to {hi:.3} over {} cycles", rs.len()),
                 format!(
-                    "1 (the closed bond is the intact beam), PASS in [{RECOVERED_MIN}, {BEAM_AREA_MAX}]"
+                    "above 1, at most the eq. 10 bound mean A_vorono/A_beam = {area_ratio:.2}: \
+                     PASS in [{RECOVERED_MIN}, {area_ratio:.2}]"
                 ),
-                Verdict::of(!rs.is_empty() && lo >= RECOVERED_MIN && hi <= BEAM_AREA_MAX),
+                Verdict::of(!rs.is_empty() && lo >= RECOVERED_MIN && hi <= area_ratio),
             );
         }
         Ok(rb) => report.check("4i", what, rb.outcome(), "completed".into(), Verdict::Fail),
@@ -508,7 +510,10 @@ fn prestress_checks(report: &mut Report, r1: &Run, cyc_sets: &[CycleSet]) {
         "4f",
         "prestress: mean internal stress at the start of loading",
         format!("{:.1} kPa", r1.stat(|s| s.mean_prestress_pa) * 1e-3),
-        format!("{paper} (report-only: the prestress construction is being reworked)"),
+        format!(
+            "{paper}, from an interpenetration of 0.015 %; the paper does not define its measure \
+             (ours: the volume average of the Frobenius norm) (report-only)"
+        ),
         Verdict::Info,
     );
     if let (Some((_, k1, cs1)), Some((_, k0, _))) = (
@@ -521,6 +526,19 @@ fn prestress_checks(report: &mut Report, r1: &Run, cyc_sets: &[CycleSet]) {
             "prestress: inelastic strain at zero stress per cycle",
             e0.join(", "),
             "paper: > 0, growing with damage (report-only)".into(),
+            Verdict::Info,
+        );
+        // The inelastic share of the reversal strain where the paper
+        // reports agreement with the experiment (macroscopic D 0.3-0.6).
+        let mid: Vec<String> = (cs1.iter())
+            .filter(|c| (0.3..=0.6).contains(&(1.0 - c.unload_ratio)))
+            .map(|c| format!("{:.3} at D {:.2}", c.eps0 / c.eps_max, 1.0 - c.unload_ratio))
+            .collect();
+        report.check(
+            "4j",
+            "prestress: zero-stress strain / reversal strain, unloadings with macroscopic D in [0.3, 0.6]",
+            if mid.is_empty() { "none in range".into() } else { mid.join(", ") },
+            "goal >= 0.15 (the paper's Figure 5 range; report-only: docs/model.md section 5)".into(),
             Verdict::Info,
         );
         report.check(
@@ -542,16 +560,17 @@ fn tolerance_text(body: &mut String) {
         body,
         "Tolerances: the intact lattice is linear, so its compressive and tensile slopes agree to the \
          fitting noise ({} %). The paper reports that the compressive slope after tensile damage is the \
-         initial one, but eq. 10 makes a closed bond stiffer than the intact beam along its axis (it carries \
-         D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0, and A_vorono/A_beam is about 1.57 on average): the \
-         compressive slope must recover at least the initial one ({RECOVERED_MIN}, the fit) and can exceed it, at most \
-         by the specimen's mean A_vorono/A_beam (a gauge section made only of closed, fully damaged bonds); \
-         a coarse specimen, whose damage band is a larger share of the gauge, reads higher. Check 4i runs the \
-         alternative `model.closure.area: beam` (eq. 9 alone: the closed bond is the intact beam), which \
-         must give the initial slope. Without prestress the model has no source \
+         initial one; the default closure area (`beam`, eq. 9 alone) makes the closed bond the intact beam, \
+         so the compressive slope must be the initial one within {RECOVERED_MIN} and {BEAM_AREA_MAX} (the fit). \
+         Check 4i runs eq. 10 as printed (`model.closure.area: vorono`), which makes a closed bond stiffer \
+         than the intact beam along its axis (it carries D E0 A_vorono/L0 on top of (1 - D) E0 A_beam/L0, and \
+         A_vorono/A_beam is about 1.57 on average): its compressive slope exceeds the initial one, at most by \
+         the specimen's mean A_vorono/A_beam (a gauge section made only of closed, fully damaged bonds); \
+         a coarse specimen, whose damage band is a larger share of the gauge, reads higher. \
+         Without prestress the model has no source \
          of permanent strain: the zero-stress strain must be below {} % of the strain at the reversal \
-         (dynamic lag of the gauge behind the platens). The prestress lines are report-only (see the note \
-         on the prestress construction).\n",
+         (dynamic lag of the gauge behind the platens). The prestress lines are report-only (docs/model.md section 5 compares the readings \
+         of the prestress and the goals each meets).\n",
         percent(LINEAR_TOL),
         percent(INELASTIC_MAX)
     );

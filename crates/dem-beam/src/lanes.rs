@@ -178,6 +178,14 @@ impl KinematicsX4 {
         (self.length - section.l0).to_array()
     }
 
+    /// The four bonds' `L - l_ref`, an opening measured from other lengths
+    /// than the sections' rest lengths.
+    #[inline(always)]
+    #[must_use]
+    pub fn elongation_from(&self, l_ref: [f64; 4]) -> [f64; 4] {
+        (self.length - f64x4::from(l_ref)).to_array()
+    }
+
     /// [`BeamKinematics::curve_excess`] of the four bonds.
     #[inline(always)]
     #[must_use]

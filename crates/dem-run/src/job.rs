@@ -306,11 +306,27 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
     if let Some(eq) = &equilibrium {
         if !opts.quiet {
             eprintln!(
-                "prestress: equilibrated in {} steps (kinetic/elastic {:.2e}{}), mean internal stress {:.1} kPa",
+                "prestress: equilibrated in {} steps (kinetic/elastic {:.2e}{}), mean internal stress {:.1} kPa, {} bonds damaged",
                 eq.steps,
                 eq.kinetic_ratio,
                 if eq.converged { "" } else { ", NOT converged" },
-                sim.mean_prestress() * 1e-3
+                sim.mean_prestress() * 1e-3,
+                eq.damaged_bonds
+            );
+        }
+        if eq.damaged_bonds > 0 {
+            let share = eq.damaged_bonds as f64 / sim.scene.bonds.len() as f64;
+            warn(
+                &mut warnings,
+                format!(
+                    "the prestress damaged {} of the {} bonds ({:.2} %, D > 1e-6) before any \
+                     loading: the prestrain exceeds the bonds' elastic limit (a lower \
+                     specimen.packing.interpenetration, or model.prestress.damage_from: \
+                     equilibrium, leaves the virgin lattice intact)",
+                    eq.damaged_bonds,
+                    sim.scene.bonds.len(),
+                    100.0 * share
+                ),
             );
         }
         if !eq.converged {

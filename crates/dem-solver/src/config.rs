@@ -219,11 +219,13 @@ pub enum ClosureMomentsSpec {
 pub enum ClosureAreaSpec {
     /// The shared Voronoi facet, eq. 10 as printed (`K_closure = D E0 A_vorono / L0`):
     /// a closed bond is stiffer than the intact beam along its axis by
-    /// `A_vorono / A_beam` (1.57 on average).
-    #[default]
+    /// `A_vorono / A_beam` (1.57 on average), so the compressive slope after
+    /// tensile damage exceeds the initial one (1.11-1.26 on the small prism).
     Vorono,
-    /// The beam section (`K_closure = D E0 A_beam / L0`): eq. 9 read alone,
-    /// the closed bond responds exactly as the intact beam.
+    /// Default. The beam section (`K_closure = D E0 A_beam / L0`): eq. 9 read
+    /// alone and the paper's text ("the slope corresponds to the initial
+    /// Young modulus"): the closed bond responds exactly as the intact beam.
+    #[default]
     Beam,
 }
 
@@ -360,6 +362,37 @@ pub struct PrestressSpec {
     /// Equilibrium when kinetic energy < this fraction of elastic energy.
     #[serde(default = "default_equilibrium_tolerance")]
     pub kinetic_tolerance: f64,
+    /// The length the damage law measures a prestressed beam's opening
+    /// `delta_I*` from (see [`DamageReference`]).
+    #[serde(default)]
+    pub damage_from: DamageReference,
+}
+
+/// The length a prestressed beam's pseudo-mode I* opening `delta_I* = L -
+/// L_ref` (eq. 4) is measured from by the damage law (and the closure's
+/// test of closed lips); the beam's force always acts from its prestressed
+/// rest length `l0_free`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DamageReference {
+    /// `L_ref = l0_free`, the prestressed rest length (MODEL.md's reading):
+    /// the prestrain is an opening, so a prestrain beyond the elastic limit
+    /// damages the virgin lattice (13 % of the bonds at the paper's 1.5e-4
+    /// on the small prism, and a 33 % softer initial slope).
+    RestLength,
+    /// `L_ref` = the packing's centroid distance (the relaxed, stress-free
+    /// lattice): the damage law sees the deformation from the prepared
+    /// specimen, the force carries the prestrain on top of it. The
+    /// equilibration's own movements then count as openings.
+    Packing,
+    /// Default. `L_ref` = the centroid distance in the equilibrated
+    /// prestressed specimen (held at the current distance while it
+    /// equilibrates): the damage law sees the deformation from the specimen
+    /// as loading finds it, the force carries the prestrain. No bond is
+    /// damaged before loading, the initial slope is the unprestressed one,
+    /// and a damaged bond releases its prestress (docs/model.md section 5).
+    #[default]
+    Equilibrium,
 }
 
 impl Default for PrestressSpec {
@@ -368,6 +401,7 @@ impl Default for PrestressSpec {
             ramp_transits: default_ramp_transits(),
             equilibration_steps: default_equilibration_steps(),
             kinetic_tolerance: default_equilibrium_tolerance(),
+            damage_from: DamageReference::default(),
         }
     }
 }

@@ -92,7 +92,7 @@ impl Block {
     pub(super) fn kinematics(
         &mut self,
         constant: &[BondConst],
-        onsets: &[OnsetCriterion],
+        (onsets, reference): (&[OnsetCriterion], &[f64]),
         poses: Poses,
         norm: bool,
     ) {
@@ -102,7 +102,16 @@ impl Block {
             let section = quad_section(b);
             let intact = BeamLoadsX4::elastic(&section, &kin);
             let r_beam = [b[0].r_beam, b[1].r_beam, b[2].r_beam, b[3].r_beam];
-            let (delta_i, delta_sb) = (kin.elongation(&section), kin.curve_excess());
+            let delta_i = if reference.is_empty() {
+                kin.elongation(&section)
+            } else {
+                // The opening from the damage reference (prestress read
+                // with `damage_from: packing`), the short last quad as
+                // `quad` pads it.
+                let last = reference.len() - 1;
+                kin.elongation_from([0, 1, 2, 3].map(|l| reference[(4 * q + l).min(last)]))
+            };
+            let delta_sb = kin.curve_excess();
             let delta_t = kin.torsion_displacement(r_beam);
             // The eq. 3 measure and kappa = delta_m / delta_em, the
             // normalised opening.
@@ -194,7 +203,7 @@ impl Block {
     #[inline(always)]
     pub(super) fn update<const CLOSURE: bool>(
         &mut self,
-        (constant, poses): (&[BondConst], Poses),
+        (constant, reference, poses): (&[BondConst], &[f64], Poses),
         histories: &mut [BondHistory],
         closures: &mut [ClosureState],
         opts: BondOptions,
@@ -227,7 +236,13 @@ impl Block {
                 // cheaper than keeping every bond's for the few that close.
                 let kin = bond_input(b, poses).kinematics();
                 let closure = &mut closures[k];
-                let c = model.loads(&b.section(), &kin, d, closure);
+                // The lips meet where the damage law's opening is 0: at
+                // the damage reference when there is one.
+                let mut section = b.section();
+                if let Some(&l_ref) = reference.get(k) {
+                    section.l0 = l_ref;
+                }
+                let c = model.loads(&section, &kin, d, closure);
                 state.closed = closure.closed;
                 st.w_released += c.released;
                 st.w_friction += c.friction_work;

@@ -107,6 +107,7 @@ pub(super) fn run_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         onset: &bonds.onset,
         law: &bonds.law,
         packed: &bonds.packed_law,
+        reference: &bonds.damage_reference,
     };
     bonds.loads[range.clone()]
         .par_chunks_mut(BOND_CHUNK)
@@ -153,6 +154,8 @@ pub(super) struct BondLaws<'a> {
     pub(super) onset: &'a [OnsetCriterion],
     pub(super) law: &'a [BondLaw],
     pub(super) packed: &'a [PastOnsetLaw],
+    /// `Bonds::damage_reference` (empty: each beam's rest length).
+    pub(super) reference: &'a [f64],
 }
 
 impl BondLaws<'_> {
@@ -166,6 +169,7 @@ impl BondLaws<'_> {
             onset: &self.onset[at..],
             law: &self.law[at..],
             packed: &self.packed[at..],
+            reference: self.reference.get(at..).unwrap_or_default(),
         }
     }
 }
@@ -201,11 +205,18 @@ pub(super) fn eval_bonds<const DAMAGE: bool, const CLOSURE: bool>(
         prefetch_laws(run.history, run.laws.packed, start + LAW_LOOKAHEAD);
         let histories = &mut run.history[start..end];
         let onsets = &run.laws.onset[start..end];
-        block.kinematics(constant, onsets, poses, opts.eq6_norm);
+        let reference = run.laws.reference.get(start..end).unwrap_or_default();
+        block.kinematics(constant, (onsets, reference), poses, opts.eq6_norm);
         block.onsets(onsets, histories, opts, &mut st);
         block.damage_trials(&run.laws.law[start..], &run.laws.packed[start..]);
         let closures = &mut run.closure[start..end];
-        block.update::<CLOSURE>((constant, poses), histories, closures, opts, &mut st);
+        block.update::<CLOSURE>(
+            (constant, reference, poses),
+            histories,
+            closures,
+            opts,
+            &mut st,
+        );
         block.write_loads(histories, loads);
     }
     st

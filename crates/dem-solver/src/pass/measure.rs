@@ -37,7 +37,7 @@ fn force_now(scene: &Scene, opts: BondOptions, poses: Poses<'_>, k: usize) -> DV
     if scene.params.components.closure {
         let mut state = bonds.closure[k];
         f += (opts.closure_model(b))
-            .loads(&section, &kin, d, &mut state)
+            .loads(&bonds.closure_section(k), &kin, d, &mut state)
             .loads
             .element_loads(&kin)
             .f1;
@@ -58,14 +58,16 @@ pub fn elastic_energy(scene: &Scene) -> f64 {
         .par_chunks(BOND_CHUNK)
         .zip(bonds.history.par_chunks(BOND_CHUNK))
         .zip(bonds.closure.par_chunks(BOND_CHUNK))
-        .map(|((cs, ss), cl)| {
+        .enumerate()
+        .map(|(c, ((cs, ss), cl))| {
             let mut e = 0.0;
-            for ((b, s), cl) in cs.iter().zip(ss).zip(cl) {
+            for (k, ((b, s), cl)) in cs.iter().zip(ss).zip(cl).enumerate() {
                 let kin = bond_input(b, poses).kinematics();
                 let section = b.section();
                 e += (1.0 - s.damage) * BeamEnergy::elastic(&section, &kin).total();
                 // Open lips store nothing.
                 if closure && s.closed {
+                    let section = bonds.closure_section(c * BOND_CHUNK + k);
                     e += opts.closure_model(b).energy(&section, &kin, cl);
                 }
             }

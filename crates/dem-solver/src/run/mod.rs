@@ -20,7 +20,9 @@ use dem_geometry::{InputError, Specimen};
 pub use report::ElementFields;
 pub use state::SimState;
 
-use crate::config::{LoadingSpec, MaterialSpec, ModelSpec, PlatenSpec, SolverModeSpec, SolverSpec};
+use crate::config::{
+    DamageReference, LoadingSpec, MaterialSpec, ModelSpec, PlatenSpec, SolverModeSpec, SolverSpec,
+};
 use crate::fixture::Fixtures;
 use crate::loading::{Controller, LoadingPath, Until};
 use crate::pass::{BondStats, ElementStats, FusedBuffers};
@@ -141,6 +143,13 @@ pub struct Equilibrium {
     pub converged: bool,
     /// Elastic energy locked in the specimen (J).
     pub elastic_energy_j: f64,
+    /// Bonds damaged (`D >` [`Equilibrium::DAMAGED`]) before any loading.
+    pub damaged_bonds: u64,
+}
+
+impl Equilibrium {
+    /// The damage above which a bond counts as damaged by the prestress.
+    pub const DAMAGED: f64 = 1e-6;
 }
 
 /// How a run is driven: the case's `solver`, `loading` and
@@ -171,6 +180,7 @@ struct Prestress {
     ramp_transits: f64,
     equilibration_steps: u64,
     kinetic_tolerance: f64,
+    damage_from: DamageReference,
 }
 
 impl Settings {
@@ -190,6 +200,7 @@ impl Settings {
                 ramp_transits: p.ramp_transits,
                 equilibration_steps: p.equilibration_steps,
                 kinetic_tolerance: p.kinetic_tolerance,
+                damage_from: p.damage_from,
             }),
         }
     }
@@ -247,9 +258,15 @@ impl Simulation {
             }
         }
         // The packing's rest lengths in the scene's bond order.
-        let l0_packing = (scene.bonds.source.iter())
+        let l0_packing: Vec<f64> = (scene.bonds.source.iter())
             .map(|&k| specimen.bonds.l0[k as usize])
             .collect();
+        let reference =
+            |p: &crate::config::PrestressSpec| p.damage_from != DamageReference::RestLength;
+        if model.damage.is_some() && model.prestress.as_ref().is_some_and(reference) {
+            // The packing's distances: where `equilibrium` starts too.
+            scene.bonds.damage_reference = l0_packing.clone();
+        }
         let n_sensors = description.sensors.len();
         let controller = Controller::new(loading, scene.params.height, n_sensors);
         let (sensors, sensor_names, force_sensors) = (

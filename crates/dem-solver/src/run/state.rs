@@ -279,6 +279,7 @@ impl Simulation {
             _ => None,
         };
         elements.put(&mut self.scene.elements)?;
+        self.hold_damage_reference();
         if restored.is_some() {
             self.scene.fixtures = restored;
         }

@@ -8,6 +8,7 @@ use glam::DVec3;
 
 use super::state::{Ledger, Measure};
 use super::{Diagnostic, Equilibrium, Sample, Simulation};
+use crate::config::DamageReference;
 use crate::contact::contact_pass;
 use crate::loading::{Measures, Segment};
 use crate::pass::{
@@ -28,6 +29,7 @@ impl Simulation {
         let el = &mut self.scene.elements;
         el.reference_position = el.position.clone();
         el.reference_orientation = el.orientation.clone();
+        self.hold_damage_reference();
         self.run.gauge_gap0 = self.gauge_gap();
         // Forces and the initial elastic energy of this state.
         bond_pass(&mut self.scene, &mut self.bond_buf);
@@ -46,6 +48,35 @@ impl Simulation {
         self.run.mean_prestress =
             dem_closure::prestress::mean_stress_magnitude(&stresses, &self.volume);
         self.run.fresh = true;
+    }
+
+    /// With `model.prestress.damage_from: equilibrium`, each bond's damage
+    /// reference is its centroid distance in the reference state (the
+    /// current one while the specimen equilibrates): computed as the
+    /// kinematics compute the length, so the opening there is exactly 0.
+    pub(super) fn hold_damage_reference(&mut self) {
+        self.hold_damage_reference_at(false);
+    }
+
+    /// [`Self::hold_damage_reference`] at the current positions (`current`)
+    /// or the reference ones.
+    fn hold_damage_reference_at(&mut self, current: bool) {
+        let equilibrium = self.settings.prestress.map(|p| p.damage_from);
+        if equilibrium != Some(DamageReference::Equilibrium)
+            || self.scene.bonds.damage_reference.is_empty()
+        {
+            return;
+        }
+        let el = &self.scene.elements;
+        let p = if current {
+            &el.position
+        } else {
+            &el.reference_position
+        };
+        let bonds = &mut self.scene.bonds;
+        for (r, b) in bonds.damage_reference.iter_mut().zip(&bonds.constant) {
+            *r = (p[b.j as usize] - p[b.i as usize]).length();
+        }
     }
 
     /// Adds a bond pass's law counts to the run's.
@@ -86,6 +117,8 @@ impl Simulation {
     /// is used for this phase only. Does nothing without prestress.
     pub fn equilibrate(&mut self) -> Option<Equilibrium> {
         let spec = self.settings.prestress?;
+        // `damage_from: equilibrium`: no opening while it equilibrates.
+        let hold = spec.damage_from == DamageReference::Equilibrium;
         let damping = self.scene.params.damping;
         if damping == Damping::None {
             self.scene.params.damping = Damping::Local { coefficient: 0.7 };
@@ -100,6 +133,9 @@ impl Simulation {
         while steps < spec.equilibration_steps {
             if steps < ramp {
                 self.ramp_rest_lengths((steps + 1) as f64 / ramp as f64, &l0_target);
+            }
+            if hold {
+                self.hold_damage_reference_at(true);
             }
             let drive = Drive {
                 platens_active: false,
@@ -134,6 +170,9 @@ impl Simulation {
             kinetic_ratio: ratio,
             converged: ratio < spec.kinetic_tolerance,
             elastic_energy_j: elastic,
+            damaged_bonds: (self.scene.bonds.history.iter())
+                .filter(|h| h.damage > Equilibrium::DAMAGED)
+                .count() as u64,
         })
     }
 

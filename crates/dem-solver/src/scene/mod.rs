@@ -314,6 +314,10 @@ pub struct Bonds {
     /// `PastOnsetLaw::new(&law[k].law, &law[k].mode_ii)`, one per bond in
     /// damage scenes: what the law reads past onset, packed.
     pub packed_law: Vec<PastOnsetLaw>,
+    /// The length each bond's damage law measures `delta_I*` from, one per
+    /// bond with `model.prestress.damage_from: packing`, empty otherwise
+    /// (the beam's own rest length `BondConst::l0`).
+    pub damage_reference: Vec<f64>,
     /// Damage and opening histories, one per bond.
     pub history: Vec<BondHistory>,
     /// Closure histories, one per bond (untouched without closure).
@@ -394,6 +398,17 @@ impl FusedLayout {
 }
 
 impl Bonds {
+    /// The section the closure of bond `k` acts with (eq. 9-10): the
+    /// beam's, its rest length replaced by the damage reference where there
+    /// is one, since the lips meet where the damage law's opening is 0.
+    pub fn closure_section(&self, k: usize) -> BeamSection {
+        let mut section = self.constant[k].section();
+        if let Some(&l_ref) = self.damage_reference.get(k) {
+            section.l0 = l_ref;
+        }
+        section
+    }
+
     /// The whole history of bond `k`.
     pub fn state(&self, k: usize) -> BondState {
         BondState {
@@ -628,6 +643,7 @@ impl Scene {
                     .collect(),
                 constant,
                 law,
+                damage_reference: Vec::new(),
                 layout,
                 source,
             },
