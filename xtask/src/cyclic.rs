@@ -608,6 +608,7 @@ fn fig4(report: &Report, body: &mut String, curves: &[(String, Vec<(f64, f64)>)]
 fn fig5(report: &Report, body: &mut String, cyc_sets: &[CycleSet]) {
     let mut left = Vec::new();
     let mut right = Vec::new();
+    let mut stiffness = Vec::new();
     let series = |label: String, points: Vec<(f64, f64)>, style| Series {
         label,
         points,
@@ -635,7 +636,18 @@ fn fig5(report: &Report, body: &mut String, cyc_sets: &[CycleSet]) {
             pts(|c| (c.damage, c.eps0 * 1e3)),
             Style::Points,
         ));
+        stiffness.push(series(
+            format!("{label}: vs mean bond damage"),
+            pts(|c| (c.damage, c.unload_ratio)),
+            Style::LinePoints,
+        ));
     }
+    // The macroscopic damage is 1 - k_unload/k0 by definition: its line.
+    stiffness.push(series(
+        "1 - D (against the macroscopic damage)".into(),
+        vec![(0.0, 1.0), (1.0, 0.0)],
+        Style::Line,
+    ));
     let (path, link) = report.figure("fig5_damage_energy_inelastic.png");
     let panel = |title: &str, x_desc: &str, y_desc: &str, series, legend| Panel {
         title: title.into(),
@@ -663,6 +675,13 @@ fn fig5(report: &Report, body: &mut String, cyc_sets: &[CycleSet]) {
                 right,
                 SeriesLabelPosition::UpperLeft,
             ),
+            panel(
+                "Unloading stiffness against damage",
+                "damage",
+                "unloading slope / initial slope",
+                stiffness,
+                SeriesLabelPosition::UpperRight,
+            ),
         ],
         700,
         500,
@@ -674,7 +693,9 @@ fn fig5(report: &Report, body: &mut String, cyc_sets: &[CycleSet]) {
                 "![Figure 5]({link})\n\nPaper Figure 5: left, damage against the ratio of the energy \
                  dissipated in cycle i to the total (both the per-cycle share against the macroscopic \
                  damage, and the cumulative share against the mean bond damage are drawn); right, \
-                 inelastic strain against damage. The tables above hold the same numbers. `{}` \
+                 inelastic strain against damage; and the unloading stiffness against the mean bond \
+                 damage, beside 1 - D for the macroscopic damage D, which it defines. The tables above \
+                 hold the same numbers. `{}` \
                  reproduces it.\n",
                 report.command_for("cyclic")
             );
