@@ -560,23 +560,32 @@ impl Specimen {
         Ok(())
     }
 
-    /// `elements.csv`: `id,x,y,z,radius,volume,mass,set` (x, y, z: the cell
-    /// centroid in m; radius of the packing sphere; set label as
-    /// [`ElementSets::labels`]).
+    /// `elements.csv`:
+    /// `id,x,y,z,sphere_x,sphere_y,sphere_z,radius,volume,mass,set` (x, y,
+    /// z: the cell centroid in m; `sphere_*` and radius: the packing
+    /// sphere, the generator of the radical tessellation, so that the cells
+    /// can be rebuilt from the file alone, e.g. with `voro++ -r`; set labels
+    /// as [`ElementSets::labels`]).
     pub fn write_elements_csv(&self, w: &mut dyn Write, density: f64) -> std::io::Result<()> {
         let el = &self.elements;
         let labels = self.sets.labels(el.len());
-        writeln!(w, "id,x,y,z,radius,volume,mass,set")?;
+        writeln!(
+            w,
+            "id,x,y,z,sphere_x,sphere_y,sphere_z,radius,volume,mass,set"
+        )?;
         let mut line = String::new();
         for (k, label) in labels.iter().enumerate() {
             line.clear();
-            let c = el.centroid[k];
+            let (c, g) = (el.centroid[k], el.sphere_centre[k]);
             let _ = writeln!(
                 line,
-                "{k},{:e},{:e},{:e},{:e},{:e},{:e},{}",
+                "{k},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
                 c.x,
                 c.y,
                 c.z,
+                g.x,
+                g.y,
+                g.z,
                 el.radius[k],
                 el.volume[k],
                 el.mass(k, density),

@@ -256,14 +256,19 @@ fn output_files_have_headers_and_one_row_per_item() {
     s.write_files(dir.path(), 2400.0, 0.6).unwrap();
     let elements = std::fs::read_to_string(dir.path().join("elements.csv")).unwrap();
     let mut lines = elements.lines();
-    assert_eq!(lines.next(), Some("id,x,y,z,radius,volume,mass,set"));
+    assert_eq!(
+        lines.next(),
+        Some("id,x,y,z,sphere_x,sphere_y,sphere_z,radius,volume,mass,set")
+    );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), s.elements.len());
     let first: Vec<&str> = rows[0].split(',').collect();
-    assert_eq!(first.len(), 8);
+    assert_eq!(first.len(), 11);
     assert_eq!(first[0], "0");
-    let vol: f64 = first[5].parse().unwrap();
-    let mass: f64 = first[6].parse().unwrap();
+    let sphere_x: f64 = first[4].parse().unwrap();
+    assert_eq!(sphere_x, s.elements.sphere_centre[0].x);
+    let vol: f64 = first[8].parse().unwrap();
+    let mass: f64 = first[9].parse().unwrap();
     assert_eq!(vol, s.elements.volume[0]);
     assert!((mass - 2400.0 * vol).abs() <= 1e-15 * mass);
 
@@ -426,6 +431,77 @@ fn prestress_rest_lengths_give_no_tensile_prestrain_for_either_relaxation() {
             }
         }
     }
+}
+
+/// The generators in `elements.csv` rebuild the cells: `voro++ -r` on its
+/// `sphere_x`, `sphere_y`, `sphere_z` and `radius` columns, in the box of
+/// a box specimen, gives its cell volumes (the `volume` column) to
+/// voro++'s six printed digits.
+#[test]
+fn elements_csv_generators_rebuild_the_cells_with_voro_plus_plus() {
+    if !common::have_tool("voro++", "voro++", &["-h"]) {
+        return;
+    }
+    let (size, origin) = ([0.02, 0.03, 0.02], [0.01, -0.01, 0.0]);
+    let spec = SpecimenSpec {
+        domain: DomainSpec::Box { size, origin },
+        packing: PackingSpec::with_elements(500),
+        sets: SetsSpec::default(),
+        edits: Default::default(),
+        boundary: Default::default(),
+        rotation: None,
+    };
+    let s = prepare(&spec).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    s.write_files(dir.path(), 2400.0, 0.6).unwrap();
+    let text = std::fs::read_to_string(dir.path().join("elements.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (gx, gy, gz, r, v) = (
+        col("sphere_x"),
+        col("sphere_y"),
+        col("sphere_z"),
+        col("radius"),
+        col("volume"),
+    );
+    let points = dir.path().join("generators.txt");
+    let mut volume = Vec::new();
+    let mut input = String::new();
+    for line in lines {
+        let w: Vec<&str> = line.split(',').collect();
+        input += &format!("{} {} {} {} {}\n", w[0], w[gx], w[gy], w[gz], w[r]);
+        volume.push(w[v].parse::<f64>().unwrap());
+    }
+    std::fs::write(&points, input).unwrap();
+    let bound = |k: usize| {
+        [
+            format!("{:e}", origin[k]),
+            format!("{:e}", origin[k] + size[k]),
+        ]
+    };
+    let st = std::process::Command::new("voro++")
+        .args(["-r", "-c", "%i %v"])
+        .args(bound(0))
+        .args(bound(1))
+        .args(bound(2))
+        .arg(&points)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = std::fs::read_to_string(dir.path().join("generators.txt.vol")).unwrap();
+    let mut seen = 0;
+    for line in out.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        let (i, theirs): (usize, f64) = (w[0].parse().unwrap(), w[1].parse().unwrap());
+        assert!(
+            (theirs - volume[i]).abs() <= 6e-6 * volume[i],
+            "cell {i}: voro++ {theirs}, elements.csv {}",
+            volume[i]
+        );
+        seen += 1;
+    }
+    assert_eq!(seen, volume.len());
 }
 
 #[test]
