@@ -142,10 +142,10 @@ pub fn run(batch: &mut Batch, report: &mut Report, plan: &Plan) {
     paper_checks(report, plan, &conv);
     let _ = writeln!(
         body,
-        "Tolerances: MODEL.md section 2 gives E_M 37.1-37.9 GPa and nu_M 0.204-0.207 for these formulas on a \
+        "Tolerances: the first reading (docs/model.md section 8) gives E_M 37.1-37.9 GPa and nu_M 0.204-0.207 for these formulas on a \
          periodic packing (no free faces), i.e. the paper's Table 2 to ~2 %. A finite specimen with free faces \
          reads a little softer, and a coarse packing scatters by a few %: E_M is accepted in [{}, {}] of \
-         37.9 GPa and nu_M in 0.2 +- {} % (r_mu +- 0.05 moves nu_M by about +- 0.017, MODEL.md); a larger miss \
+         37.9 GPa and nu_M in 0.2 +- {} % (r_mu +- 0.05 moves nu_M by about +- 0.017, the first reading of docs/model.md); a larger miss \
          points to a bug. The change between the two finest counts is report-only: each count is another \
          packing, so part of it is scatter, not discretisation error.\n",
         signed_percent(E_M_BAND[0]),
@@ -363,9 +363,9 @@ fn calibration(batch: &mut Batch, report: &mut Report, plan: &Plan, body: &mut S
         body,
         "### Automatic calibration for (E_M, nu_M) = {target}, {} spheres\n\n\
          nu_M depends on r_mu alone (monotone, decreasing) and E_M is proportional to E_mu (linear elasticity): \
-         each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: slope -0.33 from MODEL.md) and \
+         each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: slope -0.33 from the first reading) and \
          sets E_mu = {} GPa / k(r_mu), with k = E_M/E_mu interpolated from the last two iterations (first: \
-         k ~ r_mu^2.77 from MODEL.md), until both are within {tol} %. nu_mu stays 0.3 (it barely matters, MODEL.md).\n\n{}",
+         k ~ r_mu^2.77 from the first reading), until both are within {tol} %. nu_mu stays 0.3 (it barely matters).\n\n{}",
         plan.elastic_n,
         E_M / 1e9,
         table(
@@ -419,7 +419,7 @@ fn calibrate(batch: &mut Batch, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, El
         if de <= CALIBRATION_TOL && dnu <= CALIBRATION_TOL {
             return (hist, Some((r, e_mu, m)));
         }
-        // Secant on nu(r) over the last two distinct r (or the MODEL.md slope).
+        // Secant on nu(r) over the last two distinct r (or the first reading's slope).
         let ok: Vec<(f64, f64, Elastic)> = hist
             .iter()
             .filter_map(|(r, e, m)| m.map(|m| (*r, *e, m)))

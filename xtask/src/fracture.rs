@@ -45,14 +45,14 @@ const FIRST_DAMAGE_BAND: [f64; 2] = [0.4, 1.0];
 const ONSET_BAND: [f64; 2] = [0.8, 1.25];
 /// Check 2c: the peak, in the periodic cell's `PEAK_FACTOR E_M eps_eI`.
 const PEAK_BAND: [f64; 2] = [0.7, 1.2];
-/// MODEL.md section 6: the peak of a periodic cell, in E_M eps_eI.
+/// docs/model.md section 8: the peak of a periodic cell, in E_M eps_eI.
 const PEAK_FACTOR: f64 = 1.9;
 /// Check 2d: W_damage per net ligament area, in G_fI, with `--full`.
 const ENERGY_BAND_FULL: [f64; 2] = [0.9, 1.6];
 /// Check 2d with `--quick`: coarse packings dissipate more (diffuse damage
 /// beside the crack); see the tolerance text.
 const ENERGY_BAND_QUICK: [f64; 2] = [0.9, 3.0];
-/// Check 2e (report-only): MODEL.md's range with the ratio as printed, in G_fI.
+/// Check 2e (report-only): the first reading's range with the ratio as printed, in G_fI.
 const PRINTED_RATIO_RANGE: [f64; 2] = [0.4, 0.6];
 
 /// What the tension check reads off one run.
@@ -411,7 +411,7 @@ fn tension_checks(
                 m.w_per_area,
                 m.w_per_area / G_FI
             ),
-            format!("MODEL.md expects {lo}-{hi} G_fI (not energy-consistent)"),
+            format!("the first reading expects {lo}-{hi} G_fI (not energy-consistent)"),
             Verdict::Info,
         ),
         None => report.check(
@@ -434,12 +434,12 @@ fn tension_text(body: &mut String) {
          the notches concentrate the strain; it must not come after eps_eI, and more than {} x earlier would \
          mean a wrong onset opening. *Macroscopic onset*: the strain past which the secant modulus \
          stays more than {} % below the initial slope (before the peak); the paper states that the curve \
-         leaves the linear branch at eps_eI, accepted within [{}, {}] eps_eI. *Peak*: MODEL.md section 6 \
+         leaves the linear branch at eps_eI, accepted within [{}, {}] eps_eI. *Peak*: docs/model.md section 8 \
          expects ~{PEAK_FACTOR} E_M eps_eI = {:.2} MPa on a periodic cell and a lower net-section peak for a notched \
          specimen; [{}, {}] x that (the estimate is a 300-sphere cell; the peak of the notched prism \
          scattered by about +-10 % between packings of 500 to 5,000 elements while this check was written: \
          5.1 to 5.8 MPa). *Energy*: W_damage at the end of the run over the net ligament area (the notched \
-         section); MODEL.md expects 0.9-1.3 G_f for a rough crack with the default ratio (1.4-1.5 on a \
+         section); the first reading expects 0.9-1.3 G_f for a rough crack with the default ratio (1.4-1.5 on a \
          periodic cell with diffuse damage) and {}-{} G_f with the printed ratio; `--full` accepts {} G_f. \
          `--quick` accepts {} G_f: a coarse packing spreads the damage over much of the \
          notch region (mean bond damage ~0.2 against ~0.1 at 5,000 elements), and the dissipation per \

@@ -1,4 +1,4 @@
-//! Stored elastic energy of a bond (the potential of MODEL.md section 2's loads).
+//! Stored elastic energy of a bond (the potential of docs/model.md section 2's loads).
 
 use crate::{BeamKinematics, BeamSection};
 

@@ -1,9 +1,9 @@
-//! Chord frame and end rotations of a bond (MODEL.md section 2).
+//! Chord frame and end rotations of a bond (docs/model.md section 2).
 
 use glam::{DMat3, DQuat, DVec3};
 
 /// Each end's body-frame view of the initial axis `x0` and of a reference
-/// `y0 _|_ x0` (MODEL.md section 2): `a_i = R_i^T x0`, `b_i = R_i^T y0`.
+/// `y0 _|_ x0` (docs/model.md section 2): `a_i = R_i^T x0`, `b_i = R_i^T y0`.
 ///
 /// Stored once when the bond is created; with them, the current end axes
 /// `u_i = R_i a_i` and `w_i = R_i b_i` follow each element's rotation.
@@ -30,7 +30,7 @@ impl BondAnchors {
     /// second order in the bending, so a world-axis choice made a rotated
     /// specimen respond differently (by ~1e-7 of its peak). The rest length
     /// `L0` is not stored here (it lives in [`crate::BeamSection`]), so a
-    /// prestressed bond (MODEL.md section 4) uses the same anchors.
+    /// prestressed bond (docs/model.md section 5) uses the same anchors.
     #[inline]
     #[must_use]
     pub fn new(p1: DVec3, q1: DQuat, p2: DVec3, q2: DQuat) -> Self {
@@ -75,7 +75,7 @@ impl BondAnchors {
     }
 }
 
-/// Current chord frame and end rotations of a bond (MODEL.md section 2).
+/// Current chord frame and end rotations of a bond (docs/model.md section 2).
 ///
 /// `x` is the chord (element 1 to element 2), `y` the mean of both ends'
 /// reference directions made orthogonal to `x`, `z = x cross y`. End
@@ -187,7 +187,7 @@ impl BeamKinematics {
 
     /// `L_curve - L`: the arc length of the cubic elastic line in the chord
     /// frame minus the chord, to second order in the end rotations
-    /// (MODEL.md section 3, our reading of paper eq. 5):
+    /// (docs/model.md section 3, our reading of paper eq. 5):
     /// `(L/30) [(2 t1z^2 - t1z t2z + 2 t2z^2) + (2 t1y^2 - t1y t2y + 2 t2y^2)]`.
     ///
     /// It is `(1/2) integral of (v'^2 + w'^2)` along the Hermite cubic with
@@ -208,7 +208,7 @@ impl BeamKinematics {
     }
 
     /// Pseudo-mode II* displacement `delta_II* = (L_curve - L) + R_beam |theta_t|`
-    /// (paper eq. 5, MODEL.md section 3).
+    /// (paper eq. 5, docs/model.md section 3).
     #[inline]
     #[must_use]
     pub fn delta_ii(&self, r_beam: f64) -> f64 {

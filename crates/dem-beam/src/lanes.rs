@@ -399,7 +399,7 @@ impl ElementLoadsX4 {
 }
 
 /// [`crate::BeamEnergy::elastic`]`(..).total()` of four bonds, lane for lane
-/// bit-identical to it: the `psi0` of the dissipation (MODEL.md section 3).
+/// bit-identical to it: the `psi0` of the dissipation (docs/model.md section 3).
 #[inline(always)]
 #[must_use]
 pub fn elastic_energy_x4(section: &SectionX4, kin: &KinematicsX4) -> [f64; 4] {

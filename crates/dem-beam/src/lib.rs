@@ -1,7 +1,7 @@
 //! Chord-frame (co-rotational) 3D Euler-Bernoulli beam between two rigid
 //! elements: the bond of the Damaging Beam Model (DBM).
 //!
-//! This crate implements `MODEL.md` section 2 exactly, and the beam
+//! This crate implements `docs/model.md` section 2 exactly, and the beam
 //! quantities that the damage law of section 3 (paper eq. 4-6) reads:
 //!
 //! * [`BeamSection`]: circular section and material (`S`, `I`, `J`, `G`, `L0`).

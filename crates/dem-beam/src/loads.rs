@@ -1,10 +1,10 @@
 //! Generalised loads of a bond and the forces and torques they put on its
-//! two elements (MODEL.md section 2).
+//! two elements (docs/model.md section 2).
 
 use crate::{BeamKinematics, BeamSection};
 use glam::DVec3;
 
-/// Generalised loads of one beam in its chord frame (MODEL.md section 2),
+/// Generalised loads of one beam in its chord frame (docs/model.md section 2),
 /// tension positive:
 ///
 /// ```text
@@ -40,7 +40,7 @@ pub struct BeamLoads {
 
 impl BeamLoads {
     /// Loads of the intact beam (`E = E0`, stiffness factor 1) for the current
-    /// kinematics (MODEL.md section 2).
+    /// kinematics (docs/model.md section 2).
     #[inline]
     #[must_use]
     pub fn elastic(section: &BeamSection, kin: &BeamKinematics) -> Self {
@@ -67,7 +67,7 @@ impl BeamLoads {
 
     /// All components times `factor`: the solver passes `1 - D` (paper eq. 1,
     /// `G` follows `E`); closure adds `D` times the intact bending, torsion and
-    /// shear (MODEL.md section 4).
+    /// shear (docs/model.md section 4).
     #[inline]
     #[must_use]
     pub fn scaled(&self, factor: f64) -> Self {
@@ -84,7 +84,7 @@ impl BeamLoads {
     }
 
     /// Forces and torques on both elements in world frame; torques are about
-    /// each element's centre, where the beam attaches (MODEL.md section 2):
+    /// each element's centre, where the beam attaches (docs/model.md section 2):
     ///
     /// ```text
     /// f1 = +N x - Vy y + Vz z     t1 = +Mt x - M1z z - M1y y
@@ -173,7 +173,7 @@ impl std::ops::Add for BeamLoads {
 }
 
 /// Forces and torques a bond puts on its two elements, world frame; torques
-/// about each element's centre (MODEL.md section 2).
+/// about each element's centre (docs/model.md section 2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ElementLoads {
     /// Force on element 1.

@@ -1,8 +1,8 @@
-//! Beam section and material (MODEL.md section 2).
+//! Beam section and material (docs/model.md section 2).
 
 use std::f64::consts::PI;
 
-/// Circular beam section and material (MODEL.md section 2):
+/// Circular beam section and material (docs/model.md section 2):
 /// `S = pi R^2`, `I = pi R^4 / 4`, `J = pi R^4 / 2`, `G = E / (2 (1 + nu))`.
 ///
 /// `e` is the intact modulus `E0` (paper eq. 1): damage scales the loads
@@ -24,7 +24,7 @@ pub struct BeamSection {
 }
 
 impl BeamSection {
-    /// Circular section of radius `r_beam` (MODEL.md section 1:
+    /// Circular section of radius `r_beam` (docs/model.md section 1:
     /// `R_beam = r_mu (R_i + R_j) / 2`) made of a material `(e, nu)`, rest length `l0`.
     #[inline]
     #[must_use]
@@ -50,7 +50,7 @@ impl BeamSection {
         }
     }
 
-    /// Axial stiffness `E S / L0` (N/m): also the critical time step's axial term (MODEL.md section 5).
+    /// Axial stiffness `E S / L0` (N/m): also the critical time step's axial term (docs/model.md section 6).
     #[inline]
     #[must_use]
     pub fn axial_stiffness(&self) -> f64 {
@@ -58,7 +58,7 @@ impl BeamSection {
     }
 
     /// Rotational bending stiffness of one end with the other clamped, `4 E I / L0` (N m/rad),
-    /// the bending term of the critical time step (MODEL.md section 5).
+    /// the bending term of the critical time step (docs/model.md section 6).
     #[inline]
     #[must_use]
     pub fn bending_stiffness(&self) -> f64 {

@@ -1,5 +1,5 @@
-//! Closure loads of a damaged bond in compression (paper eq. 9-10, MODEL.md
-//! section 4).
+//! Closure loads of a damaged bond in compression (paper eq. 9-10,
+//! docs/model.md section 4).
 //!
 //! While `L < L0` the crack lips of a damaged bond are closed and transmit,
 //! besides what the damaged beam `(1 - D)` still carries:
@@ -11,7 +11,7 @@
 //!
 //! ## Why the closure locks a reference when the lips close
 //!
-//! Read literally (MODEL.md section 4), the bending closure is `D` times the
+//! Read literally (docs/model.md section 4), the bending closure is `D` times the
 //! intact bending loads measured from the undeformed beam, switched on at
 //! `L = L0`. Such a switched force field is not conservative: bend a damaged
 //! beam by `theta` in tension (work `(1 - D) k theta^2 / 2`), cross into
@@ -38,7 +38,7 @@ pub enum ClosureMoments {
     #[default]
     LockedAtClosure,
     /// `D` (current) times the intact beam's loads from the undeformed state,
-    /// MODEL.md's literal reading; not conservative across `L = L0`.
+    /// The first reading, literal (docs/model.md section 4); not conservative across `L = L0`.
     Intact,
 }
 

@@ -4,7 +4,7 @@
 //! * [`closure`]: extra loads of a damaged bond whose crack lips are closed
 //!   (`L < L0`), so that the damaged beam plus the closure recovers the
 //!   compressive stiffness of eq. 10, `(1 - D) E0 A_beam / L0 + D E0 A_vorono / L0`.
-//! * [`prestress`]: rest lengths of a prestressed specimen (MODEL.md section 4)
+//! * [`prestress`]: rest lengths of a prestressed specimen (docs/model.md section 5)
 //!   and the virial stress used to report the mean internal stress.
 //!
 //! The crate works on one bond at a time (plain data in, plain data out); the

@@ -1,5 +1,5 @@
-//! Initial internal prestress of the lattice (paper section 3, MODEL.md
-//! section 4) and the virial stress that measures it.
+//! Initial internal prestress of the lattice (paper section 3,
+//! docs/model.md section 5) and the virial stress that measures it.
 //!
 //! A prestressed specimen keeps the packing's interpenetration as a
 //! prestrain: its beams are created with the non-interpenetrating length
@@ -10,7 +10,7 @@
 
 use glam::{DMat3, DVec3};
 
-/// How beams get their rest length (MODEL.md sections 1.4 and 4).
+/// How beams get their rest length (docs/model.md sections 1 and 5).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum RestLength {
     /// `L0` = the centroid distance at preparation: stress-free start.
@@ -49,7 +49,7 @@ pub fn symmetric(m: DMat3) -> DMat3 {
 }
 
 /// Magnitude of a stress tensor: the Frobenius norm of its symmetric part,
-/// `sqrt(sigma : sigma)` (Pa). Our choice of the "magnitude" MODEL.md names.
+/// `sqrt(sigma : sigma)` (Pa). Our choice of the "magnitude" the paper leaves undefined.
 #[inline]
 pub fn stress_magnitude(sigma: DMat3) -> f64 {
     let s = symmetric(sigma);

@@ -1,5 +1,5 @@
 //! Criterion benchmark of contact detection (broad + narrow phase) and force
-//! evaluation on the MODEL.md 6 prism (~5,000 Voronoi cells), all intact
+//! evaluation on the docs/model.md section 8 prism (~5,000 Voronoi cells), all intact
 //! bonds excluded.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! The mixed-mode exponential law: paper eq. 2, 3, 7, 8 with MODEL.md section 3.
+//! The mixed-mode exponential law: paper eq. 2, 3, 7, 8 with docs/model.md section 3.
 //!
 //! # How the numbers are kept finite
 //!
@@ -149,7 +149,7 @@ impl OnsetCriterion {
     }
 }
 
-/// Everything the mixed law gives at one opening (eq. 7-8 with MODEL.md's
+/// Everything the mixed law gives at one opening (eq. 7-8 with the first reading's
 /// `delta_m`, eq. 2's softening rate).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -158,7 +158,7 @@ pub struct MixedMode {
     /// `f64::INFINITY` when `dI = 0 < dII`, `1` when both are infinite, NaN
     /// when an opening is NaN.
     pub beta: f64,
-    /// Mixed opening `delta_m = sqrt(dI^2 + dII^2)` \[m\] (MODEL.md section 3,
+    /// Mixed opening `delta_m = sqrt(dI^2 + dII^2)` \[m\] (docs/model.md section 3,
     /// replacing the first line of eq. 7).
     pub delta_m: f64,
     /// Mixed onset opening `delta_em` \[m\] (eq. 7, third line).
@@ -490,7 +490,7 @@ impl MixedMode {
     }
 
     /// Irreversible damage `max(d_previous, D_trial)` in `[0, 1]`
-    /// (MODEL.md section 3); `d_previous` is clamped to `[0, 1]`, NaN counting as 0.
+    /// (docs/model.md section 3); `d_previous` is clamped to `[0, 1]`, NaN counting as 0.
     #[inline]
     pub fn damage(&self, d_previous: f64) -> f64 {
         clamp_damage(d_previous).max(self.damage_trial())

@@ -5,7 +5,7 @@
 //! follows an exponential cohesive law (eq. 2) driven by a mixed opening of
 //! two pseudo-modes: mode I* (tension, `delta_I = L - L0`, eq. 4) and mode II*
 //! (shear, bending and torsion, eq. 5-6), mixed by eq. 7-8, with onset on the
-//! ellipse of eq. 3. The formulas are those of `MODEL.md` section 3, which
+//! ellipse of eq. 3. The formulas are those of `docs/model.md` section 3, which
 //! replaces the paper's mixed opening by `delta_m = sqrt(dI^2 + dII^2)` and
 //! its eq. 4 area ratio by the energy-consistent one (see [`AreaRatio`]).
 //!
@@ -75,5 +75,5 @@ pub use material::{
 };
 
 /// Damage at or above which a bond counts as broken: its beam carries nothing
-/// (it keeps its record for closure, MODEL.md section 3-4).
+/// (it keeps its record for closure, docs/model.md section 3-4).
 pub const BROKEN_DAMAGE: f64 = 1.0 - 1e-9;

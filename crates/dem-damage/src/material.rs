@@ -6,7 +6,7 @@ use crate::law::{MixedModeLaw, ModeParams};
 
 /// Which area ratio scales `G_fI` into `G_I` (eq. 4, last line).
 ///
-/// MODEL.md section 3, "Paper issues": the printed ratio `A_beam/A_vorono`
+/// docs/model.md section 3: the printed ratio `A_beam/A_vorono`
 /// contradicts the paper's own energy argument (a broken beam opens its
 /// Voronoi facet, so `G_I A_beam = G_fI A_vorono`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -29,7 +29,7 @@ impl AreaRatio {
     }
 }
 
-/// Multipliers of the default mode II* stiffnesses (MODEL.md section 3, "our
+/// Multipliers of the default mode II* stiffnesses (docs/model.md section 3, "our
 /// defaults; options"): `K_shear = shear E0/L0`, `K_bending = bending E0/L0`,
 /// `K_torsion = torsion G0/L0`, `G0 = E0 / (2 (1 + nu))`. Default all 1.0.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,7 +87,7 @@ pub struct BondMaterial {
     pub mode_ii_stiffness: ModeIIFactors,
 }
 
-/// Bond geometry the law needs (MODEL.md section 1, item 4).
+/// Bond geometry the law needs (docs/model.md section 1, item 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BondGeometry {

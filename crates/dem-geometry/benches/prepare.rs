@@ -1,5 +1,5 @@
 //! Criterion benchmark of `prepare` (packing + tessellation + bonds) and of
-//! the tessellation alone, for the MODEL.md 6 prism.
+//! the tessellation alone, for the docs/model.md section 8 prism.
 //!
 //! ```text
 //! cargo bench -p dem-geometry --bench prepare

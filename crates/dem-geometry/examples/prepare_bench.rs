@@ -1,5 +1,5 @@
 //! Times the stages of `prepare` (packing, tessellation, bonds) for the
-//! double-notched prism of MODEL.md 6 with N spheres, and `voro++ -r` on the
+//! double-notched prism of docs/model.md section 8 with N spheres, and `voro++ -r` on the
 //! same points when it is on the PATH.
 //!
 //! ```text

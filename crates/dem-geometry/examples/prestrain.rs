@@ -1,6 +1,6 @@
 //! Prepares the specimen of a case file (its `specimen` object) and prints
 //! the preparation times, the packing statistics and the distribution of the
-//! bond prestrain `(l0_free - l0) / l0` (MODEL.md 4).
+//! bond prestrain `(l0_free - l0) / l0` (docs/model.md section 5).
 //!
 //! ```text
 //! cargo run --release -p dem-geometry --example prestrain -- case.json \

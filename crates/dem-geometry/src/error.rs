@@ -54,9 +54,9 @@ pub enum GeometryError {
     #[error("packing failed: {0}")]
     Packing(String),
     /// A contact pair of the packing shares no facet of the radical tessellation
-    /// (MODEL.md 1.4: fail loudly).
+    /// (docs/model.md section 1: fail loudly).
     #[error(
-        "bond between spheres {i} and {j} has no shared facet in the radical Voronoi tessellation (MODEL.md 1.4)"
+        "bond between spheres {i} and {j} has no shared facet in the radical Voronoi tessellation (docs/model.md section 1)"
     )]
     MissingFacet {
         /// First sphere (packing index).

@@ -542,7 +542,7 @@ impl Specimen {
     /// Writes `elements.csv`, `bonds.csv`, `specimen.json`, `cells.vtu` and
     /// the reloadable [`SPECIMEN_FILE`] into `dir` (created if missing), each
     /// atomically. `density` (kg/m^3) gives the mass column, `r_mu` the
-    /// `r_beam` and `a_beam` columns (MODEL.md 1.4).
+    /// `r_beam` and `a_beam` columns (docs/model.md section 1).
     pub fn write_files(&self, dir: &Path, density: f64, r_mu: f64) -> Result<(), GeometryError> {
         std::fs::create_dir_all(dir).map_err(|e| GeometryError::io(dir, e))?;
         self.save(&dir.join(SPECIMEN_FILE))?;

@@ -2,11 +2,11 @@
 //!
 //! Turns a specimen description ([`SpecimenSpec`], the `specimen` object of a
 //! case) into the discrete elements and bonds of the Damaging Beam Model
-//! (MODEL.md section 1); the solver never recomputes geometry.
+//! (docs/model.md section 1); the solver never recomputes geometry.
 //!
 //! [`prepare`] runs the stages:
 //!
-//! 1. **Packing** ([`packing`], MODEL.md 1.1): polydisperse spheres inserted
+//! 1. **Packing** ([`packing`], docs/model.md section 1): polydisperse spheres inserted
 //!    one by one in the specimen's bounding box, compacted until the mean
 //!    coordination counted as overlapping pairs reaches 6.2 (those pairs are
 //!    the bonds), then relaxed until the mean relative interpenetration over
@@ -15,20 +15,20 @@
 //!    decompression with re-equilibrated repulsive contacts
 //!    ([`Relaxation::Dynamic`]), or a uniform radius shrink
 //!    ([`Relaxation::UniformShrink`]).
-//! 2. **Cells** ([`voronoi`], MODEL.md 1.2): radical (power) Voronoi
+//! 2. **Cells** ([`voronoi`], docs/model.md section 1): radical (power) Voronoi
 //!    tessellation of the sphere centres clipped to the box; per cell the
 //!    volume, centroid, inertia tensor (diagonalised: principal axes), facet
 //!    areas and neighbours.
-//! 3. **Notches** (MODEL.md 1.3): elements whose sphere centre lies in a notch
+//! 3. **Notches** (docs/model.md section 1): elements whose sphere centre lies in a notch
 //!    are deleted with their bonds; the rest are renumbered along a Morton
 //!    curve of their centroids.
-//! 4. **Bonds** (MODEL.md 1.4): one per contact pair of the compacted
-//!    packing, with `L0`, the free length of the prestress (MODEL.md 4:
+//! 4. **Bonds** (docs/model.md section 1): one per contact pair of the compacted
+//!    packing, with `L0`, the free length of the prestress (docs/model.md section 5:
 //!    `c (R_i + R_j) / d` for a pair in contact after relaxation, `c` for a
 //!    pair with a gap), the mean packing
 //!    radius (`R_beam = r_mu r_mean`) and `A_vorono`, the shared facet area.
 //!    A contact pair without a shared facet is an error.
-//! 5. **Sets** (MODEL.md 5, 6): bottom/top platen layers and the two gauge planes.
+//! 5. **Sets** (docs/model.md sections 6, 8): bottom/top platen layers and the two gauge planes.
 //! 6. **Edits** ([`edit`], optional, for stability studies): e.g. a few
 //!    bonds made very short without prestrain.
 //!

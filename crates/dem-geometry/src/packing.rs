@@ -1,4 +1,4 @@
-//! Sphere packing (MODEL.md 1.1): polydisperse spheres inserted one by one,
+//! Sphere packing (docs/model.md section 1): polydisperse spheres inserted one by one,
 //! compacted by radius growth until the mean coordination counted as
 //! overlapping pairs reaches the target, then relaxed until the mean relative
 //! interpenetration over the contacts (the bond pairs that still overlap)
@@ -29,7 +29,7 @@
 //!    such equilibrium and the
 //!    radius scale is searched (damped secant steps, then regula falsi in the
 //!    bracket) until `|Z - target| <= max(`[`COORDINATION_TOL`]`, 1/N)`. The
-//!    overlapping pairs of that state are the bonds (MODEL.md 1.4). If the
+//!    overlapping pairs of that state are the bonds (docs/model.md section 1). If the
 //!    search ends without it, the closest state is taken when within 0.1 of
 //!    the target; otherwise packing fails (too few spheres for the target).
 //! 3. **Relaxation** ([`Relaxation`], the option `relaxation` of
@@ -68,8 +68,8 @@
 //!      A bond pair may open, but not beyond [`TETHER_GAP`] (0.1) of
 //!      `R_i + R_j`: there a tension-only linear spring of the contacts'
 //!      stiffness (a tether, relaxation only) holds it, so that every bond
-//!      pair stays a neighbour pair with a shared radical facet (MODEL.md
-//!      1.4). Without tethers, the frictionless packing rearranges while it
+//!      pair stays a neighbour pair with a shared radical facet (docs/model.md
+//!      section 1). Without tethers, the frictionless packing rearranges while it
 //!      unloads and a few bond pairs separate by up to 75 % of `R_i + R_j`;
 //!      on 600 and 1,500 spheres one pair then lost its facet (for radii in
 //!      [0.75, 1.25] x mean, a neighbour can cut the facet out beyond a gap
@@ -154,7 +154,7 @@ pub struct Packing {
     pub centre: Vec<glam::DVec3>,
     /// Sphere radii (m).
     pub radius: Vec<f64>,
-    /// Contact pairs at the end of compaction (the bonds, MODEL.md 1.4), `i < j`, sorted.
+    /// Contact pairs at the end of compaction (the bonds, docs/model.md section 1), `i < j`, sorted.
     pub bonds: Vec<[u32; 2]>,
     /// Lower corner of the box (m).
     pub box_min: DVec3,
@@ -192,7 +192,7 @@ pub struct InterpenetrationStats {
     /// Bond pairs in contact (`x > 0`).
     pub contacts: usize,
     /// Mean of `x` over the contacts (0 when there is none): the relaxation
-    /// metric of MODEL.md 1.1 ("over contacts").
+    /// metric of docs/model.md section 1 ("over contacts").
     pub mean: f64,
     /// Standard deviation of `x` over the contacts (population, 0 when none).
     pub std: f64,
@@ -1020,8 +1020,8 @@ pub fn porosity(centre: &[DVec3], radius: &[f64], pairs: &[[u32; 2]], lo: DVec3,
     1.0 - solid / vb
 }
 
-/// Packs `spec.elements` spheres in the box `[box_min, box_max]` (MODEL.md
-/// 1.1; method in the module documentation): insertion, compaction to the
+/// Packs `spec.elements` spheres in the box `[box_min, box_max]` (docs/model.md
+/// section 1; method in the module documentation): insertion, compaction to the
 /// target coordination, relaxation to the target interpenetration, then
 /// the similarity transform onto the box. Deterministic for `spec.seed`,
 /// independent of the rayon thread count.

@@ -18,16 +18,16 @@ pub const MAX_ELEMENTS: usize = 100_000_000;
 
 /// The specimen description of a case (the `specimen` object of the case JSON).
 ///
-/// Parsed with `deny_unknown_fields`; see MODEL.md section 1 (discretisation)
+/// Parsed with `deny_unknown_fields`; see docs/model.md section 1 (discretisation)
 /// and section 6 (the validation specimen).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpecimenSpec {
     /// The specimen's shape.
     pub domain: DomainSpec,
-    /// How the spheres are packed (MODEL.md 1.1).
+    /// How the spheres are packed (docs/model.md section 1).
     pub packing: PackingSpec,
-    /// The element sets a test needs (platens, gauge planes; MODEL.md 5).
+    /// The element sets a test needs (platens, gauge planes; docs/model.md section 6).
     #[serde(default)]
     pub sets: SetsSpec,
     /// Edits of the prepared specimen, for stability studies (absent: none;
@@ -102,7 +102,7 @@ pub enum DomainSpec {
         #[serde(default, skip_serializing_if = "is_origin")]
         origin: [f64; 3],
     },
-    /// MODEL.md section 6: width (x) 0.060, height (y) 0.050, thickness (z)
+    /// docs/model.md section 8: width (x) 0.060, height (y) 0.050, thickness (z)
     /// 0.050, two notches of depth 0.005 (into x from each x face) and width
     /// 0.003 (along y), at mid-height, through the thickness. Every field
     /// defaults to these values. The same solid as the box minus the two
@@ -199,7 +199,7 @@ fn default_notch_width() -> f64 {
 }
 
 impl DomainSpec {
-    /// The double-notched prism of MODEL.md section 6 (60 x 50 x 50 mm, notches 5 x 3 mm).
+    /// The double-notched prism of docs/model.md section 8 (60 x 50 x 50 mm, notches 5 x 3 mm).
     pub fn model_prism() -> Self {
         Self::DoubleNotchedPrism {
             width: default_prism_width(),
@@ -379,17 +379,17 @@ impl DomainSpec {
     }
 }
 
-/// How the spheres are packed (MODEL.md 1.1).
+/// How the spheres are packed (docs/model.md section 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingSpec {
     /// Number of spheres in the bounding box (before notch removal).
     pub elements: usize,
-    /// Radii uniform in `[1 - s, 1 + s] x mean` (default 0.25: MODEL.md 1.1).
+    /// Radii uniform in `[1 - s, 1 + s] x mean` (default 0.25: docs/model.md section 1).
     #[serde(default = "default_radius_spread")]
     pub radius_spread: f64,
     /// Target mean coordination, counted as overlapping sphere pairs over all
-    /// spheres (default 6.2: MODEL.md 1.1, paper section 3).
+    /// spheres (default 6.2: docs/model.md section 1, paper section 3).
     #[serde(default = "default_coordination")]
     pub coordination: f64,
     /// Which spheres the `coordination` target counts (default `all`, as
@@ -435,7 +435,7 @@ pub enum CoordinationOver {
     Bulk,
 }
 
-/// How the compacted packing is relaxed (MODEL.md 1.1; method in [`crate::packing`]).
+/// How the compacted packing is relaxed (docs/model.md section 1; method in [`crate::packing`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Relaxation {
@@ -481,7 +481,7 @@ impl PackingSpec {
 }
 
 /// The element sets a test needs, selected by the position of the cell
-/// centroids (MODEL.md 5: platens, gauge planes).
+/// centroids (docs/model.md section 6: platens, gauge planes).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SetsSpec {
@@ -491,7 +491,7 @@ pub struct SetsSpec {
     #[serde(default = "default_layer")]
     pub platen_layer: f64,
     /// Gauge length (m) centred on mid-height; default 0.7 x height
-    /// (MODEL.md 6: 35 mm for 50 mm).
+    /// (docs/model.md section 8: 35 mm for 50 mm).
     #[serde(default)]
     pub gauge_length: Option<f64>,
     /// Thickness of each gauge-plane set, in mean sphere diameters (default
@@ -709,7 +709,7 @@ pub(crate) fn estimated_mean_radius(v: f64, n: usize, s: f64) -> f64 {
 }
 
 impl SpecimenSpec {
-    /// The specimen of MODEL.md section 6 with `elements` spheres and defaults elsewhere.
+    /// The specimen of docs/model.md section 8 with `elements` spheres and defaults elsewhere.
     pub fn model_prism(elements: usize) -> Self {
         Self {
             domain: DomainSpec::model_prism(),

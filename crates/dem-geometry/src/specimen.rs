@@ -1,4 +1,4 @@
-//! The prepared specimen (MODEL.md 1): elements (cells), bonds (contact pairs),
+//! The prepared specimen (docs/model.md section 1): elements (cells), bonds (contact pairs),
 //! element sets, packing statistics and cell polyhedra, and [`prepare`], which
 //! makes one from a [`SpecimenSpec`]: packing -> tessellation -> notches ->
 //! bonds -> sets.
@@ -17,7 +17,7 @@ use crate::voronoi::{
 };
 
 /// Face neighbour id, in [`CellMeshes::face_neighbour`], of a face shared with
-/// a cell removed in a notch (MODEL.md 1.3). Walls are `-1..=-6` (see
+/// a cell removed in a notch (docs/model.md section 1). Walls are `-1..=-6` (see
 /// [`crate::voronoi::WALL_X_MIN`]).
 pub const NOTCH_FACE: i64 = -7;
 
@@ -43,7 +43,7 @@ impl Aabb {
     }
 }
 
-/// The specimen's geometry in m (MODEL.md 6): bounding box, notches, the
+/// The specimen's geometry in m (docs/model.md section 8): bounding box, notches, the
 /// narrowest y-section and the gauge length.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Domain {
@@ -52,12 +52,12 @@ pub struct Domain {
     /// Upper corner of the box.
     pub box_max: DVec3,
     /// The notches as boxes; an element whose sphere centre lies in one (closed
-    /// box) is removed with its bonds (MODEL.md 1.3).
+    /// box) is removed with its bonds (docs/model.md section 1).
     pub notches: Vec<Aabb>,
     /// Area (m^2) of the narrowest y-section: `thickness x (width - 2 notch_depth)`
     /// for the prism, `size_x size_z` for a box. Stress = platen reaction / this.
     pub net_section_area: f64,
-    /// Gauge length (m), centred on mid-height (MODEL.md 5, 6).
+    /// Gauge length (m), centred on mid-height (docs/model.md sections 6, 8).
     pub gauge_length: f64,
 }
 
@@ -158,7 +158,7 @@ impl Domain {
 }
 
 /// The elements (cells), structure of arrays, one entry per kept element;
-/// element ids are indices (MODEL.md 1.2).
+/// element ids are indices (docs/model.md section 1).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Elements {
     /// Cell centroid = centre of mass; beams attach here (m).
@@ -196,7 +196,7 @@ impl Elements {
     }
 }
 
-/// The bonds (MODEL.md 1.4): one per contact pair of the packing, structure of
+/// The bonds (docs/model.md section 1): one per contact pair of the packing, structure of
 /// arrays, `i < j`, sorted by `(i, j)`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Bonds {
@@ -204,9 +204,9 @@ pub struct Bonds {
     pub i: Vec<u32>,
     /// Second element (`> i`).
     pub j: Vec<u32>,
-    /// Centroid distance at preparation (m): `L0` without prestress (MODEL.md 1.4).
+    /// Centroid distance at preparation (m): `L0` without prestress (docs/model.md section 1).
     pub l0: Vec<f64>,
-    /// `L0` with prestress (m, MODEL.md 4): the non-interpenetrating length
+    /// `L0` with prestress (m, docs/model.md section 5): the non-interpenetrating length
     /// carried over to the centroids, `c_ij (R_i + R_j) / d_ij` for a pair in
     /// contact (`d_ij < R_i + R_j`), and `c_ij` (no prestrain) for a pair with
     /// a gap, which is not interpenetrating. Hence `l0_free >= l0`: the
@@ -229,12 +229,12 @@ impl Bonds {
         self.i.is_empty()
     }
 
-    /// `R_beam = r_mu (R_i + R_j) / 2` of bond `k` (MODEL.md 1.4).
+    /// `R_beam = r_mu (R_i + R_j) / 2` of bond `k` (docs/model.md section 1).
     pub fn r_beam(&self, k: usize, r_mu: f64) -> f64 {
         r_mu * self.r_mean[k]
     }
 
-    /// `A_beam = pi R_beam^2` of bond `k` (MODEL.md 1.4).
+    /// `A_beam = pi R_beam^2` of bond `k` (docs/model.md section 1).
     pub fn a_beam(&self, k: usize, r_mu: f64) -> f64 {
         let r = self.r_beam(k, r_mu);
         std::f64::consts::PI * r * r
@@ -355,14 +355,14 @@ pub struct PackingStats {
     pub bonds: usize,
     /// Mean coordination of the packing at the end of compaction: 2 x
     /// overlapping sphere pairs / spheres, over **all** spheres (rattlers
-    /// included, wall contacts not counted) (MODEL.md 1.1).
+    /// included, wall contacts not counted) (docs/model.md section 1).
     pub coordination: f64,
     /// `2 bonds / elements` of the kept elements (lower than `coordination`
     /// near the notches).
     pub bond_coordination: f64,
     /// `mean((R_i + R_j - d_ij) / (R_i + R_j))` at the end of relaxation
     /// over the **contacts**: the packing's bond pairs that still overlap
-    /// (MODEL.md 1.1; the `dynamic` relaxation's stopping metric).
+    /// (docs/model.md section 1; the `dynamic` relaxation's stopping metric).
     pub interpenetration_mean: f64,
     /// Largest relative interpenetration over the bond pairs at the end of relaxation.
     pub interpenetration_max: f64,
@@ -399,7 +399,7 @@ pub struct PackingStats {
     pub relaxation_iterations: usize,
 }
 
-/// A prepared specimen: everything the solver needs (MODEL.md 1). Element ids
+/// A prepared specimen: everything the solver needs (docs/model.md section 1). Element ids
 /// are indices into the arrays of [`Elements`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Specimen {
@@ -432,7 +432,7 @@ pub struct StageTimes {
     pub total: f64,
 }
 
-/// Prepares a specimen (MODEL.md 1): packing -> tessellation -> removal of
+/// Prepares a specimen (docs/model.md section 1): packing -> tessellation -> removal of
 /// the elements outside the domain -> bonds -> sets, then the edits of
 /// `spec.edits` ([`crate::edit`]). Deterministic for `spec.packing.seed`,
 /// independent of the rayon thread count. Mesh files are read relative to
@@ -588,7 +588,7 @@ struct Renumbering {
 
 impl Renumbering {
     /// The elements whose sphere centre is outside the shape removed (the
-    /// prism's notches, MODEL.md 1.3); the kept cells renumbered along a
+    /// prism's notches, docs/model.md section 1); the kept cells renumbered along a
     /// Morton curve of their centroids.
     fn of_kept(shape: &Shape, domain: &Domain, packing: &Packing, tess: &Tessellation) -> Self {
         let n = packing.centre.len();
@@ -667,7 +667,7 @@ fn elements_and_cells(
     (el, cells)
 }
 
-/// Bonds (MODEL.md 1.4): the contact pairs with both ends kept, in the
+/// Bonds (docs/model.md section 1): the contact pairs with both ends kept, in the
 /// order of their new numbers; the facet area the mean of both cells'.
 fn bonds_of(
     order: &Renumbering,

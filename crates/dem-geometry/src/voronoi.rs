@@ -1,5 +1,5 @@
 //! Radical (power, radius-weighted) Voronoi tessellation clipped to a box
-//! (MODEL.md 1.2), by the voro++ method: each cell starts as the box and is
+//! (docs/model.md section 1), by the voro++ method: each cell starts as the box and is
 //! cut by the power bisector planes of its neighbours, nearest first, until
 //! no remaining candidate can cut it.
 //!
@@ -594,7 +594,7 @@ fn compute_cell(
 pub type Inside<'a> = dyn Fn(DVec3) -> bool + Sync + 'a;
 
 /// The radical Voronoi tessellation of spheres (`centres`, `radii`) clipped to
-/// the box `[lo, hi]` (MODEL.md 1.2). Every centre must lie in the box.
+/// the box `[lo, hi]` (docs/model.md section 1). Every centre must lie in the box.
 /// Deterministic; independent of the rayon thread count.
 pub fn radical_voronoi(
     centres: &[DVec3],

@@ -80,7 +80,7 @@ impl StiffBondsSpec {
     }
 }
 
-/// Which area ratio turns `G_fI` into the bond's `G_I` (paper eq. 4, MODEL.md "Paper issues").
+/// Which area ratio turns `G_fI` into the bond's `G_I` (paper eq. 4, docs/model.md section 3).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AreaRatioSpec {
@@ -209,7 +209,7 @@ pub enum ClosureMomentsSpec {
     /// From the state the crack lips closed in (energy-safe default).
     #[default]
     LockedAtClosure,
-    /// `D` times the intact loads from the undeformed state (MODEL.md literal; not conservative).
+    /// `D` times the intact loads from the undeformed state (the first reading, literal; not conservative).
     Intact,
 }
 
@@ -343,7 +343,7 @@ fn default_contact_margin() -> f64 {
     0.1
 }
 
-/// Initial internal prestress (paper section 3, MODEL.md section 4): beams get
+/// Initial internal prestress (paper section 3, docs/model.md section 5): beams get
 /// the non-interpenetrating rest length and the free specimen is equilibrated
 /// before loading. Absent: rest length = initial centroid distance, stress free.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -375,7 +375,7 @@ pub struct PrestressSpec {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DamageReference {
-    /// `L_ref = l0_free`, the prestressed rest length (MODEL.md's reading):
+    /// `L_ref = l0_free`, the prestressed rest length (the first reading, docs/model.md section 5):
     /// the prestrain is an opening, so a prestrain beyond the elastic limit
     /// damages the virgin lattice (13 % of the bonds at the paper's 1.5e-4
     /// on the small prism, and a 33 % softer initial slope).
@@ -436,7 +436,7 @@ pub struct ModelSpec {
     pub contact: Option<ContactSpec>,
 }
 
-/// Damping of the quasi-static explicit runs (MODEL.md section 5).
+/// Damping of the quasi-static explicit runs (docs/model.md section 6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DampingSpec {
@@ -596,7 +596,7 @@ pub struct SolverSpec {
     /// Settings of the quasi-static mode (ignored in explicit mode).
     #[serde(default)]
     pub quasi_static: QuasiStaticSpec,
-    /// Explicit mode: time step = safety / (largest sqrt(k/m) over bonds and elements), MODEL.md section 5.
+    /// Explicit mode: time step = safety / (largest sqrt(k/m) over bonds and elements), docs/model.md section 6.
     #[serde(default = "default_safety")]
     pub time_step_safety: f64,
     /// Damping.

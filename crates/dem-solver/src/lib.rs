@@ -1,7 +1,7 @@
 //! Solver of the Damaging Beam Model: a scene of Voronoi elements linked by
 //! damaging beams, stepped by explicit dynamics along a loading path.
 //!
-//! The pipeline of one step (MODEL.md section 5):
+//! The pipeline of one step (docs/model.md section 6):
 //!
 //! 1. [`pass::bond_pass`]: per bond, the beam kinematics (`dem-beam`), the
 //!    damage law (`dem-damage`, only in damage scenes) and the crack closure

@@ -1,5 +1,5 @@
 //! Small-displacement responses against the classical closed forms
-//! (MODEL.md section 2): `E S / L0`, `3 E I / L0^3`, `E I / L0`, `G J / L0`.
+//! (docs/model.md section 2): `E S / L0`, `3 E I / L0^3`, `E I / L0`, `G J / L0`.
 //!
 //! The stiffness is the central finite difference of the load function at
 //! rest; element 1 is clamped and the 6 dofs of element 2 are solved for a

@@ -1,4 +1,4 @@
-//! Frame invariance and momentum conservation (MODEL.md section 2,
+//! Frame invariance and momentum conservation (docs/model.md section 2,
 //! "required properties"), as property tests over random bonds and motions.
 
 use crate::common;

@@ -1,5 +1,5 @@
 //! The exponential law's energy: quadrature of the traction (paper eq. 2 with
-//! eq. 7; MODEL.md section 3, "total area = G_m") and `dissipated_energy`.
+//! eq. 7; docs/model.md section 3, "total area = G_m") and `dissipated_energy`.
 
 use crate::common;
 

@@ -1,4 +1,4 @@
-//! Packing (MODEL.md 1.1): coordination and interpenetration targets,
+//! Packing (docs/model.md section 1): coordination and interpenetration targets,
 //! determinism, thread independence.
 
 use crate::common;

@@ -661,7 +661,7 @@ fn specimen_json_parses_with_defaults_and_refuses_unknown_fields() {
     assert!(text.contains("uniform_shrink") && text.contains("dynamic"));
 }
 
-/// The paper-size specimen (MODEL.md 6), both relaxation targets. Slow in
+/// The paper-size specimen (docs/model.md section 8), both relaxation targets. Slow in
 /// debug builds; run with
 /// `cargo test --release -p dem-geometry --test it specimen:: -- --ignored`.
 #[test]

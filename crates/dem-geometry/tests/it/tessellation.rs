@@ -1,4 +1,4 @@
-//! Radical Voronoi tessellation (MODEL.md 1.2): tiling, facet symmetry,
+//! Radical Voronoi tessellation (docs/model.md section 1): tiling, facet symmetry,
 //! lattices with exact cells, mass properties against parry3d, and
 //! cell-by-cell agreement with `voro++ -r`.
 
@@ -54,7 +54,7 @@ fn packed_cells_tile_the_box_with_symmetric_facets() {
     let vb = box_volume(DVec3::ZERO, hi);
     assert!((total / vb - 1.0).abs() < 1e-9, "sum {total} box {vb}");
     check_symmetric_facets(&t, 1e-9);
-    // Every contact pair of the packing shares a facet (MODEL.md 1.2, 1.4).
+    // Every contact pair of the packing shares a facet (docs/model.md sections 1, 1.4).
     for &[i, j] in &bonds {
         assert!(
             t.cells.facet_area(i as usize, j as i64).is_some(),

@@ -7,7 +7,7 @@
 //!   loads of four bonds at a time in SIMD lanes (each lane bit-identical
 //!   to the scalar functions).
 //! * [`element_pass`]: per element, gather of its bonds' loads in a fixed
-//!   order, then velocity Verlet (MODEL.md section 5) with damping; the
+//!   order, then velocity Verlet (docs/model.md section 6) with damping; the
 //!   elements not held by a platen two or four at a time in SIMD lanes
 //!   (`lanes`, bit-identical to the scalar update).
 //!

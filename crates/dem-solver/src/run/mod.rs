@@ -30,7 +30,7 @@ use crate::scene::{Scene, role};
 use dem_scene::{Description, SceneInput, Sensor, SensorSpec};
 use state::{RunCursor, RunState};
 
-/// One row of the time series (MODEL.md section 5 sensors and energies).
+/// One row of the time series (docs/model.md section 6 sensors and energies).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Sample {
     /// Step index of the loading (0 = start of loading).
@@ -68,7 +68,7 @@ pub struct Sample {
     /// Energy dissipated by damping (J).
     pub w_damping_j: f64,
     /// `|W_ext + E_0 - (E_el + E_kin + W_damage + W_closure + W_friction + W_damping)|`
-    /// over the largest `W_ext + E_0` so far (MODEL.md section 5).
+    /// over the largest `W_ext + E_0` so far (docs/model.md section 6).
     pub balance_error: f64,
     /// Index of the loading segment being followed.
     pub segment: usize,

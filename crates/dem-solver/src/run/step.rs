@@ -113,7 +113,7 @@ impl Simulation {
     }
 
     /// Damped equilibration of the free prestressed specimen before loading
-    /// (MODEL.md section 4). Without damping in the case, local damping 0.7
+    /// (docs/model.md section 5). Without damping in the case, local damping 0.7
     /// is used for this phase only. Does nothing without prestress.
     pub fn equilibrate(&mut self) -> Option<Equilibrium> {
         let spec = self.settings.prestress?;
@@ -417,7 +417,7 @@ impl Simulation {
     }
 
     /// The sample of step `step` at `time` with the bonds' (and contacts')
-    /// elastic energy `e_el`, and its energy balance (MODEL.md section 5):
+    /// elastic energy `e_el`, and its energy balance (docs/model.md section 6):
     /// energy held beyond the energy put in by more than
     /// `solver.energy_growth_tolerance` stops the run.
     fn sample_of(

@@ -390,7 +390,7 @@ fn scene_params(s: SceneInputs) -> SceneParams {
     }
 }
 
-/// Macroscopic modulus estimate from the lattice values (MODEL.md section 2:
+/// Macroscopic modulus estimate from the lattice values (docs/model.md section 2:
 /// `E_M / E_mu` about 0.21 at `r_mu = 0.6`, scaling about as `r_mu^2`);
 /// only used to size viscous damping and report expectations.
 pub fn estimate_modulus(material: &MaterialSpec) -> f64 {

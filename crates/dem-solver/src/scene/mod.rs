@@ -28,7 +28,7 @@ use crate::pass::ELEMENT_CHUNK;
 /// refusal from others at the same paths (and retry with `cap_strength`).
 pub const INVALID_LAW: &str = "an invalid law";
 
-/// The models present in a scene (MODEL.md section 0: only what the case asks).
+/// The models present in a scene (only what the case asks).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Components {
     /// Damaging beams (eq. 1-8).
@@ -517,7 +517,7 @@ impl Adjacency {
     }
 }
 
-/// Damping of the element pass (MODEL.md section 5), from `solver.damping`.
+/// Damping of the element pass (docs/model.md section 6), from `solver.damping`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Damping {
     /// No damping: dynamics.

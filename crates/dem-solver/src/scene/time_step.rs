@@ -1,4 +1,4 @@
-//! The time step of a scene (MODEL.md section 5): the largest frequency of
+//! The time step of a scene (docs/model.md section 6): the largest frequency of
 //! its bonds (and contacts) in explicit mode; in quasi-static mode the masses
 //! scaled to the median element frequency first, then a Gershgorin bound.
 
@@ -52,7 +52,7 @@ pub(super) fn time_step(
     }
 }
 
-/// Largest `sqrt(k/m)` over bonds, axial and rotational (MODEL.md section 5):
+/// Largest `sqrt(k/m)` over bonds, axial and rotational (docs/model.md section 6):
 /// axial and shear stiffness against the lighter element, bending and torsion
 /// against the smaller principal inertia. With closure, the compressive axial
 /// stiffness may reach `E A_vorono / L0`, so the larger area is used: the step
