@@ -588,6 +588,7 @@ fn full_case() -> Case {
             strain_increment: 2e-6,
             max_steps_between_rows: 100,
             vtk: Some(VtkSpec { every_rows: 5 }),
+            crack_threshold: 1e-2,
             plot: false,
             sensors: vec![dem_scene::SensorSpec::Energy {
                 name: "w".into(),

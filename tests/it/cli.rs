@@ -188,6 +188,70 @@ print("ok")
     }
 }
 
+/// The crack surface of a tension run taken past its peak: each frame's
+/// `cracks_NNNNNN.vtu` (listed in the `.pvd`) holds one polygon per bond
+/// damaged beyond `output.crack_threshold` (none before the first), read
+/// with meshio: as many as
+/// the bonds file's damage says, each of the area of that bond's Voronoi
+/// facet (`a_vorono` of `dem-run prepare`'s `bonds.csv`: the facet moves
+/// rigidly), with the mode mixity within [0, 90] degrees and the opening
+/// and closed flag of the bond.
+#[test]
+fn the_crack_surface_is_the_damaged_bonds_facets() {
+    if !have_meshio() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = case("small/tension_monotonic.json");
+    c["output"] = serde_json::json!({"plot": false, "vtk": {"every_rows": 40}});
+    let p = write_case(dir.path(), "cracks.json", &c);
+    let (prep, out) = (dir.path().join("prep"), dir.path().join("run"));
+    let o = dem_run(&[
+        "prepare",
+        p.to_str().unwrap(),
+        "--out",
+        prep.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_case(&p, &out, None);
+    let pvd = std::fs::read_to_string(out.join("series.pvd")).unwrap();
+    // The first frame, before loading, has no crack; a later one has.
+    assert!(!out.join("cracks_000000.vtu").exists());
+    assert!(pvd.contains("part=\"2\" file=\"cracks_"), "{pvd}");
+    let script = r#"
+import sys, glob, meshio, numpy as np
+prep, out = sys.argv[1], sys.argv[2]
+a_vorono = np.loadtxt(prep + "/bonds.csv", delimiter=",", skiprows=1)[:, 5]
+last = sorted(glob.glob(out + "/cracks_*.vtu"))[-1]
+c = meshio.read(last)
+b = meshio.read(last.replace("cracks_", "bonds_"))
+polygons = [p for block in c.cells for p in block.data]
+damage = np.concatenate(b.cell_data["damage"])
+assert len(polygons) == (damage > 1e-3).sum() > 0, (len(polygons), (damage > 1e-3).sum())
+bond = np.concatenate(c.cell_data["bond"])
+for k, poly in enumerate(polygons):
+    v = c.points[poly]
+    area = 0.5 * np.linalg.norm(sum(np.cross(v[i] - v[0], v[i + 1] - v[0]) for i in range(1, len(v) - 1)))
+    ref = a_vorono[bond[k]]
+    assert abs(area - ref) <= 1e-9 * ref, (k, area, ref)
+mix = np.concatenate(c.cell_data["mode_mixity_deg"])
+assert ((mix >= 0) & (mix <= 90)).all(), mix
+assert np.concatenate(c.cell_data["damage"]).min() > 1e-3
+assert np.isfinite(np.concatenate(c.cell_data["normal_opening"])).all()
+assert set(np.unique(np.concatenate(c.cell_data["closed"]))) <= {0, 1}
+print(len(polygons))
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script, prep.to_str().unwrap(), out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "the crack surface: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 #[test]
 fn an_unstable_run_stops_with_a_diagnostic_and_keeps_its_rows() {
     let dir = tempfile::tempdir().unwrap();

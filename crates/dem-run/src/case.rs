@@ -55,6 +55,10 @@ pub struct OutputSpec {
     /// VTK time series (`.vtu` + `.pvd`); absent: none.
     #[serde(default)]
     pub vtk: Option<VtkSpec>,
+    /// With `vtk`: the damage above which a bond's facet is drawn in the
+    /// frame's crack surface (`cracks_NNNNNN.vtu`); in [0, 1).
+    #[serde(default = "default_crack_threshold")]
+    pub crack_threshold: f64,
     /// Write `stress_strain.png` and `.svg`.
     #[serde(default = "yes")]
     pub plot: bool,
@@ -96,6 +100,7 @@ impl Default for OutputSpec {
             strain_increment: default_strain_increment(),
             max_steps_between_rows: default_max_steps(),
             vtk: None,
+            crack_threshold: default_crack_threshold(),
             plot: true,
             sensors: Vec::new(),
             plots: Vec::new(),
@@ -110,6 +115,10 @@ impl Default for OutputSpec {
 pub struct VtkSpec {
     /// A frame every this many rows of `series.csv` (and the last state).
     pub every_rows: u64,
+}
+
+fn default_crack_threshold() -> f64 {
+    1e-3
 }
 
 fn default_strain_increment() -> f64 {
@@ -230,6 +239,13 @@ impl Case {
                     "must be a finite number > 0, got {}",
                     self.output.strain_increment
                 ),
+            });
+        }
+        let t = self.output.crack_threshold;
+        if !(t.is_finite() && (0.0..1.0).contains(&t)) {
+            e.push(InputError {
+                path: "output.crack_threshold".into(),
+                reason: format!("must be in [0, 1), got {t}"),
             });
         }
         if self.output.max_steps_between_rows == 0 {

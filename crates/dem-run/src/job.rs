@@ -355,7 +355,7 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
         runtime_before: 0.0,
         out: opts.out.clone(),
         vtk: (case.output.vtk.as_ref())
-            .map(|_| VtkSeries::new(&opts.out, &specimen.sets, specimen.elements.len())),
+            .map(|_| VtkSeries::new(&opts.out, &specimen, &sim, case.output.crack_threshold)),
         case: case.clone(),
         specimen,
         sim,
@@ -426,8 +426,8 @@ pub fn resume_run(opts: &RunOptions) -> Result<RunReport, RunError> {
         runtime_before: ck.specimen_s + ck.step_loop_s,
         out: dir.clone(),
         vtk: (case.output.vtk.as_ref()).map(|_| {
-            let n = specimen.elements.len();
-            VtkSeries::resume(dir, ck.vtk_frames.clone(), &specimen.sets, n)
+            let threshold = case.output.crack_threshold;
+            VtkSeries::resume(dir, ck.vtk_frames.clone(), &specimen, &sim, threshold)
         }),
         case,
         specimen,

@@ -1,42 +1,73 @@
 //! VTK time series of a run: per frame, `elements_NNNNNN.vtu` (one vertex per
 //! element with displacement, rotation, mean damage, virial stress and its
 //! sets) and
-//! `bonds_NNNNNN.vtu` (one line per bond with its damage), listed with their
-//! times in `series.pvd` for ParaView ([`dem_io::vtu`]). Every file is
+//! `bonds_NNNNNN.vtu` (one line per bond with its damage) and
+//! `cracks_NNNNNN.vtu` (the Voronoi facet of every bond damaged beyond
+//! `output.crack_threshold`, as a polygon: the crack surface; none for a
+//! frame without such a bond), listed with
+//! their times in `series.pvd` for ParaView ([`dem_io::vtu`]). Every file is
 //! written atomically.
 
 use std::path::{Path, PathBuf};
 
-use dem_geometry::ElementSets;
-use dem_io::vtu::{Array, Grid, LINE};
+use dem_geometry::Specimen;
+use dem_io::vtu::{Array, Grid, LINE, POLYGON};
 use dem_io::write_atomic;
 use dem_solver::Simulation;
+use glam::DVec3;
 
 /// The frames written so far, rewritten into `series.pvd` after each frame.
 pub struct VtkSeries {
     dir: PathBuf,
     frames: Vec<(f64, String, String)>,
-    /// The element set arrays of every frame ([`ElementSets::vtk_arrays`]).
+    /// The element set arrays of every frame ([`dem_geometry::ElementSets::vtk_arrays`]).
     sets: Vec<(String, Vec<i32>)>,
+    /// Per bond of the scene (its order): the specimen's bond index, the
+    /// centroid distance at preparation and the vertices of the shared
+    /// facet at preparation.
+    facets: Vec<Facet>,
+    crack_threshold: f64,
+    /// Per frame, whether it has a crack surface (a frame without a
+    /// cracked bond writes none: an empty grid that readers such as meshio
+    /// refuse).
+    cracked: Vec<bool>,
+}
+
+/// A bond's Voronoi facet as prepared.
+struct Facet {
+    bond: i64,
+    l_prepared: f64,
+    vertices: Vec<DVec3>,
 }
 
 impl VtkSeries {
-    /// A series in `dir` of a specimen of `n` elements with these sets.
-    pub fn new(dir: &Path, sets: &ElementSets, n: usize) -> Self {
-        Self::resume(dir, Vec::new(), sets, n)
+    /// A series in `dir` of `sim`, built from `specimen`; facets of bonds
+    /// damaged beyond `crack_threshold` form the crack surface.
+    pub fn new(dir: &Path, specimen: &Specimen, sim: &Simulation, crack_threshold: f64) -> Self {
+        Self::resume(dir, Vec::new(), specimen, sim, crack_threshold)
     }
 
     /// A series whose first frames were written before a checkpoint.
     pub fn resume(
         dir: &Path,
         frames: Vec<(f64, String, String)>,
-        sets: &ElementSets,
-        n: usize,
+        specimen: &Specimen,
+        sim: &Simulation,
+        crack_threshold: f64,
     ) -> Self {
+        // The frames before a checkpoint: their crack files are this run's.
+        let cracked = (0..frames.len())
+            .map(|k| dir.join(cracks_name(k)).is_file())
+            .collect();
         VtkSeries {
             dir: dir.to_path_buf(),
+            cracked,
             frames,
-            sets: sets.vtk_arrays(n),
+            sets: specimen.sets.vtk_arrays(specimen.elements.len()),
+            facets: (sim.scene.bonds.source.iter())
+                .map(|&s| facet(specimen, s as usize))
+                .collect(),
+            crack_threshold,
         }
     }
 
@@ -84,16 +115,108 @@ impl VtkSeries {
         let damage: Vec<f64> = bonds.history.iter().map(|s| s.damage).collect();
         lines.cell_data = vec![Array::f64("damage", 1, &damage)];
         write_atomic(&self.dir.join(&bond_name), |w| lines.write(w))?;
+        let cracks = self.crack_surface(sim, &f.position, &f.displacement);
+        let cracked = !cracks.polygons.is_empty();
+        if cracked {
+            write_atomic(&self.dir.join(cracks_name(k)), |w| cracks.grid().write(w))?;
+        }
+        self.cracked.push(cracked);
         self.frames.push((t, el_name, bond_name));
         self.write_pvd()
     }
 
+    /// The crack surface: the facets of the bonds damaged beyond the
+    /// threshold, each moved with the mean displacement of its two cells,
+    /// with the bond's damage, mode mixity, normal opening, closed lips and
+    /// specimen bond index.
+    fn crack_surface(&self, sim: &Simulation, position: &[DVec3], disp: &[DVec3]) -> CrackData {
+        let bonds = &sim.scene.bonds;
+        let cracked: Vec<usize> = (0..bonds.len())
+            .filter(|&k| bonds.history[k].damage > self.crack_threshold)
+            .collect();
+        let openings = dem_solver::pass::bond_openings(&sim.scene, &cracked);
+        let mut data = CrackData::default();
+        for (&k, [d_i, d_ii]) in cracked.iter().zip(&openings) {
+            let (b, facet) = (&bonds.constant[k], &self.facets[k]);
+            let (i, j) = (b.i as usize, b.j as usize);
+            let shift = 0.5 * (disp[i] + disp[j]);
+            let first = (data.points.len() / 3) as i64;
+            for v in &facet.vertices {
+                data.points.extend((*v + shift).to_array());
+            }
+            (data.polygons).push((first..first + facet.vertices.len() as i64).collect());
+            data.damage.push(bonds.history[k].damage);
+            // 0 deg: pure pseudo-mode I*, 90 deg: pure II*.
+            data.mixity.push(d_ii.atan2(d_i.max(0.0)).to_degrees());
+            data.opening
+                .push((position[j] - position[i]).length() - facet.l_prepared);
+            data.closed.push(i32::from(bonds.history[k].closed));
+            data.bond.push(facet.bond);
+        }
+        data
+    }
+
     fn write_pvd(&self) -> std::io::Result<()> {
-        let frames: Vec<(f64, Vec<String>)> = (self.frames.iter())
-            .map(|(t, e, b)| (*t, vec![e.clone(), b.clone()]))
+        let frames: Vec<(f64, Vec<String>)> = (self.frames.iter().enumerate())
+            .map(|(k, (t, e, b))| {
+                let mut files = vec![e.clone(), b.clone()];
+                files.extend(self.cracked[k].then(|| cracks_name(k)));
+                (*t, files)
+            })
             .collect();
         write_atomic(&self.dir.join("series.pvd"), |w| {
             dem_io::vtu::write_pvd(w, &frames)
         })
+    }
+}
+
+/// The crack surface file of frame `k`.
+fn cracks_name(k: usize) -> String {
+    format!("cracks_{k:06}.vtu")
+}
+
+/// Specimen bond `s`'s facet: the face of its first cell towards its second.
+fn facet(specimen: &Specimen, s: usize) -> Facet {
+    let (b, cells) = (&specimen.bonds, &specimen.cells);
+    let (i, j) = (b.i[s] as usize, i64::from(b.j[s]));
+    let vertices = (cells.faces(i))
+        .find(|&f| cells.face_neighbour[f] == j)
+        .map(|f| {
+            (cells.face(f).iter())
+                .map(|&v| cells.vertices[v as usize])
+                .collect()
+        })
+        .unwrap_or_default();
+    Facet {
+        bond: s as i64,
+        l_prepared: b.l0[s],
+        vertices,
+    }
+}
+
+/// A crack surface: the moved facet polygons and their cell data, one
+/// entry per cracked bond.
+#[derive(Default)]
+struct CrackData {
+    points: Vec<f64>,
+    polygons: Vec<Vec<i64>>,
+    damage: Vec<f64>,
+    mixity: Vec<f64>,
+    opening: Vec<f64>,
+    closed: Vec<i32>,
+    bond: Vec<i64>,
+}
+
+impl CrackData {
+    fn grid(&self) -> Grid<'_> {
+        let mut g = Grid::cells(&self.points, self.polygons.iter().cloned(), POLYGON);
+        g.cell_data = vec![
+            Array::f64("damage", 1, &self.damage),
+            Array::f64("mode_mixity_deg", 1, &self.mixity),
+            Array::f64("normal_opening", 1, &self.opening),
+            Array::i32("closed", 1, &self.closed),
+            Array::i64("bond", 1, &self.bond),
+        ];
+        g
     }
 }

@@ -45,6 +45,23 @@ fn force_now(scene: &Scene, opts: BondOptions, poses: Poses<'_>, k: usize) -> DV
     f
 }
 
+/// The openings of bonds `which` at the elements' current state (m): the
+/// pseudo-mode I* opening `L - L_ref` (eq. 4; `L_ref` the damage law's
+/// reference, section 5 of docs/model.md) and the pseudo-mode II* one
+/// `(L_curve - L) + R_beam |theta_t|` (eq. 5), as the damage law sees them.
+pub fn bond_openings(scene: &Scene, which: &[usize]) -> Vec<[f64; 2]> {
+    let poses = Poses::all(&scene.elements);
+    let bonds = &scene.bonds;
+    (which.iter())
+        .map(|&k| {
+            let b = &bonds.constant[k];
+            let kin = bond_input(b, poses).kinematics();
+            let l_ref = bonds.damage_reference.get(k).copied().unwrap_or(b.l0);
+            [kin.length - l_ref, kin.delta_ii(b.r_beam)]
+        })
+        .collect()
+}
+
 /// Elastic energy stored in all bonds now (J): `(1 - D) psi0` plus closure.
 /// A separate pass, run at output steps only.
 pub fn elastic_energy(scene: &Scene) -> f64 {
