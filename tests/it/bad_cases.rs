@@ -29,7 +29,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use common::{case, dem_run, root, write_case};
+use common::{case, dem_run, prepare_case, root, write_case};
 
 /// One row of EXPECTED.md: a message `  <path>: <reason>` must be printed.
 #[derive(Debug)]
@@ -388,17 +388,7 @@ fn a_specimen_file_from_another_specimen_is_refused_by_run() {
     let mut c = case("small/elastic_tension.json");
     c["specimen_file"] = "specimen.bin".into();
     let a = write_case(tmp.path(), "a.json", &c);
-    let o = dem_run(&[
-        "prepare",
-        a.to_str().unwrap(),
-        "--out",
-        tmp.path().join("prepared").to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "prepare: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    prepare_case(&a, &tmp.path().join("prepared"));
     assert!(tmp.path().join("specimen.bin").exists(), "no specimen file");
     // Same specimen file, another seed.
     c["specimen"]["packing"]["seed"] = 2.into();

@@ -7,7 +7,7 @@ use crate::common;
 use std::process::Command;
 use std::time::Duration;
 
-use common::{case, dem_run, have_meshio, root, run_case, summary, write_case};
+use common::{case, dem_run, have_meshio, prepare_case, root, run_case, summary, write_case};
 use dem_run::output::read_series;
 
 #[test]
@@ -89,13 +89,7 @@ fn prepare_writes_the_specimen_files() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("spec");
     let p = root().join("cases/small/elastic_tension.json");
-    let o = dem_run(&[
-        "prepare",
-        p.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    prepare_case(&p, &out);
     for f in ["elements.csv", "bonds.csv", "specimen.json", "cells.vtu"] {
         assert!(out.join(f).is_file(), "{f}");
     }
@@ -206,13 +200,7 @@ fn the_crack_surface_is_the_damaged_bonds_facets() {
     c["output"] = serde_json::json!({"plot": false, "vtk": {"every_rows": 40}});
     let p = write_case(dir.path(), "cracks.json", &c);
     let (prep, out) = (dir.path().join("prep"), dir.path().join("run"));
-    let o = dem_run(&[
-        "prepare",
-        p.to_str().unwrap(),
-        "--out",
-        prep.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    prepare_case(&p, &prep);
     run_case(&p, &out, None);
     let pvd = std::fs::read_to_string(out.join("series.pvd")).unwrap();
     // The first frame, before loading, has no crack; a later one has.

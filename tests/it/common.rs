@@ -32,6 +32,22 @@ pub fn dem_run(args: &[&str]) -> Output {
         .expect("dem-run runs")
 }
 
+/// Runs `dem-run prepare case --out out`, asserting exit 0.
+pub fn prepare_case(case: &Path, out: &Path) {
+    let args = [
+        "prepare",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = dem_run(&args);
+    assert!(
+        o.status.success(),
+        "dem-run {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// Runs `dem-run run case --out out --quiet [--threads n]`, asserting exit 0.
 pub fn run_case(case: &Path, out: &Path, threads: Option<usize>) -> Value {
     let t = threads.map(|t| t.to_string());

@@ -590,18 +590,14 @@ impl Sim {
         r.contacts as f64 / self.n() as f64
     }
 
-    /// The spheres counted by the coordination target: all, or those whose
-    /// centre lies [`BULK_DEPTH`] mean diameters (`2 scale`, the nominal
-    /// mean radius being 1) or more from every wall.
-    fn counted(&self, over: CoordinationOver) -> Vec<bool> {
+    /// The bulk spheres ([`CoordinationOver::Bulk`]): those whose centre
+    /// lies [`BULK_DEPTH`] mean diameters (`2 scale`, the nominal mean
+    /// radius being 1) or more from every wall.
+    fn bulk(&self) -> Vec<bool> {
         let depth = BULK_DEPTH * 2.0 * self.scale;
         let l = self.l;
-        self.pos
-            .iter()
-            .map(|p| match over {
-                CoordinationOver::All => true,
-                CoordinationOver::Bulk => p.min(l - *p).min_element() >= depth,
-            })
+        (self.pos.iter())
+            .map(|p| p.min(l - *p).min_element() >= depth)
             .collect()
     }
 
@@ -1154,14 +1150,13 @@ fn compact(
 /// The mean coordination of the bulk spheres ([`CoordinationOver::Bulk`]);
 /// refused when the box is too thin to hold any.
 fn bulk_coordination(sim: &Sim, n: usize) -> Result<f64, GeometryError> {
-    sim.coordination_of(&sim.counted(CoordinationOver::Bulk))
-        .ok_or_else(|| {
-            GeometryError::Packing(format!(
-                "coordination over the bulk: no sphere of {n} lies {BULK_DEPTH} mean diameters \
+    sim.coordination_of(&sim.bulk()).ok_or_else(|| {
+        GeometryError::Packing(format!(
+            "coordination over the bulk: no sphere of {n} lies {BULK_DEPTH} mean diameters \
                  from every wall of the packing box (too thin a box for so few spheres; use \
                  more spheres or coordination_over \"all\")"
-            ))
-        })
+        ))
+    })
 }
 
 /// Relaxation to the target interpenetration (module documentation):

@@ -132,9 +132,12 @@ impl CellMeshes {
 
     /// Area of the face of cell `c` across which `neighbour` is, if any.
     pub fn facet_area(&self, c: usize, neighbour: i64) -> Option<f64> {
-        self.faces(c)
-            .find(|&f| self.face_neighbour[f] == neighbour)
-            .map(|f| self.face_area[f])
+        self.facet(c, neighbour).map(|f| self.face_area[f])
+    }
+
+    /// The face of cell `c` towards `neighbour` (a cell or a wall id), if any.
+    pub fn facet(&self, c: usize, neighbour: i64) -> Option<usize> {
+        self.faces(c).find(|&f| self.face_neighbour[f] == neighbour)
     }
 
     /// Appends a cell: its vertices, and its faces as (vertex indices into

@@ -355,7 +355,7 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
         runtime_before: 0.0,
         out: opts.out.clone(),
         vtk: (case.output.vtk.as_ref())
-            .map(|_| VtkSeries::new(&opts.out, &specimen, &sim, case.output.crack_threshold)),
+            .map(|_| VtkSeries::new(&opts.out, &specimen, case.output.crack_threshold)),
         case: case.clone(),
         specimen,
         sim,
@@ -427,7 +427,7 @@ pub fn resume_run(opts: &RunOptions) -> Result<RunReport, RunError> {
         out: dir.clone(),
         vtk: (case.output.vtk.as_ref()).map(|_| {
             let threshold = case.output.crack_threshold;
-            VtkSeries::resume(dir, ck.vtk_frames.clone(), &specimen, &sim, threshold)
+            VtkSeries::resume(dir, ck.vtk_frames.clone(), &specimen, threshold)
         }),
         case,
         specimen,
@@ -470,6 +470,7 @@ fn follow(ready: Ready, t0: Instant, opts: &RunOptions) -> Result<RunReport, Run
         last_time: Instant::now(),
     });
     let mut obs = RunObserver {
+        specimen: &specimen,
         series,
         samples,
         vtk: vtk.zip(case.output.vtk.as_ref().map(|v| v.every_rows)),
@@ -490,7 +491,11 @@ fn follow(ready: Ready, t0: Instant, opts: &RunOptions) -> Result<RunReport, Run
     obs.progress.finish();
     // The last state as a VTK frame too.
     if let Some((vtk, _)) = &mut obs.vtk
-        && let Err(e) = vtk.frame(&sim, obs.samples.last().map_or(0.0, |s| s.time_s))
+        && let Err(e) = vtk.frame(
+            &sim,
+            &specimen,
+            obs.samples.last().map_or(0.0, |s| s.time_s),
+        )
     {
         eprintln!("warning: vtk: {e}");
     }

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use dem_geometry::Specimen;
 use dem_solver::{Observer, Sample, Simulation};
 
 use crate::checkpoint::{Checkpoint, Every};
@@ -29,7 +30,9 @@ pub(crate) struct CheckpointPlan {
     pub(crate) last_time: Instant,
 }
 
-pub(crate) struct RunObserver {
+pub(crate) struct RunObserver<'a> {
+    /// The specimen of the run (the VTK crack surfaces read its facets).
+    pub(crate) specimen: &'a Specimen,
     pub(crate) series: SeriesWriter,
     pub(crate) samples: Vec<Sample>,
     pub(crate) vtk: Option<(VtkSeries, u64)>,
@@ -96,7 +99,7 @@ impl Progress {
     }
 }
 
-impl Observer for RunObserver {
+impl Observer for RunObserver<'_> {
     fn sample(&mut self, sim: &Simulation, s: &Sample) -> Result<(), String> {
         self.series
             .write(s, sim.sensor_values())
@@ -105,7 +108,7 @@ impl Observer for RunObserver {
         if let Some((vtk, every)) = &mut self.vtk
             && (self.series.rows - 1).is_multiple_of(*every)
         {
-            vtk.frame(sim, s.time_s).map_err(|e| format!("vtk: {e}"))?;
+            (vtk.frame(sim, self.specimen, s.time_s)).map_err(|e| format!("vtk: {e}"))?;
         }
         self.progress.update(sim, s);
         Ok(())

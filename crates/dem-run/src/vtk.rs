@@ -22,10 +22,6 @@ pub struct VtkSeries {
     frames: Vec<(f64, String, String)>,
     /// The element set arrays of every frame ([`dem_geometry::ElementSets::vtk_arrays`]).
     sets: Vec<(String, Vec<i32>)>,
-    /// Per bond of the scene (its order): the specimen's bond index, the
-    /// centroid distance at preparation and the vertices of the shared
-    /// facet at preparation.
-    facets: Vec<Facet>,
     crack_threshold: f64,
     /// Per frame, whether it has a crack surface (a frame without a
     /// cracked bond writes none: an empty grid that readers such as meshio
@@ -33,18 +29,11 @@ pub struct VtkSeries {
     cracked: Vec<bool>,
 }
 
-/// A bond's Voronoi facet as prepared.
-struct Facet {
-    bond: i64,
-    l_prepared: f64,
-    vertices: Vec<DVec3>,
-}
-
 impl VtkSeries {
-    /// A series in `dir` of `sim`, built from `specimen`; facets of bonds
+    /// A series in `dir` of a run of `specimen`; the facets of bonds
     /// damaged beyond `crack_threshold` form the crack surface.
-    pub fn new(dir: &Path, specimen: &Specimen, sim: &Simulation, crack_threshold: f64) -> Self {
-        Self::resume(dir, Vec::new(), specimen, sim, crack_threshold)
+    pub fn new(dir: &Path, specimen: &Specimen, crack_threshold: f64) -> Self {
+        Self::resume(dir, Vec::new(), specimen, crack_threshold)
     }
 
     /// A series whose first frames were written before a checkpoint.
@@ -52,7 +41,6 @@ impl VtkSeries {
         dir: &Path,
         frames: Vec<(f64, String, String)>,
         specimen: &Specimen,
-        sim: &Simulation,
         crack_threshold: f64,
     ) -> Self {
         // The frames before a checkpoint: their crack files are this run's.
@@ -64,9 +52,6 @@ impl VtkSeries {
             cracked,
             frames,
             sets: specimen.sets.vtk_arrays(specimen.elements.len()),
-            facets: (sim.scene.bonds.source.iter())
-                .map(|&s| facet(specimen, s as usize))
-                .collect(),
             crack_threshold,
         }
     }
@@ -86,8 +71,9 @@ impl VtkSeries {
         self.frames.is_empty()
     }
 
-    /// Writes the current state of `sim` as a frame at time `t`.
-    pub fn frame(&mut self, sim: &Simulation, t: f64) -> std::io::Result<()> {
+    /// Writes the current state of `sim`, a run of `specimen`, as a frame at
+    /// time `t`.
+    pub fn frame(&mut self, sim: &Simulation, specimen: &Specimen, t: f64) -> std::io::Result<()> {
         let k = self.frames.len();
         let el_name = format!("elements_{k:06}.vtu");
         let bond_name = format!("bonds_{k:06}.vtu");
@@ -115,7 +101,7 @@ impl VtkSeries {
         let damage: Vec<f64> = bonds.history.iter().map(|s| s.damage).collect();
         lines.cell_data = vec![Array::f64("damage", 1, &damage)];
         write_atomic(&self.dir.join(&bond_name), |w| lines.write(w))?;
-        let cracks = self.crack_surface(sim, &f.position, &f.displacement);
+        let cracks = self.crack_surface(sim, specimen, &f.position, &f.displacement);
         let cracked = !cracks.polygons.is_empty();
         if cracked {
             write_atomic(&self.dir.join(cracks_name(k)), |w| cracks.grid().write(w))?;
@@ -129,29 +115,40 @@ impl VtkSeries {
     /// threshold, each moved with the mean displacement of its two cells,
     /// with the bond's damage, mode mixity, normal opening, closed lips and
     /// specimen bond index.
-    fn crack_surface(&self, sim: &Simulation, position: &[DVec3], disp: &[DVec3]) -> CrackData {
+    fn crack_surface(
+        &self,
+        sim: &Simulation,
+        specimen: &Specimen,
+        position: &[DVec3],
+        disp: &[DVec3],
+    ) -> CrackData {
         let bonds = &sim.scene.bonds;
         let cracked: Vec<usize> = (0..bonds.len())
             .filter(|&k| bonds.history[k].damage > self.crack_threshold)
             .collect();
         let openings = dem_solver::pass::bond_openings(&sim.scene, &cracked);
+        let cells = &specimen.cells;
         let mut data = CrackData::default();
         for (&k, [d_i, d_ii]) in cracked.iter().zip(&openings) {
-            let (b, facet) = (&bonds.constant[k], &self.facets[k]);
+            let b = &bonds.constant[k];
             let (i, j) = (b.i as usize, b.j as usize);
+            // The facet as prepared, moved with its two cells.
+            let face = cells.facet(i, j as i64).map_or(&[][..], |f| cells.face(f));
             let shift = 0.5 * (disp[i] + disp[j]);
             let first = (data.points.len() / 3) as i64;
-            for v in &facet.vertices {
-                data.points.extend((*v + shift).to_array());
+            for &v in face {
+                data.points
+                    .extend((cells.vertices[v as usize] + shift).to_array());
             }
-            (data.polygons).push((first..first + facet.vertices.len() as i64).collect());
+            (data.polygons).push((first..first + face.len() as i64).collect());
+            let s = bonds.source[k] as usize;
             data.damage.push(bonds.history[k].damage);
             // 0 deg: pure pseudo-mode I*, 90 deg: pure II*.
             data.mixity.push(d_ii.atan2(d_i.max(0.0)).to_degrees());
-            data.opening
-                .push((position[j] - position[i]).length() - facet.l_prepared);
+            let l = (position[j] - position[i]).length();
+            data.opening.push(l - specimen.bonds.l0[s]);
             data.closed.push(i32::from(bonds.history[k].closed));
-            data.bond.push(facet.bond);
+            data.bond.push(s as i64);
         }
         data
     }
@@ -173,25 +170,6 @@ impl VtkSeries {
 /// The crack surface file of frame `k`.
 fn cracks_name(k: usize) -> String {
     format!("cracks_{k:06}.vtu")
-}
-
-/// Specimen bond `s`'s facet: the face of its first cell towards its second.
-fn facet(specimen: &Specimen, s: usize) -> Facet {
-    let (b, cells) = (&specimen.bonds, &specimen.cells);
-    let (i, j) = (b.i[s] as usize, i64::from(b.j[s]));
-    let vertices = (cells.faces(i))
-        .find(|&f| cells.face_neighbour[f] == j)
-        .map(|f| {
-            (cells.face(f).iter())
-                .map(|&v| cells.vertices[v as usize])
-                .collect()
-        })
-        .unwrap_or_default();
-    Facet {
-        bond: s as i64,
-        l_prepared: b.l0[s],
-        vertices,
-    }
 }
 
 /// A crack surface: the moved facet polygons and their cell data, one

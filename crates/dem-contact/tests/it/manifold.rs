@@ -399,16 +399,7 @@ fn voronoi_pairs(elements: usize) -> Packing {
             if o <= c as i64 || bonded.binary_search(&[c, o as usize]).is_ok() {
                 continue;
             }
-            let v = cells.face(f);
-            let mut n = DVec3::ZERO;
-            for k in 0..v.len() {
-                let (a, b) = (
-                    cells.vertices[v[k] as usize],
-                    cells.vertices[v[(k + 1) % v.len()] as usize],
-                );
-                n += a.cross(b);
-            }
-            pairs.push(([c, o as usize], n.normalize()));
+            pairs.push(([c, o as usize], cells.face_area_vector(f).normalize()));
         }
     }
     Packing {

@@ -236,12 +236,7 @@ impl Block {
                 // cheaper than keeping every bond's for the few that close.
                 let kin = bond_input(b, poses).kinematics();
                 let closure = &mut closures[k];
-                // The lips meet where the damage law's opening is 0: at
-                // the damage reference when there is one.
-                let mut section = b.section();
-                if let Some(&l_ref) = reference.get(k) {
-                    section.l0 = l_ref;
-                }
+                let section = b.closure_section(reference.get(k).copied());
                 let c = model.loads(&section, &kin, d, closure);
                 state.closed = closure.closed;
                 st.w_released += c.released;

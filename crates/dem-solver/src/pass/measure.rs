@@ -56,8 +56,10 @@ pub fn bond_openings(scene: &Scene, which: &[usize]) -> Vec<[f64; 2]> {
         .map(|&k| {
             let b = &bonds.constant[k];
             let kin = bond_input(b, poses).kinematics();
-            let l_ref = bonds.damage_reference.get(k).copied().unwrap_or(b.l0);
-            [kin.length - l_ref, kin.delta_ii(b.r_beam)]
+            [
+                kin.length - bonds.reference_length(k),
+                kin.delta_ii(b.r_beam),
+            ]
         })
         .collect()
 }

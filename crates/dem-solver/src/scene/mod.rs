@@ -209,6 +209,16 @@ impl BondConst {
     pub fn section(&self) -> BeamSection {
         BeamSection::circular_with_g(self.e, self.g, self.r_beam, self.l0)
     }
+
+    /// The section the closure acts with (eq. 9-10): [`Self::section`], its
+    /// rest length replaced by the damage reference `l_ref` where there is
+    /// one ([`Bonds::damage_reference`]), since the lips meet where the
+    /// damage law's opening is 0.
+    pub fn closure_section(&self, l_ref: Option<f64>) -> BeamSection {
+        let mut section = self.section();
+        section.l0 = l_ref.unwrap_or(self.l0);
+        section
+    }
 }
 
 /// Damage data of one bond (present only in damage scenes).
@@ -402,11 +412,14 @@ impl Bonds {
     /// beam's, its rest length replaced by the damage reference where there
     /// is one, since the lips meet where the damage law's opening is 0.
     pub fn closure_section(&self, k: usize) -> BeamSection {
-        let mut section = self.constant[k].section();
-        if let Some(&l_ref) = self.damage_reference.get(k) {
-            section.l0 = l_ref;
-        }
-        section
+        let l_ref = self.damage_reference.get(k).copied();
+        self.constant[k].closure_section(l_ref)
+    }
+
+    /// The length bond `k`'s damage law measures its opening from: the
+    /// damage reference where there is one, the rest length otherwise.
+    pub fn reference_length(&self, k: usize) -> f64 {
+        (self.damage_reference.get(k).copied()).unwrap_or(self.constant[k].l0)
     }
 
     /// The whole history of bond `k`.
@@ -681,7 +694,8 @@ mod tests {
     #[test]
     fn bond_records_keep_their_sizes() {
         // The bond pass streams these at every step: a field added here
-        // costs every bond-step (docs/performance.md).
+        // costs every bond-step (`git show e75f3b4:docs/performance.md`, "Bond
+        // records in 144 + 72 bytes").
         assert_eq!(std::mem::size_of::<BondConst>(), 144);
         assert_eq!(std::mem::size_of::<BondLoads>(), 72);
         assert_eq!(std::mem::size_of::<BondHistory>(), 24);
