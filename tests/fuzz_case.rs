@@ -603,6 +603,9 @@ fn full_case() -> Case {
                 increment: 1.0,
             }),
         },
+        // A calibration's record must match its files and options: the
+        // calibrated cases are tested in tests/it/calibration.rs.
+        calibration: None,
     }
 }
 
@@ -619,7 +622,15 @@ fn bases() -> Vec<Value> {
             .collect();
         files.sort();
         for p in files {
-            v.push(serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap());
+            let text = std::fs::read_to_string(&p).unwrap();
+            let value: Value = serde_json::from_str(&text).unwrap();
+            // A case naming a calibration file: as resolved (its record and
+            // numbers in the case), the form a run's case.json holds.
+            v.push(if dem_run::calibrate::names_calibration(&value) {
+                serde_json::to_value(Case::load(&p).unwrap()).unwrap()
+            } else {
+                value
+            });
         }
     }
     let full = full_case();

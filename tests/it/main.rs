@@ -7,6 +7,7 @@
 mod common;
 
 mod bad_cases;
+mod calibration;
 mod checkpoint;
 mod cli;
 mod contact;

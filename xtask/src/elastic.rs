@@ -363,9 +363,11 @@ fn calibration(batch: &mut Batch, report: &mut Report, plan: &Plan, body: &mut S
         body,
         "### Automatic calibration for (E_M, nu_M) = {target}, {} spheres\n\n\
          nu_M depends on r_mu alone (monotone, decreasing) and E_M is proportional to E_mu (linear elasticity): \
-         each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: slope -0.33 from the first reading) and \
-         sets E_mu = {} GPa / k(r_mu), with k = E_M/E_mu interpolated from the last two iterations (first: \
-         k ~ r_mu^2.77 from the first reading), until both are within {tol} %. nu_mu stays 0.3 (it barely matters).\n\n{}",
+         each iteration moves r_mu by a secant step on nu_M(r_mu) (first step: the slope of the shipped map of \
+         docs/model.md section 9) and sets E_mu = {} GPa / k(r_mu), with k = E_M/E_mu measured at the last run and \
+         carried to the new r_mu by the map's ratio, until E_M is within {tol} % and nu_M within {tol} % of 0.2: \
+         the elastic step of `dem-run calibrate` (`dem_calibrate::search::elastic_search`), one implementation. \
+         nu_mu stays 0.3 (it barely matters).\n\n{}",
         plan.elastic_n,
         E_M / 1e9,
         table(
@@ -401,59 +403,31 @@ fn calibration(batch: &mut Batch, report: &mut Report, plan: &Plan, body: &mut S
 
 type Iter = (f64, f64, Option<Elastic>);
 
+/// The calibration of `dem-run calibrate`'s elastic step
+/// (`dem_calibrate::search::elastic_search`) on this check's box: E_M and
+/// nu_M both within CALIBRATION_TOL of the paper's, from the paper's lattice
+/// values; the first run is the convergence table's paper-values run.
 fn calibrate(batch: &mut Batch, plan: &Plan) -> (Vec<Iter>, Option<(f64, f64, Elastic)>) {
     let n = plan.elastic_n;
-    let (mut r, mut e_mu) = (R_MU, E_MU);
     let mut hist: Vec<Iter> = Vec::new();
-    for k in 0..10 {
-        // The first iteration is the paper-values run of the convergence table.
-        let name = if k == 0 {
-            format!("elastic/n{n}")
-        } else {
-            format!("elastic/calib{k}")
-        };
-        let m = elastic_run(batch, plan, &name, n, e_mu, r);
-        hist.push((r, e_mu, m));
-        let Some(m) = m else { return (hist, None) };
-        let (de, dnu) = ((m.e / E_M - 1.0).abs(), (m.nu / NU_M - 1.0).abs());
-        if de <= CALIBRATION_TOL && dnu <= CALIBRATION_TOL {
-            return (hist, Some((r, e_mu, m)));
-        }
-        // Secant on nu(r) over the last two distinct r (or the first reading's slope).
-        let ok: Vec<(f64, f64, Elastic)> = hist
-            .iter()
-            .filter_map(|(r, e, m)| m.map(|m| (*r, *e, m)))
-            .collect();
-        let last = ok[ok.len() - 1];
-        let prev = ok
-            .iter()
-            .rev()
-            .skip(1)
-            .find(|p| (p.0 - last.0).abs() > 1e-6);
-        let slope = prev
-            .map(|p| (last.2.nu - p.2.nu) / (last.0 - p.0))
-            .filter(|s| s.is_finite() && *s < 0.0)
-            .unwrap_or(-0.33);
-        let r_new = if dnu > 0.005 {
-            (last.0 + (NU_M - last.2.nu) / slope).clamp(0.3, 1.0)
-        } else {
-            last.0
-        };
-        let k_last = last.2.e / last.1;
-        let k_new = match prev {
-            Some(p) if (r_new - last.0).abs() > 1e-9 => {
-                let kp = p.2.e / p.1;
-                let (a, b) = ((k_last / kp).ln() / (last.0 / p.0).ln(), k_last);
-                if a.is_finite() {
-                    b * (r_new / last.0).powf(a)
-                } else {
-                    k_last
-                }
-            }
-            _ => k_last * (r_new / last.0).powf(2.77),
-        };
-        r = r_new;
-        e_mu = E_M / k_new;
-    }
-    (hist, None)
+    let search = dem_calibrate::search::elastic_search(
+        (E_M, NU_M),
+        (CALIBRATION_TOL, CALIBRATION_TOL * NU_M),
+        (R_MU, E_MU),
+        10,
+        |r, e_mu| {
+            let name = match hist.len() {
+                0 => format!("elastic/n{n}"),
+                k => format!("elastic/calib{k}"),
+            };
+            let m = elastic_run(batch, plan, &name, n, e_mu, r);
+            hist.push((r, e_mu, m));
+            m.map(|m| (m.e, m.nu))
+        },
+    );
+    let found = search.found.and_then(|k| {
+        let (r, e_mu, m) = hist[k];
+        m.map(|m| (r, e_mu, m))
+    });
+    (hist, found)
 }

@@ -1,5 +1,8 @@
 //! Developer commands (`cargo xtask ...`).
 //!
+//! `cargo xtask calibrations`: the calibrations of the shipped materials
+//! and their report (`calibrations`).
+//!
 //! `cargo xtask validate [--quick | --full]`: the validation runs of the
 //! Damaging Beam Model (issue 5). It runs case variants of `cases/`
 //! in-process (`dem_run::batch`) under `<target>/validate/<mode>-runs/`, one
@@ -9,6 +12,7 @@
 
 mod analysis;
 mod bench;
+mod calibrations;
 mod contact;
 mod cyclic;
 mod elastic;
@@ -52,6 +56,9 @@ enum Cmd {
     Bench(bench::BenchArgs),
     /// Memory of a long cyclic run at 50,000 elements (sampled RSS).
     Soak(soak::SoakArgs),
+    /// The calibration goals on the shipped materials (cases/materials):
+    /// calibrate (or reuse the cache), copy to cases/calibrations, report.
+    Calibrations(calibrations::CalibrationsArgs),
 }
 
 /// The checks, in the order they run.
@@ -426,6 +433,7 @@ fn main() -> ExitCode {
         },
         Cmd::Bench(a) => report_error(bench::run(a)),
         Cmd::Soak(a) => report_error(soak::run(a)),
+        Cmd::Calibrations(a) => report_error(calibrations::run(a)),
     }
 }
 

@@ -197,3 +197,74 @@ pub fn resume(opts: &ResumeOptions) -> u8 {
         result => exit_code(&opts.dir, result),
     }
 }
+
+/// Exit code of a calibration that did not converge (its best point printed).
+pub const EXIT_NOT_CONVERGED: u8 = 5;
+
+/// `dem-run calibrate`: the calibration of a material file, reused from the
+/// cache beside it when one answers it, written to `out`.
+pub fn calibrate(material: &Path, out: &Path, use_cache: bool, quiet: bool) -> u8 {
+    use crate::calibrate::{self as cal, CalibrateError, CalibrateOutcome};
+    let t0 = Instant::now();
+    let mut log = |line: &str| {
+        if !quiet {
+            eprintln!("calibrate: [{:6.1} s] {line}", t0.elapsed().as_secs_f64());
+        }
+    };
+    let c = match cal::calibrate_file(material, use_cache, &mut log) {
+        Ok(CalibrateOutcome::Cached(path, c)) => {
+            eprintln!(
+                "calibrate: reusing the cached calibration {} ({} runs, {:.0} s when made)",
+                path.display(),
+                c.runs.len(),
+                c.runtime_s
+            );
+            c
+        }
+        Ok(CalibrateOutcome::Made(c)) => c,
+        Err(CalibrateError::Invalid(e)) => {
+            report_errors(material, &e);
+            return EXIT_INVALID;
+        }
+        Err(CalibrateError::Io(e)) => {
+            eprintln!("error: {e}");
+            return 1;
+        }
+        Err(CalibrateError::NotConverged(f)) => {
+            eprintln!(
+                "error: the calibration of {} did not converge",
+                material.display()
+            );
+            if let dem_calibrate::Failure::NotConverged(f) = f {
+                let dem_calibrate::search::NotConverged {
+                    reason,
+                    best,
+                    best_properties,
+                    runs,
+                } = *f;
+                eprintln!("  {reason} ({} runs)", runs.len());
+                eprintln!(
+                    "  best point: {}",
+                    serde_json::to_string(&best).unwrap_or_default()
+                );
+                if let Some(p) = best_properties {
+                    eprintln!(
+                        "  it gave: {}",
+                        serde_json::to_string(&p).unwrap_or_default()
+                    );
+                }
+            }
+            return EXIT_NOT_CONVERGED;
+        }
+    };
+    if let Err(CalibrateError::Io(e)) = cal::write_calibration(out, &c) {
+        eprintln!("error: {e}");
+        return 1;
+    }
+    print!("{}", crate::calibrate::summary_table(&c));
+    for w in &c.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!("-> {}", out.display());
+    0
+}

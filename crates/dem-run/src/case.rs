@@ -40,6 +40,13 @@ pub struct Case {
     /// What to write.
     #[serde(default)]
     pub output: OutputSpec,
+    /// Where `material` and `model.damage`'s `g_fi`, `eps_ei`, `alpha` came
+    /// from: written by `dem-run` when the case names a calibration
+    /// (`material: {"calibrated": "<file>", "density": ...}`, which fills
+    /// them), so that a run's own `case.json` carries it; checked against
+    /// the model options and the element size (docs/cases.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<crate::calibrate::CalibrationUse>,
 }
 
 /// Outputs of a run.
@@ -154,6 +161,14 @@ fn display_path(path: &str) -> String {
     out
 }
 
+/// A serde error at its JSON path.
+fn parse_error<E: std::fmt::Display>(e: serde_path_to_error::Error<E>) -> CaseError {
+    CaseError::Parse(InputError {
+        path: display_path(&e.path().to_string()),
+        reason: e.into_inner().to_string(),
+    })
+}
+
 /// Why a case could not be used.
 #[derive(Debug)]
 pub enum CaseError {
@@ -184,16 +199,25 @@ impl std::fmt::Display for CaseError {
 }
 
 impl Case {
-    /// Parses a case from JSON text. Errors carry the JSON path.
+    /// Parses a case from JSON text, a calibration it names
+    /// (`material.calibrated`) relative to the current directory. Errors
+    /// carry the JSON path.
     pub fn parse(text: &str) -> Result<Case, CaseError> {
+        Case::parse_in(text, Path::new(""))
+    }
+
+    /// Parses a case from JSON text whose relative paths start at `base`.
+    pub fn parse_in(text: &str, base: &Path) -> Result<Case, CaseError> {
+        // A case naming a calibration is completed from it first; any other
+        // is parsed from its text (line and column in the errors).
+        if let Ok(mut value) = serde_json::from_str::<serde_json::Value>(text)
+            && crate::calibrate::names_calibration(&value)
+        {
+            crate::calibrate::resolve_calibrated(&mut value, base).map_err(CaseError::Invalid)?;
+            return serde_path_to_error::deserialize(value).map_err(parse_error);
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
-        let case: Case = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
-            let path = display_path(&e.path().to_string());
-            CaseError::Parse(InputError {
-                path,
-                reason: e.into_inner().to_string(),
-            })
-        })?;
+        let case: Case = serde_path_to_error::deserialize(&mut *de).map_err(parse_error)?;
         // Nothing but whitespace may follow the case object.
         de.end().map_err(|e| {
             CaseError::Parse(InputError {
@@ -208,7 +232,8 @@ impl Case {
     pub fn load(path: &Path) -> Result<Case, CaseError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| CaseError::Io(path.to_path_buf(), e))?;
-        let case = Case::parse(&text)?;
+        let base = path.parent().unwrap_or(Path::new(""));
+        let case = Case::parse_in(&text, base)?;
         let errors = case.validate();
         if errors.is_empty() {
             Ok(case)
@@ -263,6 +288,9 @@ impl Case {
             });
         }
         e.extend(self.scene_errors());
+        if let Some(c) = &self.calibration {
+            e.extend(c.errors(self));
+        }
         e
     }
 

@@ -199,6 +199,9 @@ pub fn specimen_for(case: &Case, base: &Path) -> Result<Specimen, Vec<InputError
 /// problem that needs the specimen (per-bond laws, capped bonds, mass
 /// factors, empty sets) refused with its path.
 pub fn simulation(case: &Case, specimen: &Specimen) -> Result<Simulation, Vec<InputError>> {
+    if let Some(e) = (case.calibration.as_ref()).and_then(|c| c.element_size_error(specimen)) {
+        return Err(vec![e]);
+    }
     Simulation::new(
         specimen,
         &case.material,

@@ -9,6 +9,7 @@
 
 pub mod app;
 pub mod batch;
+pub mod calibrate;
 pub mod case;
 pub mod checkpoint;
 pub mod cpu;

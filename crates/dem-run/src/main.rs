@@ -59,6 +59,23 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Calibrate the lattice and the law for a material (E, nu, f_t, G_f,
+    /// f_c at an element size): write the calibration a case names with
+    /// `material.calibrated`. Reuses the cached one (`.dem-cache/` beside the
+    /// material file) when it answers the same material file.
+    Calibrate {
+        /// The material file (JSON, docs/cases.md).
+        material: PathBuf,
+        /// The calibration file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Calibrate again even if the cache holds one.
+        #[arg(long)]
+        no_cache: bool,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Print the JSON Schema of the case format.
     Schema,
 }
@@ -109,6 +126,12 @@ fn main() -> ExitCode {
         }),
         Command::Check { case } => app::check(&case),
         Command::Prepare { case, out } => app::prepare(&case, &out),
+        Command::Calibrate {
+            material,
+            out,
+            no_cache,
+            quiet,
+        } => app::calibrate(&material, &out, !no_cache, quiet),
         Command::Schema => app::schema(),
     });
     ExitCode::from(code)
