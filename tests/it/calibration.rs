@@ -137,6 +137,16 @@ fn a_calibration_of_another_model_version_is_refused() {
     );
 }
 
+/// `dem-run calibrate material --out out`.
+fn calibrate(material: &std::path::Path, out: &std::path::Path) -> std::process::Output {
+    dem_run(&[
+        "calibrate",
+        material.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn material(dir: &std::path::Path, m: Value) -> std::path::PathBuf {
     let p = dir.join("material.json");
     std::fs::write(&p, m.to_string()).unwrap();
@@ -153,12 +163,7 @@ fn calibrate_refuses_unreachable_targets_before_any_run() {
                "packing": {"element_size": 0.004}}),
     );
     let t = std::time::Instant::now();
-    let o = dem_run(&[
-        "calibrate",
-        m.to_str().unwrap(),
-        "--out",
-        dir.path().join("c.json").to_str().unwrap(),
-    ]);
+    let o = calibrate(&m, &dir.path().join("c.json"));
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(
@@ -178,12 +183,7 @@ fn calibrate_refuses_a_fracture_energy_that_snaps_back() {
         json!({"youngs_modulus": 30e9, "poisson_ratio": 0.2, "tensile_strength": 3e6,
                "fracture_energy": 0.05, "packing": {"element_size": 0.004, "cube_elements": 1000}}),
     );
-    let o = dem_run(&[
-        "calibrate",
-        m.to_str().unwrap(),
-        "--out",
-        dir.path().join("c.json").to_str().unwrap(),
-    ]);
+    let o = calibrate(&m, &dir.path().join("c.json"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
@@ -209,12 +209,7 @@ fn calibrate_end_to_end_then_reuse_the_cache() {
                "packing": {"element_size": 0.004, "cube_elements": 1000, "fracture_seeds": 1}}),
     );
     let out = dir.path().join("c.json");
-    let o = dem_run(&[
-        "calibrate",
-        m.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = calibrate(&m, &out);
     assert!(o.status.success(), "{}", stderr(&o));
     let c = Calibration::parse(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert!(
@@ -231,12 +226,7 @@ fn calibrate_end_to_end_then_reuse_the_cache() {
     // Again: the cache answers, nothing runs, the same file comes out.
     std::fs::remove_file(&out).unwrap();
     let t = std::time::Instant::now();
-    let o = dem_run(&[
-        "calibrate",
-        m.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = calibrate(&m, &out);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("reusing the cached calibration"),

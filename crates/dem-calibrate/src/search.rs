@@ -127,6 +127,7 @@ pub fn calibrate(
         runs: Vec::new(),
     };
     let p = s.elastic()?;
+    let p = s.first_strength(&p);
     s.fracture_energy_reachable(&p)?;
     let (p, achieved) = s.strength(p)?;
     let seed = t.packing.seed + VERIFICATION_SEED_OFFSET;
@@ -269,14 +270,10 @@ impl Search<'_> {
 
     /// Step 2: refuses a fracture energy whose bonds would snap back at
     /// this element size, naming the smallest that works.
-    fn fracture_energy_reachable(&mut self, elastic: &Parameters) -> Result<(), Failure> {
+    fn fracture_energy_reachable(&mut self, start: &Parameters) -> Result<(), Failure> {
         let t = self.t;
-        let p = self.first_guess(elastic.r_mu, elastic.e_mu);
-        let refusal = |s: &mut Self, g_fi: f64| {
-            let setup =
-                Test::Fracture.setup(t, &Parameters { g_fi, ..p }, t.packing.seed, "law".into());
-            s.probe.law_refusal(&setup)
-        };
+        let p = *start;
+        let refusal = |s: &mut Self, g_fi: f64| s.law_refusal(&Parameters { g_fi, ..p });
         let first = refusal(self, p.g_fi).map_err(|e| self.not_converged(e, p, None))?;
         let Some(reason) = first else { return Ok(()) };
         // The smallest accepted g_fi: doubling, then bisection to 1 %.
@@ -306,18 +303,60 @@ impl Search<'_> {
         )]))
     }
 
-    /// Step 3: `eps_ei`, `g_fi` and `alpha`; the parameters and what they
-    /// gave on the calibration seed.
-    fn strength(&mut self, elastic: Parameters) -> Result<(Parameters, Properties), Failure> {
+    /// Why the law at `p` would be refused on any specimen the calibration
+    /// runs (the cube and every fracture prism, calibration's and
+    /// verification's packings), or `None`.
+    fn law_refusal(&mut self, p: &Parameters) -> Result<Option<String>, String> {
+        let t = self.t;
+        let s0 = t.packing.seed;
+        let mut specimens = vec![
+            (Test::Tension, s0),
+            (Test::Tension, s0 + VERIFICATION_SEED_OFFSET),
+        ];
+        for k in 0..t.packing.fracture_seeds as u64 {
+            specimens.push((Test::Fracture, s0 + 2 * k));
+            specimens.push((Test::Fracture, s0 + VERIFICATION_SEED_OFFSET + 2 * k));
+        }
+        for (test, seed) in specimens {
+            let setup = test.setup(t, p, seed, "law".into());
+            if let Some(r) = self.probe.law_refusal(&setup)? {
+                return Ok(Some(r));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The first `eps_ei`, from one tension run at the first guess (the
+    /// strength is proportional to `eps_ei`), so that the law check of step
+    /// 2 sees about the `eps_ei` the search will use; the first guess if
+    /// that run fails (a law the check then refuses, with its message).
+    fn first_strength(&mut self, elastic: &Parameters) -> Parameters {
         let t = self.t;
         let mut p = self.first_guess(elastic.r_mu, elastic.e_mu);
+        let m = self.run(&[(
+            Test::Tension,
+            p,
+            t.packing.seed,
+            "tension, first guess".into(),
+        )]);
+        if let Some(Ok(Measure::Tension { tensile_strength })) = m.first() {
+            p.eps_ei *= t.tensile_strength / tensile_strength;
+        }
+        p
+    }
+
+    /// Step 3: `eps_ei`, `g_fi` and `alpha` from `start`; the parameters
+    /// and what they gave on the calibration seed.
+    fn strength(&mut self, start: Parameters) -> Result<(Parameters, Properties), Failure> {
+        let t = self.t;
+        let mut p = start;
         let target = t.properties();
         let with_fc = t.compressive_strength.is_some();
         let n = if with_fc { 3 } else { 2 };
         let mut jac = initial_jacobian(p.alpha);
         let mut prev: Option<([f64; 3], [f64; 3])> = None;
         let mut best: Option<(f64, Parameters, Properties)> = None;
-        let elastic_props = self.elastic_measured(&elastic);
+        let elastic_props = self.elastic_measured(&start);
         for it in 1..=STRENGTH_ITERATIONS {
             let props = self.properties(
                 &p,
@@ -428,7 +467,8 @@ impl Search<'_> {
             compressive_strength: self.t.compressive_strength.map(|_| f64::NAN),
         };
         let mut energies = Vec::new();
-        for m in self.run(&jobs) {
+        let results = self.run(&jobs);
+        for (job, m) in jobs.iter().zip(results) {
             match m {
                 Ok(Measure::Elastic {
                     youngs_modulus,
@@ -444,7 +484,8 @@ impl Search<'_> {
                 Ok(Measure::Compression {
                     compressive_strength,
                 }) => props.compressive_strength = Some(compressive_strength),
-                Err(_) => energies.push(f64::NAN),
+                Err(_) if job.0 == Test::Fracture => energies.push(f64::NAN),
+                Err(_) => {}
             }
         }
         props.fracture_energy = energies.iter().sum::<f64>() / energies.len() as f64;
@@ -481,13 +522,18 @@ fn describe(m: &Measure) -> String {
 
 /// The largest of the strength properties' errors, each over its goal.
 fn strength_score(e: &crate::PropertyErrors) -> f64 {
-    let mut s = (e.tensile_strength / GOALS.tensile_strength)
-        .abs()
-        .max((e.fracture_energy / GOALS.fracture_energy).abs());
+    let mut parts = vec![
+        e.tensile_strength / GOALS.tensile_strength,
+        e.fracture_energy / GOALS.fracture_energy,
+    ];
     if let (Some(a), Some(b)) = (e.compressive_strength, GOALS.compressive_strength) {
-        s = s.max((a / b).abs());
+        parts.push(a / b);
     }
-    if s.is_nan() { f64::INFINITY } else { s }
+    // A NaN (a failed run) is no score: f64::max would drop it.
+    if parts.iter().any(|x| x.is_nan()) {
+        return f64::INFINITY;
+    }
+    parts.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// The first Jacobian of `(ln f_t, ln G_f, ln f_c)` on `(ln eps_ei, ln
