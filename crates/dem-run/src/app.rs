@@ -177,6 +177,7 @@ pub fn run(opts: &RunOptions) -> u8 {
         quiet: opts.quiet,
         checkpoint_every: opts.checkpoint_every,
         stop: Some(install_interrupt()),
+        hook: None,
     };
     exit_code(&opts.case, job::run_case(&case, base_of(&opts.case), &run))
 }
@@ -188,6 +189,7 @@ pub fn resume(opts: &ResumeOptions) -> u8 {
         quiet: opts.quiet,
         checkpoint_every: opts.checkpoint_every,
         stop: Some(install_interrupt()),
+        hook: None,
     };
     match job::resume_run(&run) {
         Err(RunError::Resume(reason)) => {

@@ -429,6 +429,7 @@ impl Batch {
             quiet: true,
             checkpoint_every: None,
             stop: None,
+            hook: None,
         };
         let run = || {
             let errors = case.validate();

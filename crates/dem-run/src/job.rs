@@ -18,7 +18,7 @@ use dem_solver::{Outcome, Sample, SampleEvery, Simulation};
 
 use crate::case::Case;
 use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, Every};
-use crate::observe::{CheckpointPlan, Progress, RunObserver};
+use crate::observe::{CheckpointPlan, PathShare, Progress, RunObserver};
 use crate::output::{RunTimes, SeriesWriter, Summary};
 use crate::plot;
 use crate::vtk::VtkSeries;
@@ -38,6 +38,25 @@ pub struct RunOptions {
     /// Set from outside (e.g. by a Ctrl-C handler) to stop the run at the
     /// next step: the outputs so far are kept, the outcome is `Interrupted`.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Told each row and the end state (e.g. the Python bindings' progress
+    /// callback); the outputs do not depend on it.
+    pub hook: Option<Arc<dyn RunHook>>,
+}
+
+/// What a caller is told while a run goes, besides the files: each row of
+/// `series.csv` with the share of the loading path done, and the state the
+/// run ended in. Called on the thread that steps (between steps).
+pub trait RunHook: Send + Sync + std::fmt::Debug {
+    /// A row of `series.csv` (`sample`, and `sim.sensor_values()` for the
+    /// sensors' columns). `fraction`, in [0, 1] and never decreasing, is the
+    /// share of the loading path's segments done, refined inside a segment
+    /// whose end is a known value (a strain, stress or sensor target) by
+    /// how far that value has moved from the segment's start towards it;
+    /// 1 at the closing row of a path followed to its end.
+    fn row(&self, fraction: f64, sim: &Simulation, sample: &Sample);
+    /// Once, after the last row, at the state the run ended in, whatever
+    /// the outcome.
+    fn end(&self, _sim: &Simulation) {}
 }
 
 /// Why a run did not start, or could not write its results.
@@ -479,6 +498,8 @@ fn follow(ready: Ready, t0: Instant, opts: &RunOptions) -> Result<RunReport, Run
         vtk: vtk.zip(case.output.vtk.as_ref().map(|v| v.every_rows)),
         stop: opts.stop.clone().unwrap_or_default(),
         progress: Progress::new(opts.quiet, case.loading.path.len()),
+        share: (opts.hook.clone())
+            .map(|h| PathShare::new(h, &case.loading.path, sim.sensor_names())),
         checkpoint,
     };
     let every = SampleEvery {
@@ -501,6 +522,9 @@ fn follow(ready: Ready, t0: Instant, opts: &RunOptions) -> Result<RunReport, Run
         )
     {
         eprintln!("warning: vtk: {e}");
+    }
+    if let Some(hook) = &opts.hook {
+        hook.end(&sim);
     }
     report_outcome(&outcome, &out, case.solver.max_steps);
     let times = RunTimes {
