@@ -369,6 +369,18 @@ impl Search<'_> {
                 let why = (self.runs.iter().rev())
                     .find_map(|r| r.error.clone())
                     .unwrap_or_else(|| "a property is not finite".into());
+                // A law refused mid-search: the snap-back floor grows with
+                // eps_ei (squared) and alpha (mode II*), which the targets push up.
+                let why = if why.contains("invalid law") {
+                    format!(
+                        "{why}. At eps_ei {:.4e}, g_fi {:.4}, alpha {:.3} bonds of this element size snap back: \
+                         a smaller element size lowers the floor in proportion, or `model.snap_back: cap_strength` \
+                         in the material file caps the few longest bonds",
+                        p.eps_ei, p.g_fi, p.alpha
+                    )
+                } else {
+                    why
+                };
                 return Err(self.not_converged(
                     format!("a run of iteration {it} failed: {why}"),
                     best.map_or(p, |b| b.1),
