@@ -48,7 +48,7 @@ fn a_calibrated_case_takes_the_calibrations_numbers_and_runs() {
     assert_eq!((d.g_fi, d.eps_ei, d.alpha), (p.g_fi, p.eps_ei, p.alpha));
     assert_eq!(case.calibration.as_ref().unwrap().parameters, p);
     // The run's own case.json carries the resolved case, which re-parses
-    // without the calibration file.
+    // without the calibration file (here: from another directory).
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let s = common::run_case(&root().join(SHIPPED_CASE), &out, None);
@@ -60,8 +60,20 @@ fn a_calibrated_case_takes_the_calibrations_numbers_and_runs() {
         (peak / ft - 1.0).abs() < 0.10,
         "peak {peak} against f_t {ft}"
     );
-    let text = serde_json::to_string(&case).unwrap();
+    let text = std::fs::read_to_string(out.join("case.json")).unwrap();
     assert_eq!(Case::parse_in(&text, dir.path()).unwrap(), case);
+    // dem-run plot redraws the figures from the run's directory alone.
+    std::fs::remove_file(out.join("stress_strain.png")).unwrap();
+    let o = dem_run(&["plot", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("stress_strain.png").is_file());
+    let o = dem_run(&["plot", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("not the output directory of a run"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

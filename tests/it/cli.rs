@@ -130,6 +130,7 @@ fn a_run_writes_all_its_files_and_the_vtk_series_loads() {
         "stress_strain.png",
         "stress_strain.svg",
         "series.pvd",
+        "case.json",
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }

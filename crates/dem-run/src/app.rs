@@ -200,6 +200,21 @@ pub fn resume(opts: &ResumeOptions) -> u8 {
     }
 }
 
+/// `dem-run plot`: redraws a finished run's figures (its case's) from the
+/// files of its output directory.
+pub fn plot(dir: &Path) -> u8 {
+    match job::redraw_plots(dir) {
+        Ok(()) => {
+            println!("figures redrawn in {}", dir.display());
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_INVALID
+        }
+    }
+}
+
 /// Exit code of a calibration that did not converge (its best point printed).
 pub const EXIT_NOT_CONVERGED: u8 = 5;
 

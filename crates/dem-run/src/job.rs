@@ -310,6 +310,7 @@ pub fn run_case(case: &Case, base: &Path, opts: &RunOptions) -> Result<RunReport
     // The case is valid: from here on, outputs are written.
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RunError::Io(format!("cannot create {}: {e}", opts.out.display())))?;
+    write_case_file(case, &opts.out)?;
     let label = label_of(case, &opts.out);
     if !opts.quiet {
         eprintln!(
@@ -592,6 +593,34 @@ fn report_outcome(outcome: &Outcome, out: &Path, max_steps: u64) {
         ),
         Outcome::Completed => {}
     }
+}
+
+/// The run's case as it ran, `case.json` in its output directory: the
+/// resolved case (a calibration's numbers and record in it), which
+/// `dem-run plot` and a reader of the outputs take.
+pub const CASE_FILE: &str = "case.json";
+
+fn write_case_file(case: &Case, out: &Path) -> Result<(), RunError> {
+    let text = serde_json::to_string_pretty(case).map_err(|e| RunError::Io(e.to_string()))?;
+    dem_io::write_atomic(&out.join(CASE_FILE), |w| w.write_all(text.as_bytes()))
+        .map_err(|e| RunError::Io(format!("{CASE_FILE}: {e}")))
+}
+
+/// Redraws the figures of a finished run in `dir` from its `case.json` and
+/// `series.csv` (`dem-run plot`).
+pub fn redraw_plots(dir: &Path) -> Result<(), String> {
+    let path = dir.join(CASE_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        format!(
+            "{}: {e} (not the output directory of a run)",
+            path.display()
+        )
+    })?;
+    let case = Case::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let samples = crate::output::read_series(&dir.join("series.csv"))
+        .map_err(|e| format!("{}: {e}", dir.join("series.csv").display()))?;
+    write_plot(&case, dir, &samples);
+    Ok(())
 }
 
 /// `stress_strain.png` and `.svg`, when the case asks, has platens and

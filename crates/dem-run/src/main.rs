@@ -76,6 +76,12 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Redraw the figures of a finished run (stress_strain and the case's
+    /// output.plots) from its output directory (case.json, series.csv).
+    Plot {
+        /// The run's output directory.
+        dir: PathBuf,
+    },
     /// Print the JSON Schema of the case format.
     Schema,
 }
@@ -132,6 +138,7 @@ fn main() -> ExitCode {
             no_cache,
             quiet,
         } => app::calibrate(&material, &out, !no_cache, quiet),
+        Command::Plot { dir } => app::plot(&dir),
         Command::Schema => app::schema(),
     });
     ExitCode::from(code)
