@@ -578,9 +578,24 @@ fn broyden_update(
         let resid = (f[r] - f0[r]) - jdx;
         for c in 0..n {
             j[r][c] += resid * dx[c] / dd;
+            // A small step over a property that scatters between packings
+            // (G_f: docs/model.md section 9) gives a slope of noise: keep
+            // each entry within what the lattice shows (strengths and
+            // energy about proportional to their own parameter, weaker
+            // cross-couplings).
+            j[r][c] = if r == c {
+                j[r][c].clamp(JACOBIAN_DIAGONAL[0], JACOBIAN_DIAGONAL[1])
+            } else {
+                j[r][c].clamp(-JACOBIAN_OFF_DIAGONAL, JACOBIAN_OFF_DIAGONAL)
+            };
         }
     }
 }
+
+/// The range of a diagonal entry of the Jacobian in log-log terms.
+const JACOBIAN_DIAGONAL: [f64; 2] = [0.2, 2.0];
+/// The largest magnitude of an off-diagonal entry.
+const JACOBIAN_OFF_DIAGONAL: f64 = 1.5;
 
 // The index form of the elimination reads as the textbook's.
 #[allow(clippy::needless_range_loop)]
