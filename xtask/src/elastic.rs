@@ -12,7 +12,7 @@ use dem_solver::config::{ModelSpec, PlatenSpec, SegmentSpec};
 use plotters::prelude::SeriesLabelPosition;
 
 use crate::Plan;
-use crate::analysis::{linfit, sig};
+use crate::analysis::sig;
 use crate::figures::{self, Panel, Series, Style};
 use crate::report::{Report, Verdict, percent, table};
 use crate::runner::shipped;
@@ -23,8 +23,9 @@ pub const E_M: f64 = 37.9e9;
 pub const NU_M: f64 = 0.2;
 const E_MU: f64 = 182.29e9;
 const R_MU: f64 = 0.6;
-/// Strain target of the elastic tests (below any damage; no damage model anyway).
-const STRAIN: f64 = 5e-5;
+/// Strain target of the elastic tests (below any damage; no damage model
+/// anyway): the calibration's, whose fit `measure` uses.
+const STRAIN: f64 = dem_calibrate::specimens::ELASTIC_STRAIN;
 
 /// Check 1a: E_M is accepted within these factors of the paper's (open
 /// interval).
@@ -72,35 +73,13 @@ pub fn case(plan: &Plan, n: usize, e_mu: f64, r_mu: f64) -> Result<Case, String>
     Ok(c)
 }
 
-/// Least-squares slopes over the last 70 % of the ramp (the first samples
-/// carry the start-up transient), intercept free.
+/// The slopes of `dem_calibrate::specimens::elastic_slopes` (the
+/// calibration's own fit of the same ramp).
 pub fn measure(run: &Run) -> Option<Elastic> {
     if !run.ok() {
         return None;
     }
-    let pts: Vec<_> = run
-        .samples()
-        .iter()
-        .filter(|s| s.segment == 0 && s.strain >= 0.3 * STRAIN)
-        .collect();
-    let e = linfit(
-        &pts.iter()
-            .map(|s| (s.strain, s.stress_pa))
-            .collect::<Vec<_>>(),
-    )?
-    .0;
-    let nx = -linfit(
-        &pts.iter()
-            .map(|s| (s.strain, s.strain_x))
-            .collect::<Vec<_>>(),
-    )?
-    .0;
-    let nz = -linfit(
-        &pts.iter()
-            .map(|s| (s.strain, s.strain_z))
-            .collect::<Vec<_>>(),
-    )?
-    .0;
+    let (e, nx, nz) = dem_calibrate::specimens::elastic_slopes(run.samples())?;
     Some(Elastic {
         e,
         nu_x: nx,

@@ -126,10 +126,10 @@ pub fn calibrate(
         log,
         runs: Vec::new(),
     };
-    let p = s.elastic()?;
+    let (p, elastic) = s.elastic()?;
     let p = s.first_strength(&p);
     s.fracture_energy_reachable(&p)?;
-    let (p, achieved) = s.strength(p)?;
+    let (p, achieved) = s.strength(p, elastic)?;
     let seed = t.packing.seed + VERIFICATION_SEED_OFFSET;
     let verified = s.properties(&p, seed, "verify", None);
     Ok(Found {
@@ -181,8 +181,8 @@ impl Search<'_> {
         out
     }
 
-    /// Step 1: `r_mu` and `E_mu`.
-    fn elastic(&mut self) -> Result<Parameters, Failure> {
+    /// Step 1: `r_mu` and `E_mu`, and the `(E, nu)` they gave.
+    fn elastic(&mut self) -> Result<(Parameters, (f64, f64)), Failure> {
         let t = self.t;
         let (r0, k0) = maps::r_mu_for(t.poisson_ratio);
         let mut p = self.first_guess(r0, t.youngs_modulus / k0);
@@ -210,14 +210,13 @@ impl Search<'_> {
                 }
             },
         );
-        match search.found {
-            Some(i) => {
-                let s = &search.steps[i];
-                p.r_mu = s.r_mu;
-                p.e_mu = s.e_mu;
-                Ok(p)
-            }
-            None => {
+        match search.found.map(|i| search.steps[i]) {
+            Some(ElasticStep {
+                r_mu,
+                e_mu,
+                measured: Some(measured),
+            }) => Ok((Parameters { r_mu, e_mu, ..p }, measured)),
+            _ => {
                 let best = search.steps.last().map_or(p, |s| Parameters {
                     r_mu: s.r_mu,
                     e_mu: s.e_mu,
@@ -346,8 +345,13 @@ impl Search<'_> {
     }
 
     /// Step 3: `eps_ei`, `g_fi` and `alpha` from `start`; the parameters
-    /// and what they gave on the calibration seed.
-    fn strength(&mut self, start: Parameters) -> Result<(Parameters, Properties), Failure> {
+    /// and what they gave on the calibration seed (E and nu: `elastic`,
+    /// step 1's).
+    fn strength(
+        &mut self,
+        start: Parameters,
+        elastic: (f64, f64),
+    ) -> Result<(Parameters, Properties), Failure> {
         let t = self.t;
         let mut p = start;
         let target = t.properties();
@@ -356,13 +360,12 @@ impl Search<'_> {
         let mut jac = initial_jacobian(p.alpha);
         let mut prev: Option<([f64; 3], [f64; 3])> = None;
         let mut best: Option<(f64, Parameters, Properties)> = None;
-        let elastic_props = self.elastic_measured(&start);
         for it in 1..=STRENGTH_ITERATIONS {
             let props = self.properties(
                 &p,
                 t.packing.seed,
                 &format!("iteration {it}"),
-                Some(elastic_props),
+                Some(elastic),
             );
             let err = props.errors(&target);
             if !strength_score(&err).is_finite() {
@@ -426,24 +429,6 @@ impl Search<'_> {
             bp,
             Some(bprops),
         ))
-    }
-
-    /// `E`, `nu` of the elastic step's converged run.
-    fn elastic_measured(&self, p: &Parameters) -> (f64, f64) {
-        (self.runs.iter().rev())
-            .find_map(|r| match (r.test, r.measure) {
-                (
-                    Test::Elastic,
-                    Some(Measure::Elastic {
-                        youngs_modulus,
-                        poisson_ratio,
-                    }),
-                ) if r.parameters.r_mu == p.r_mu && r.parameters.e_mu == p.e_mu => {
-                    Some((youngs_modulus, poisson_ratio))
-                }
-                _ => None,
-            })
-            .unwrap_or((f64::NAN, f64::NAN))
     }
 
     /// The properties at `p` on the packings of `seed`: the tests side by

@@ -303,21 +303,29 @@ fn extreme(s: &[Sample], sign: f64) -> (usize, f64) {
 /// `E` and `nu` by least squares over the last 70 % of the ramp (the first
 /// samples carry the start-up transient), intercepts free.
 pub fn elastic(s: &[Sample]) -> Result<Measure, String> {
-    let pts: Vec<&Sample> = s
-        .iter()
-        .filter(|x| x.segment == 0 && x.strain >= 0.3 * ELASTIC_STRAIN)
-        .collect();
-    let slope = |f: fn(&Sample) -> f64| {
-        slope(&pts.iter().map(|x| (x.strain, f(x))).collect::<Vec<_>>())
-            .ok_or_else(|| format!("elastic test: {} rows on the ramp, no fit", pts.len()))
-    };
-    let e = slope(|x| x.stress_pa)?;
-    let nx = -slope(|x| x.strain_x)?;
-    let nz = -slope(|x| x.strain_z)?;
+    let (e, nx, nz) = elastic_slopes(s)
+        .ok_or_else(|| "elastic test: too few rows on the ramp, no fit".to_string())?;
     Ok(Measure::Elastic {
         youngs_modulus: e,
         poisson_ratio: 0.5 * (nx + nz),
     })
+}
+
+/// `(E, -strain_x / strain, -strain_z / strain)` of an elastic ramp to
+/// [`ELASTIC_STRAIN`]: least-squares slopes over its last 70 %, intercepts
+/// free (the validation's check 1 reads them too).
+pub fn elastic_slopes(s: &[Sample]) -> Option<(f64, f64, f64)> {
+    let pts: Vec<&Sample> = s
+        .iter()
+        .filter(|x| x.segment == 0 && x.strain >= 0.3 * ELASTIC_STRAIN)
+        .collect();
+    let slope_of =
+        |f: fn(&Sample) -> f64| slope(&pts.iter().map(|x| (x.strain, f(x))).collect::<Vec<_>>());
+    Some((
+        slope_of(|x| x.stress_pa)?,
+        -slope_of(|x| x.strain_x)?,
+        -slope_of(|x| x.strain_z)?,
+    ))
 }
 
 /// Least-squares slope of `y` on `x`, intercept free.
